@@ -79,6 +79,7 @@ fn bench(c: &mut Criterion) {
                         b: &bfield,
                         psi: &[],
                         mhd: None,
+                        hubble: 0.0,
                     };
                     let f = force(&par, &tree, &inp, &active);
                     (d.len(), f.len())

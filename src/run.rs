@@ -19,7 +19,7 @@
 use crate::config::{Config, IcKind, Units};
 use crate::cosmology::Cosmology;
 use crate::ic::IcInfo;
-use crate::integrate::{Boundary, Comoving, Integrator};
+use crate::integrate::{Boundary, Comoving, HubbleFlow, Integrator};
 use crate::io::{self, SnapshotMeta};
 use crate::particles::Particles;
 use crate::problems::output::EnergyRow;
@@ -333,10 +333,16 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunReport> {
             integ = integ.with_comoving(Comoving { cosmo: *c, h0: c.h0_code(&units), box_size })?;
             log::info!("comoving integration in a periodic box of side {box_size} (code units, comoving)");
         }
-        Some(c) if cfg.cosmology.omega_lambda != 0.0 => {
-            integ = integ.with_lambda_acceleration(cfg.cosmology.omega_lambda, c.h0_code(&units));
+        Some(c) => {
+            if let (Some(f), true) = (&frame, cfg.cosmology.exact_hubble_flow) {
+                integ = integ.with_hubble_flow(HubbleFlow { cosmo: *c, h0: c.h0_code(&units), centre: f.centre })?;
+                log::info!("physical frame: the Hubble flow about the sphere's centre is taken out of the SPH sums");
+            }
+            if cfg.cosmology.omega_lambda != 0.0 {
+                integ = integ.with_lambda_acceleration(cfg.cosmology.omega_lambda, c.h0_code(&units));
+            }
         }
-        _ => {}
+        None => {}
     }
     if let Some(c) = &cosmo {
         // blocks of Δln a ≤ max_dlna: dt = Δln a / H(a(t))

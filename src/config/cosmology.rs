@@ -35,5 +35,7 @@ crate::section! {
         transfer: TransferKind = TransferKind::Bbks;
         /// Apply the Sugiyama (1995) baryon correction to the BBKS shape parameter Gamma.
         sugiyama: bool = false;
+        /// Isolated (physical-frame) runs: take the Hubble flow H(r − c) out of the SPH sums and add its share exactly (false: the sums see the full velocity, which breaks flux freezing where particles are disordered or near the sphere's surface).
+        exact_hubble_flow: bool = true;
     }
 }

@@ -33,16 +33,20 @@
 //! since the opening and closing half kicks' errors cancel. The SPH loops see physical positions
 //! a·x in a periodic box of side a·L and peculiar velocities; the Hubble flow's share of the
 //! pair terms is added analytically: ∇·v gets +3H (density and h predictions), du/dt gets
-//! −3(γ−1)H u (adiabatic expansion cooling), dB/dt gets −2H B (flux-frozen dilution). The
-//! viscosity sees peculiar velocities only (GADGET-2 adds H r² to v·r there; not done here).
+//! −3(γ−1)H u (adiabatic expansion cooling), dB/dt gets −2H B (flux-frozen dilution); the
+//! viscosity and the signal velocity see the full pair velocity v_ab + H r_ab (GADGET-2's way).
 //! In this mode `particles()` holds x and w; [`Integrator::physical_particles`] gives physical
 //! positions and peculiar velocities.
+//!
+//! **Hubble-flow mode** ([`Integrator::with_hubble_flow`], the paper's isolated sphere in physical
+//! coordinates): the state stays physical (r, v = H(r − c) + v_pec), but the SPH loops see the
+//! peculiar velocities and the Hubble flow's share is added exactly, as in comoving mode. Both
+//! frames and why are described in [`frame`].
 //!
 //! The divergence-cleaning scalar `.gas.psi` (ψ/c_h, see [`crate::mhd`]) is evolved like B.
 #![allow(clippy::needless_range_loop)] // component loops over [f64; 3] read best indexed
 
 use crate::config::{Config, TimestepConfig};
-use crate::cosmology::Cosmology;
 use crate::gravity::GravitySolver;
 use crate::particles::{Kind, ParticleError, Particles};
 use crate::problems::output::EnergyRow;
@@ -50,6 +54,10 @@ use crate::sph::density::{density, DensityInput};
 use crate::sph::force::{force, ForceInput};
 use crate::sph::{GasState, SphParams};
 pub use crate::tree::Boundary;
+use frame::SphView;
+pub use frame::{Comoving, HubbleFlow};
+
+mod frame;
 use crate::tree::Tree;
 
 /// What can go wrong while integrating.
@@ -115,40 +123,11 @@ struct Block {
 /// Largest block length as a function of time (replaces `timestep.max_dt`).
 pub type BlockCap = Box<dyn Fn(f64) -> f64 + Send + Sync>;
 
-/// Physical gas positions, peculiar velocities and the physical periodic box (comoving mode).
-type SphFrame = (Vec<[f64; 3]>, Vec<[f64; 3]>, Boundary);
-
-/// Background of a comoving run (see the module docs).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Comoving {
-    /// The Friedmann background.
-    pub cosmo: Cosmology,
-    /// H0 in inverse code time units.
-    pub h0: f64,
-    /// Comoving side of the periodic box (code length units).
-    pub box_size: f64,
-}
-
-impl Comoving {
-    /// Scale factor at cosmic time `t`.
-    pub fn a(&self, t: f64) -> f64 {
-        self.cosmo.a_of_age_h0(t * self.h0)
-    }
-
-    /// Hubble rate at scale factor `a` (inverse code time).
-    pub fn hubble(&self, a: f64) -> f64 {
-        self.h0 * self.cosmo.e(a)
-    }
-
-    /// Drift factor ∫ dt/a² between scale factors `a0` and `a1` (= ∫ da / (a³ H)).
-    pub fn drift_factor(&self, a0: f64, a1: f64) -> f64 {
-        crate::cosmology::simpson(|a| 1.0 / (a * a * a * self.hubble(a)), a0, a1, 16)
-    }
-}
-
 /// The KDK leapfrog with hierarchical time bins over a [`Particles`] set.
 pub struct Integrator {
     comoving: Option<Comoving>,
+    /// Physical-frame Hubble flow taken out of the SPH sums (the paper's zoom sphere).
+    hubble_flow: Option<HubbleFlow>,
     /// Scale factor at `t` (comoving mode; 1 otherwise), updated with `t`.
     a_now: f64,
     force_evaluations: u64,
@@ -215,6 +194,7 @@ impl Integrator {
             if has_field { crate::mhd::MhdParams::from_config(&cfg.mhd).map_err(IntegrateError::Setup)? } else { None };
         Ok(Self {
             comoving: None,
+            hubble_flow: None,
             a_now: 1.0,
             force_evaluations: 0,
             mhd,
@@ -314,6 +294,28 @@ impl Integrator {
         self.comoving = Some(cm);
         self.a_now = a;
         Ok(self)
+    }
+
+    /// Integrate in physical coordinates with the Hubble flow H(t)(r − c) of `flow` taken out of
+    /// the SPH sums and added exactly (see [`frame`]); the particles keep their full velocities.
+    /// Must be called before the first step; exclusive with [`Integrator::with_comoving`].
+    pub fn with_hubble_flow(mut self, flow: HubbleFlow) -> Result<Self, IntegrateError> {
+        if self.initialised || self.comoving.is_some() {
+            return Err(IntegrateError::Setup(
+                "with_hubble_flow must be called before the first step, without comoving".into(),
+            ));
+        }
+        self.hubble_flow = Some(flow);
+        Ok(self)
+    }
+
+    /// Hubble rate whose flow the SPH sums do not see at time `t` (0 outside expanding frames).
+    fn hubble_at(&self, t: f64) -> f64 {
+        match (&self.comoving, &self.hubble_flow) {
+            (Some(cm), _) => cm.hubble(cm.a(t)),
+            (None, Some(hf)) => hf.hubble_at(t),
+            (None, None) => 0.0,
+        }
     }
 
     /// The comoving background, if integrating comoving.
@@ -433,15 +435,30 @@ impl Integrator {
         m
     }
 
-    /// Positions, velocities and boundary the SPH loops see: physical positions a·x in a box of
-    /// side a·L and peculiar velocities w/a in comoving mode (None: use the particles as they are).
-    fn sph_frame(&self) -> Option<SphFrame> {
-        let cm = self.comoving?;
-        let a = self.a_now;
+    /// What the SPH loops see (see [`frame`]): comoving mode: physical positions a·x in a box of
+    /// side a·L and peculiar velocities w/a; Hubble-flow mode: peculiar velocities v − H(r − c).
+    fn sph_view(&self) -> SphView {
         let ng = self.p.n_gas();
-        let pos = self.p.pos[..ng].iter().map(|x| [a * x[0], a * x[1], a * x[2]]).collect();
-        let vel = self.p.vel[..ng].iter().map(|v| [v[0] / a, v[1] / a, v[2] / a]).collect();
-        Some((pos, vel, Boundary::periodic([a * cm.box_size; 3])))
+        if let Some(cm) = self.comoving {
+            let a = self.a_now;
+            return SphView {
+                pos: Some(self.p.pos[..ng].iter().map(|x| [a * x[0], a * x[1], a * x[2]]).collect()),
+                vel: Some(self.p.vel[..ng].iter().map(|v| [v[0] / a, v[1] / a, v[2] / a]).collect()),
+                boundary: Some(Boundary::periodic([a * cm.box_size; 3])),
+                hubble: cm.hubble(a),
+            };
+        }
+        match &self.hubble_flow {
+            Some(hf) => {
+                let hubble = hf.hubble_at(self.t);
+                SphView {
+                    vel: Some(hf.peculiar(&self.p.pos[..ng], &self.p.vel[..ng], hubble)),
+                    hubble,
+                    ..SphView::default()
+                }
+            }
+            None => SphView::default(),
+        }
     }
 
     fn check_overlaps(&self) -> Result<(), IntegrateError> {
@@ -462,11 +479,11 @@ impl Integrator {
         self.force_evaluations += active.len() as u64;
         let ng = self.p.n_gas();
         let gas_active: Vec<usize> = active.iter().copied().filter(|&i| i < ng && !self.fixed[i]).collect();
-        let frame = self.sph_frame();
-        let (sph_pos, sph_vel, sph_boundary) = match &frame {
-            Some((x, v, b)) => (&x[..], &v[..], *b),
-            None => (&self.p.pos[..ng], &self.p.vel[..ng], self.boundary),
-        };
+        let view = self.sph_view();
+        let sph_pos = view.pos.as_deref().unwrap_or(&self.p.pos[..ng]);
+        let sph_vel = view.vel.as_deref().unwrap_or(&self.p.vel[..ng]);
+        let sph_boundary = view.boundary.unwrap_or(self.boundary);
+        let hubble = view.hubble;
         if ng > 0 {
             let mut tree = Tree::build(sph_pos, &vec![0.0; ng], None, sph_boundary);
             let h_default = self.default_h();
@@ -526,6 +543,7 @@ impl Integrator {
                     b: &g.b,
                     psi: &g.psi,
                     mhd: self.mhd.as_ref(),
+                    hubble,
                 };
                 force(&self.par, &tree, &inp, &gas_active)
             };
@@ -535,23 +553,29 @@ impl Integrator {
                 self.p.gas.db_dt[a] = s.db_dt;
                 if let Some(m) = &self.mhd {
                     let g = &self.p.gas;
-                    self.dpsi_dt[a] = m.psi_rate(g.psi[a], self.state.c[a], s.div_b, g.div_v[a], g.h[a]);
+                    let div_v = g.div_v[a] + 3.0 * hubble; // the full ∇·v dilutes ψ
+                    self.dpsi_dt[a] = m.psi_rate(g.psi[a], self.state.c[a], s.div_b, div_v, g.h[a]);
                 }
                 self.vsig[a] = s.vsig;
                 self.min_nb_bin[a] = s.min_bin;
                 self.ngb[a] = s.neighbours;
             }
-            if let Some(cm) = self.comoving {
-                // dw/dt = a f_hydro; the Hubble flow's share of du/dt and dB/dt (module docs).
-                let a = self.a_now;
-                let hub = cm.hubble(a);
+            if hubble != 0.0 {
+                // the Hubble flow's share of du/dt and dB/dt, exactly (see `frame`)
                 let gm1 = self.par.gamma - 1.0;
                 for &i in &gas_active {
                     let g = &mut self.p.gas;
-                    g.du_dt[i] -= 3.0 * gm1 * hub * g.u[i];
+                    g.du_dt[i] -= 3.0 * gm1 * hubble * g.u[i];
                     for c in 0..3 {
-                        self.p.acc[i][c] *= a;
-                        g.db_dt[i][c] -= 2.0 * hub * g.b[i][c];
+                        g.db_dt[i][c] -= 2.0 * hubble * g.b[i][c];
+                    }
+                }
+            }
+            if self.comoving.is_some() {
+                // dw/dt = a f_hydro
+                for &i in &gas_active {
+                    for c in 0..3 {
+                        self.p.acc[i][c] *= self.a_now;
                     }
                 }
             }
@@ -854,13 +878,14 @@ impl Integrator {
         }
         let ng = self.p.n_gas();
         let dim = self.p.dim as f64;
-        // Comoving: dx/dt = w/a² (exact factor over the interval); ∇·v gains the Hubble 3H.
+        // Comoving: dx/dt = w/a² (exact factor over the interval). Expanding frames: the SPH ∇·v
+        // is the peculiar one; the Hubble flow adds 3H.
         let (dx_dt, hub3) = match self.comoving {
             Some(cm) => {
                 let (a0, a1) = (self.a_now, cm.a(self.t + dt));
                 (cm.drift_factor(a0, a1), 3.0 * cm.hubble(0.5 * (a0 + a1)))
             }
-            None => (dt, 0.0),
+            None => (dt, 3.0 * self.hubble_at(self.t + 0.5 * dt)),
         };
         for i in 0..self.p.len() {
             if self.fixed[i] {

@@ -39,6 +39,9 @@ pub struct ForceInput<'a> {
     pub psi: &'a [f64],
     /// MHD pair terms (None = hydro only).
     pub mhd: Option<&'a crate::mhd::MhdParams>,
+    /// Hubble rate H of the flow H r taken out of `vel` (0 = `vel` holds the full velocities);
+    /// see [`hydro`].
+    pub hubble: f64,
 }
 
 /// Accumulated right-hand sides of one particle.
@@ -103,7 +106,7 @@ pub fn force(par: &SphParams, tree: &Tree, inp: &ForceInput, active: &[usize]) -
                 }
                 let sb = side(inp, b);
                 let g = PairGeometry::new(par, hit.dx, hit.r, sa.h, sb.h);
-                let f = hydro(par, &sa, &sb, &g);
+                let f = hydro(par, &sa, &sb, &g, inp.hubble);
                 sum.add_hydro(f.dv, f.du, f.vsig);
                 if let Some(m) = inp.mhd {
                     let psi = if m.cleaning_sigma.is_some() { (inp.psi[a], inp.psi[b]) } else { (0.0, 0.0) };

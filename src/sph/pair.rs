@@ -110,13 +110,22 @@ pub fn viscosity_signal(alpha: f64, a: &Side, b: &Side, v_ab: [f64; 3], dx: [f64
 
 /// Hydrodynamic pair force on a from b: eq. (6) momentum, eq. (7) energy (with P_a/ρ_a²),
 /// viscosity, optional artificial conductivity (Price 2008, v_sig^u = sqrt(|P_a−P_b|/ρ̄)).
+///
+/// `hubble` is the Hubble rate H whose flow H r was taken out of the velocities (`a.v`, `b.v`
+/// peculiar; 0 when the velocities are the full ones). The pressure work uses the peculiar
+/// v_ab only (the integrator adds the Hubble part −3(γ−1)H u exactly); viscosity, its heating and
+/// the signal velocity see the full relative velocity v_ab + H r_ab, as GADGET-2 does, so a
+/// receding pair stays inviscid whatever the frame.
 #[inline]
-pub fn hydro(par: &SphParams, a: &Side, b: &Side, g: &PairGeometry) -> PairForce {
+pub fn hydro(par: &SphParams, a: &Side, b: &Side, g: &PairGeometry, hubble: f64) -> PairForce {
     let v_ab = [a.v[0] - b.v[0], a.v[1] - b.v[1], a.v[2] - b.v[2]];
+    let v_full = [v_ab[0] + hubble * g.dx[0], v_ab[1] + hubble * g.dx[1], v_ab[2] + hubble * g.dx[2]];
     let pi_ab = match par.viscosity {
-        ViscosityForm::Monaghan => viscosity(par.alpha, par.beta, a, b, v_ab, g.dx, g.r),
-        ViscosityForm::SignalVelocity => viscosity_signal(par.alpha, a, b, v_ab, g.dx, g.r),
+        ViscosityForm::Monaghan => viscosity(par.alpha, par.beta, a, b, v_full, g.dx, g.r),
+        ViscosityForm::SignalVelocity => viscosity_signal(par.alpha, a, b, v_full, g.dx, g.r),
     };
+    // viscous heating of the Hubble part of the pair velocity (exactly 0 when hubble = 0)
+    let heat_hubble = 0.5 * pi_ab * hubble * dot(g.dx, g.grad_mean);
     let mut dv = [0.0; 3];
     let du;
     if par.grad_h {
@@ -125,7 +134,7 @@ pub fn hydro(par: &SphParams, a: &Side, b: &Side, g: &PairGeometry) -> PairForce
         for c in 0..3 {
             dv[c] = -b.m * (fa * g.grad_a[c] + fb * g.grad_b[c] + pi_ab * g.grad_mean[c]);
         }
-        du = b.m * (fa * dot(v_ab, g.grad_a) + 0.5 * pi_ab * dot(v_ab, g.grad_mean));
+        du = b.m * (fa * dot(v_ab, g.grad_a) + 0.5 * pi_ab * dot(v_ab, g.grad_mean) + heat_hubble);
     } else {
         let fa = a.p / (a.rho * a.rho);
         let fb = b.p / (b.rho * b.rho);
@@ -133,7 +142,7 @@ pub fn hydro(par: &SphParams, a: &Side, b: &Side, g: &PairGeometry) -> PairForce
         for c in 0..3 {
             dv[c] = -b.m * s * g.grad_mean[c];
         }
-        du = b.m * (fa + 0.5 * pi_ab) * dot(v_ab, g.grad_mean);
+        du = b.m * ((fa + 0.5 * pi_ab) * dot(v_ab, g.grad_mean) + heat_hubble);
     }
     let mut du = du;
     if par.conductivity > 0.0 && g.r > 0.0 {
@@ -142,7 +151,7 @@ pub fn hydro(par: &SphParams, a: &Side, b: &Side, g: &PairGeometry) -> PairForce
         let f = dot(g.dx, g.grad_mean) / g.r; // r̂·∇W ≤ 0
         du += b.m * par.conductivity * vsig_u * (a.u - b.u) / rho * f;
     }
-    PairForce { dv, du, vsig: signal_velocity(a.c, b.c, v_ab, g.dx, g.r) }
+    PairForce { dv, du, vsig: signal_velocity(a.c, b.c, v_full, g.dx, g.r) }
 }
 
 /// Contributions of b to the density-loop sums of a at h_a: (m_b W, m_b ∂W/∂h, −m_b v_ab·∇W,
@@ -196,8 +205,8 @@ mod tests {
             let r = dot(dx, dx).sqrt();
             let gab = PairGeometry::new(&par, dx, r, a.h, b.h);
             let gba = PairGeometry::new(&par, [-dx[0], -dx[1], -dx[2]], r, b.h, a.h);
-            let fab = hydro(&par, &a, &b, &gab);
-            let fba = hydro(&par, &b, &a, &gba);
+            let fab = hydro(&par, &a, &b, &gab, 0.0);
+            let fba = hydro(&par, &b, &a, &gba, 0.0);
             for k in 0..3 {
                 // m_a a_ab = −m_b a_ba (Newton's third law, bitwise up to one rounding)
                 let s = a.m * fab.dv[k] + b.m * fba.dv[k];
@@ -217,7 +226,7 @@ mod tests {
         let a = side([0.0; 3], 1.0, 1.0, 0.5);
         let b = side([0.0; 3], 1.0, 1.0, 0.5);
         let g = PairGeometry::new(&par, [0.3, 0.0, 0.0], 0.3, 0.5, 0.5);
-        let f = hydro(&par, &a, &b, &g);
+        let f = hydro(&par, &a, &b, &g, 0.0);
         assert!(f.dv[0] > 0.0, "a (at larger x) is pushed to +x");
         let approach = viscosity(1.0, 2.0, &a, &b, [-1.0, 0.0, 0.0], [0.3, 0.0, 0.0], 0.3);
         let recede = viscosity(1.0, 2.0, &a, &b, [1.0, 0.0, 0.0], [0.3, 0.0, 0.0], 0.3);
