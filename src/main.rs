@@ -1,6 +1,6 @@
 //! The `frozenflux` command line (contract in README.md / DESIGN.md).
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use frozenflux::config::Config;
 use frozenflux::particles::Kind;
@@ -174,7 +174,8 @@ fn dispatch(cmd: Cmd, quiet: bool) -> Result<()> {
                 rayon::ThreadPoolBuilder::new().num_threads(cfg.run.threads).build_global().ok();
             }
             let opts = frozenflux::run::RunOptions { out: out.clone(), restart, quiet, base_dir, params_text };
-            let report = frozenflux::run::run(&cfg, &opts)?;
+            let file = params.as_ref().map_or("<defaults>".to_string(), |p| p.display().to_string());
+            let report = frozenflux::run::run(&cfg, &opts).with_context(|| file)?;
             println!(
                 "run finished: {} steps, {} snapshots in {}, {:.1} s wall",
                 report.steps,
@@ -186,7 +187,7 @@ fn dispatch(cmd: Cmd, quiet: bool) -> Result<()> {
         }
         Cmd::Ic { params, out, sets } => {
             let cfg = Config::load(Some(&params), &sets)?;
-            let (p, info) = frozenflux::ic::generate(&cfg)?;
+            let (p, info) = frozenflux::ic::generate(&cfg).with_context(|| format!("{}", params.display()))?;
             for line in info.lines() {
                 println!("{line}");
             }

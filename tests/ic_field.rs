@@ -164,3 +164,189 @@ fn timing_128_and_256() {
         );
     }
 }
+
+// ---------------------------------------------------------------------------------------------
+// The chaotic seed of the zoom ICs (issue 11 item 3): band-limited to what the particles resolve.
+
+use frozenflux::config::{Config, IcConfig};
+use frozenflux::ic::{self, seed};
+
+/// Power of every grid mode of a vector field: (|k|, Σ_c |B_c,k|² with the ±k multiplicity).
+fn mode_powers(b: &[Vec<f64>; 3], grid: &Grid) -> Vec<(f64, f64)> {
+    let s: Vec<Vec<C64>> = (0..3).map(|c| field::to_spectrum(&b[c], grid)).collect();
+    let (n, nhz) = (grid.n, nh(grid.n));
+    let mut out = Vec::with_capacity(s[0].len());
+    for ix in 0..n {
+        for iy in 0..n {
+            for iz in 0..nhz {
+                let k = grid.k_vec(grid.mode(ix, iy, iz));
+                let j = (ix * n + iy) * nhz + iz;
+                let p = grid.weight(iz) * (0..3).map(|c| s[c][j].norm_sqr()).sum::<f64>();
+                out.push(((k[0] * k[0] + k[1] * k[1] + k[2] * k[2]).sqrt(), p));
+            }
+        }
+    }
+    out
+}
+
+/// Shell-binned total power Σ_c P_c of a vector field (the project's estimator, per component).
+fn total_power(b: &[Vec<f64>; 3], grid: &Grid) -> Vec<field::PowerBin> {
+    let nb = grid.n;
+    let per: Vec<Vec<field::PowerBin>> =
+        (0..3).map(|c| field::measure_power(&field::to_spectrum(&b[c], grid), grid, nb)).collect();
+    (0..per[0].len())
+        .map(|i| field::PowerBin { k: per[0][i].k, p: per[0][i].p + per[1][i].p + per[2][i].p, modes: per[0][i].modes })
+        .collect()
+}
+
+#[test]
+fn chaotic_seed_spectrum_follows_alpha_inside_the_band_and_vanishes_outside() {
+    // 128³ over 1280 kpc, gas spacing 20 kpc: λ_min = 4 spacings = 80 kpc = 8 cells (k_max = 16 k_f);
+    // λ_max = 1280/3 kpc (k_min = 3 k_f).
+    let (side, spacing) = (1280.0, 20.0);
+    for alpha in [5.0 / 3.0, -11.0 / 3.0] {
+        let ic = IcConfig { b_grid: 128, b_alpha: alpha, b_lambda_max_kpc: side / 3.0, ..IcConfig::default() };
+        let band = seed::resolved_band(&ic, spacing, side).unwrap();
+        assert!((band.lambda_min() - 80.0).abs() < 1e-9 && (band.lambda_max() - side / 3.0).abs() < 1e-9);
+        let b = seed::Chaotic { band, alpha, seed: 17, rms: 1.0 }.grid_field();
+        let grid = band.grid;
+        // Outside the band: round-off only.
+        let modes = mode_powers(&b, &grid);
+        let total: f64 = modes.iter().map(|m| m.1).sum();
+        let outside: f64 = modes
+            .iter()
+            .filter(|(k, _)| *k < band.k_min * (1.0 - 1e-9) || *k > band.k_max * (1.0 + 1e-9))
+            .map(|m| m.1)
+            .sum();
+        // Inside: the fitted slope of the shell-averaged power over the bins wholly inside the band.
+        let kf = grid.k_fund();
+        let slope = field::log_slope(&total_power(&b, &grid), band.k_min + kf, band.k_max - kf);
+        let (div, grad) = field::spectral_divergence(&b, &grid);
+        println!(
+            "alpha {alpha:+.4}: fitted slope {slope:+.4}, power outside the band / total {:.2e}, \
+             max|div B|/rms|grad B| {:.2e}, {} modes",
+            outside / total,
+            div / grad,
+            band.modes()
+        );
+        assert!((slope - alpha).abs() < 0.2, "alpha {alpha}: fitted slope {slope}");
+        assert!(outside / total < 1e-20, "power outside the band: {}", outside / total);
+        assert!(div / grad < 1e-12, "spectral divergence {}", div / grad);
+    }
+}
+
+fn zoom_cfg(extra: &[&str]) -> Config {
+    let mut sets: Vec<String> =
+        ["ic.kind=\"zoom\"", "ic.n_high_res=2000", "ic.n_boundary=0", "ic.b_kind=\"chaotic\""].map(String::from).to_vec();
+    sets.extend(extra.iter().map(|s| s.to_string()));
+    Config::from_str_with("", "seed-test", &sets).unwrap()
+}
+
+/// Smallest CIC mean-square transfer over the band's modes: a lower bound of the kept fraction.
+fn cic_bound(info: &seed::SeedInfo) -> f64 {
+    let ((n, side), (lambda_min, _)) = (info.grid.unwrap(), info.band.unwrap());
+    let grid = Grid::new(n, side);
+    let k_max = 2.0 * std::f64::consts::PI / lambda_min;
+    let m = (k_max / grid.k_fund()).ceil() as i64;
+    let mut t = 1.0f64;
+    for mx in -m..=m {
+        for my in -m..=m {
+            for mz in -m..=m {
+                let k = grid.k_vec([mx, my, mz]);
+                if (k[0] * k[0] + k[1] * k[1] + k[2] * k[2]).sqrt() <= k_max {
+                    t = t.min(field::cic_transfer(k, grid.cell()));
+                }
+            }
+        }
+    }
+    t
+}
+
+#[test]
+fn particles_keep_most_of_a_seed_that_starts_at_four_spacings() {
+    let (_, info) = ic::generate(&zoom_cfg(&[])).unwrap();
+    let s = &info.seed;
+    let (n, side) = s.grid.unwrap();
+    let lambda_min = s.band.unwrap().0;
+    assert!((lambda_min / info.mean_spacing - 4.0).abs() < 1e-9, "λ_min = {lambda_min}");
+    for l in info.lines() {
+        println!("{l}");
+    }
+    // The same set-up on the coarsest grid allowed (λ_min just above 6 cells).
+    let n_min = (6.05 * side / lambda_min).ceil() as usize;
+    let (_, coarse) = ic::generate(&zoom_cfg(&[&format!("ic.b_grid={n_min}")])).unwrap();
+    for (name, s) in [(format!("b_grid {n}"), s), (format!("b_grid {n_min}"), &coarse.seed)] {
+        let (kept, expected, bound) = (s.interpolation_kept.unwrap(), s.interpolation_kept_expected.unwrap(), cic_bound(s));
+        println!("{name}: kept {kept:.4}, expected from the CIC transfer {expected:.4}, lower bound {bound:.4}");
+        // Every band mode keeps at least `bound` (its CIC transfer); sampling the sphere by
+        // particles instead of nodes adds ~1 % scatter.
+        assert!(kept >= bound - 0.02 && kept >= 0.8, "{name}: kept {kept} (bound {bound})");
+        assert!((kept - expected).abs() < 0.02, "{name}: kept {kept} vs CIC expectation {expected}");
+        // The particle field carries the requested <B²>^½ = 1e-9 G comoving exactly.
+        assert!((s.b_rms_comoving_gauss / 1e-9 - 1.0).abs() < 1e-10, "{}", s.b_rms_comoving_gauss);
+    }
+    assert!(info.lines().iter().any(|l| l.contains("CIC interpolation kept") && l.contains("G physical")));
+}
+
+#[test]
+fn sph_div_b_at_z_init_is_reported_and_falls_as_the_band_is_resolved() {
+    let mut medians = Vec::new();
+    for n in [2.0, 4.0, 8.0] {
+        let (_, info) = ic::generate(&zoom_cfg(&[&format!("ic.b_lambda_min_spacings={n}"), "ic.b_grid=96"])).unwrap();
+        let d = info.seed.sph_div_b.unwrap();
+        println!(
+            "lambda_min = {n} spacings: h|div B|/|B| median {:.4}, mean {:.4}, p90 {:.4}, interior median {:.4}; kept {:.4}",
+            d.median,
+            d.mean,
+            d.p90,
+            d.median_interior,
+            info.seed.interpolation_kept.unwrap()
+        );
+        medians.push(d.median);
+        assert!(info.lines().iter().any(|l| l.contains("h|div B|/|B| median")));
+    }
+    assert!(medians[0] > medians[1] && medians[1] > medians[2], "{medians:?}");
+    // A uniform seed has no SPH divergence at all: the estimator differences B_b − B_a.
+    let (_, h) = ic::generate(&zoom_cfg(&["ic.b_kind=\"homogeneous\""])).unwrap();
+    let d = h.seed.sph_div_b.unwrap();
+    assert_eq!((d.median, d.mean), (0.0, 0.0));
+}
+
+#[test]
+fn a_seed_the_particles_cannot_resolve_is_refused_with_the_numbers() {
+    let err = |extra: &[&str]| ic::generate(&zoom_cfg(extra)).err().map(|e| e.to_string()).unwrap_or_default();
+    let m = err(&["ic.b_lambda_min_kpc=100"]);
+    println!("{m}");
+    assert!(m.contains("ic.b_lambda_min_kpc = 100") && m.contains("ic.b_lambda_min_spacings = 4") && m.contains(">= 42"), "{m}");
+    let m = err(&["ic.b_grid=8"]);
+    println!("{m}");
+    assert!(m.contains("ic.b_grid = 8") && m.contains("needs >= 6") && m.contains("must be >= "), "{m}");
+    let m = err(&["ic.b_lambda_min_spacings=500"]);
+    println!("{m}");
+    assert!(m.contains("ic.b_lambda_min_spacings = 500") && m.contains("holds no mode"), "{m}");
+    let m = err(&["ic.b_lambda_max_kpc=300"]);
+    println!("{m}");
+    assert!(m.contains("ic.b_lambda_max_kpc = 300") && m.contains("band is empty"), "{m}");
+    // The explicit override above the limit is accepted; lowering the limit admits shorter waves.
+    assert!(err(&["ic.b_lambda_min_kpc=600"]).is_empty());
+    assert!(err(&["ic.b_lambda_min_kpc=300", "ic.b_lambda_min_spacings=2.5", "ic.b_grid=96"]).is_empty());
+}
+
+#[test]
+fn the_ic_command_names_the_file_of_a_refused_seed() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = dir.path().join("unresolved-seed.toml");
+    std::fs::write(&f, "[ic]\nkind = \"zoom\"\nn_high_res = 2000\nn_boundary = 0\nb_kind = \"chaotic\"\nb_lambda_min_kpc = 100\n")
+        .unwrap();
+    let out_file = dir.path().join("ic.hdf5");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_frozenflux"))
+        .arg("ic")
+        .arg(&f)
+        .arg("--out")
+        .arg(&out_file)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && !out_file.exists());
+    assert!(err.contains("unresolved-seed.toml") && err.contains("ic.b_lambda_min_kpc = 100"), "{err}");
+}

@@ -173,8 +173,8 @@ fn paper_scale_generation() {
         for l in info.lines() {
             println!("  {l}");
         }
-        if let Some(l) = info.seed.interpolation_loss {
-            println!("  seed grid <B^2>/target {:?}, CIC loss {l:.4}", info.seed.grid_mean_sq_over_target);
+        if let Some(l) = info.seed.interpolation_kept {
+            println!("  seed grid <B^2>/target {:?}, CIC kept {l:.4}", info.seed.grid_mean_sq_over_target);
         }
     }
 }

@@ -92,13 +92,15 @@ crate::section! {
         b_comoving: bool = true;
         /// Direction of the homogeneous seed field: "x", "y" or "z".
         b_axis: Axis = Axis::X;
-        /// Exponent α of the chaotic field's power spectrum P_B(k) = A0 k^α (paper: 5/3).
+        /// Exponent α of the chaotic field's spectrum per Fourier mode, <|B_k|²> = A0 k^α (paper: 5/3; Kolmogorov E(k) ∝ k^-5/3 is -11/3).
         b_alpha: f64 = 5.0 / 3.0, range(-6.0, 6.0);
-        /// FFT cells per side of the seed-field grid.
+        /// FFT cells per side of the seed-field grid (zoom: the shortest wavelength must span >= 6 cells).
         b_grid: usize = 64, range(8, 1024);
-        /// Shortest wavelength of the chaotic field in physical kpc (0 = two grid cells, the Nyquist limit).
+        /// Zoom: shortest wavelength of the chaotic seed in mean gas-particle spacings at z_init (the band's short end).
+        b_lambda_min_spacings: f64 = 4.0, range(2.0, 1000.0);
+        /// Shortest wavelength in physical kpc at z_init (0 = zoom: b_lambda_min_spacings spacings, toy: 2 grid cells); zoom: refused below that.
         b_lambda_min_kpc: f64 = 0.0, at_least(0.0);
-        /// Longest wavelength of the chaotic field in physical kpc (0 = the grid box).
+        /// Longest wavelength of the chaotic field in physical kpc at z_init (0 = the seed grid's box).
         b_lambda_max_kpc: f64 = 0.0, at_least(0.0);
         /// Toy cluster: β-model core radius r_c in kpc.
         toy_r_core_kpc: f64 = 150.0, above(0.0);

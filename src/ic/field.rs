@@ -435,6 +435,55 @@ pub fn divergence_free_field(
     [to_real(bx, grid), to_real(by, grid), to_real(bz, grid)]
 }
 
+/// Mean-square transfer of trilinear (CIC) interpolation for one Fourier mode of wave vector `k`
+/// on a grid of cell `cell`, averaged over uniformly distributed sample positions:
+/// ⟨|interpolant|²⟩/|B_k|² = Π_i (2 + cos(k_i Δ))/3. (Per axis, the interpolant of e^{ikx} at
+/// fraction u of a cell is (1−u) + u e^{ikΔ} times the node value; |·|² averaged over u gives
+/// (2 + cos kΔ)/3.) It is 1 for k → 0, 5/6 for a mode along an axis spanning 6 cells.
+pub fn cic_transfer(k: [f64; 3], cell: f64) -> f64 {
+    k.iter().map(|&kc| (2.0 + (kc * cell).cos()) / 3.0).product()
+}
+
+/// Fraction of a grid field's ⟨|B|²⟩ that CIC interpolation at uniformly distributed positions
+/// keeps: Σ_k |B_k|² T(k) / Σ_k |B_k|² over the realised spectrum, T = [`cic_transfer`].
+pub fn cic_kept_expected(field: &[Vec<f64>; 3], grid: &Grid) -> f64 {
+    let s = [to_spectrum(&field[0], grid), to_spectrum(&field[1], grid), to_spectrum(&field[2], grid)];
+    let (n, nhz) = (grid.n, nh(grid.n));
+    let (mut kept, mut all) = (0.0, 0.0);
+    for ix in 0..n {
+        for iy in 0..n {
+            for iz in 0..nhz {
+                let j = (ix * n + iy) * nhz + iz;
+                let p = grid.weight(iz) * (s[0][j].norm_sqr() + s[1][j].norm_sqr() + s[2][j].norm_sqr());
+                kept += p * cic_transfer(grid.k_vec(grid.mode(ix, iy, iz)), grid.cell());
+                all += p;
+            }
+        }
+    }
+    if all > 0.0 {
+        kept / all
+    } else {
+        1.0
+    }
+}
+
+/// Number of grid modes (both members of each ±k pair) the generators fill for the band
+/// [k_min, k_max]: k ≠ 0, no Nyquist component.
+pub fn band_modes(grid: &Grid, k_min: f64, k_max: f64) -> usize {
+    let (n, nhz) = (grid.n, nh(grid.n));
+    let mut count = 0.0;
+    for ix in 0..n {
+        for iy in 0..n {
+            for iz in 0..nhz {
+                if allowed(grid, grid.mode(ix, iy, iz), k_min, k_max).is_some() {
+                    count += grid.weight(iz);
+                }
+            }
+        }
+    }
+    count as usize
+}
+
 /// Mean of |v|² over a 3-component grid field.
 pub fn mean_square(field: &[Vec<f64>; 3]) -> f64 {
     let n = field[0].len() as f64;

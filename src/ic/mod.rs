@@ -131,6 +131,7 @@ impl IcInfo {
             self.seed.div_b_max_gauss_per_cm,
             self.seed.div_b_relative
         ));
+        v.extend(self.seed.lines());
         for w in &self.warnings {
             v.push(format!("warning: {w}"));
         }

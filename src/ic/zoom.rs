@@ -399,7 +399,9 @@ pub fn generate(cfg: &Config) -> anyhow::Result<(Particles, IcInfo)> {
     parts.gas.h.iter_mut().for_each(|x| *x = h_guess);
 
     // Seed magnetic field.
-    let (b, seed_info) = seed::seed_gas(ic, seed ^ 0xB0B0_B0B0, &parts.pos[..ng], c, a, &units)?;
+    let gas = seed::GasSample { pos: &parts.pos[..ng], mass: &parts.mass[..ng], centre: c, spacing: d_phys, a };
+    let sph = crate::sph::SphParams::from_config(&cfg.sph, 3);
+    let (b, seed_info) = seed::seed_gas(ic, &sph, seed ^ 0xB0B0_B0B0, &gas, &units)?;
     parts.gas.b = b;
     parts.validate().map_err(|e| anyhow::anyhow!("generated ICs are invalid: {e}"))?;
     for w in &warnings {
