@@ -444,26 +444,42 @@ pub fn cic_transfer(k: [f64; 3], cell: f64) -> f64 {
     k.iter().map(|&kc| (2.0 + (kc * cell).cos()) / 3.0).product()
 }
 
-/// Fraction of a grid field's ⟨|B|²⟩ that CIC interpolation at uniformly distributed positions
-/// keeps: Σ_k |B_k|² T(k) / Σ_k |B_k|² over the realised spectrum, T = [`cic_transfer`].
-pub fn cic_kept_expected(field: &[Vec<f64>; 3], grid: &Grid) -> f64 {
+/// Spectral statistics of a grid vector field (see [`spectral_stats`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SpectralStats {
+    /// Fraction of ⟨|B|²⟩ that CIC interpolation at uniformly distributed positions keeps:
+    /// Σ_k |B_k|² T(k) / Σ_k |B_k|², T = [`cic_transfer`].
+    pub cic_kept: f64,
+    /// Integral-scale correlation length l = (π/2) Σ_k |B_k|²/|k| / Σ_k |B_k|² (k ≠ 0; the
+    /// definition of `mhd::divb::correlation_length`: π/(2k₀) for a single mode).
+    pub corr_length: f64,
+}
+
+/// CIC kept fraction and correlation length of a grid field from its realised spectrum.
+pub fn spectral_stats(field: &[Vec<f64>; 3], grid: &Grid) -> SpectralStats {
     let s = [to_spectrum(&field[0], grid), to_spectrum(&field[1], grid), to_spectrum(&field[2], grid)];
     let (n, nhz) = (grid.n, nh(grid.n));
-    let (mut kept, mut all) = (0.0, 0.0);
+    let (mut kept, mut over_k, mut all) = (0.0, 0.0, 0.0);
     for ix in 0..n {
         for iy in 0..n {
             for iz in 0..nhz {
+                let m = grid.mode(ix, iy, iz);
+                if m == [0, 0, 0] {
+                    continue;
+                }
                 let j = (ix * n + iy) * nhz + iz;
                 let p = grid.weight(iz) * (s[0][j].norm_sqr() + s[1][j].norm_sqr() + s[2][j].norm_sqr());
-                kept += p * cic_transfer(grid.k_vec(grid.mode(ix, iy, iz)), grid.cell());
+                let k = grid.k_vec(m);
+                kept += p * cic_transfer(k, grid.cell());
+                over_k += p / norm(k);
                 all += p;
             }
         }
     }
     if all > 0.0 {
-        kept / all
+        SpectralStats { cic_kept: kept / all, corr_length: 0.5 * PI * over_k / all }
     } else {
-        1.0
+        SpectralStats { cic_kept: 1.0, corr_length: f64::INFINITY }
     }
 }
 
@@ -587,6 +603,19 @@ mod tests {
         for m in [[1, 2, 3], [-7, 5, 0], [0, -1, 7], [4, 4, 4]] {
             assert_eq!(s1[idx(&g1, m)], s2[idx(&g2, m)], "mode {m:?}");
         }
+    }
+
+    #[test]
+    fn spectral_stats_of_one_mode_are_analytic() {
+        // B = ŷ cos(k0 x), k0 = 3 k_f: l = π/(2 k0), CIC keeps (2 + cos k0Δ)/3.
+        let g = Grid::new(16, 32.0);
+        let k0 = 3.0 * g.k_fund();
+        let by = to_real(plane_wave_spectrum(&g, [3, 0, 0], 1.0, false), &g);
+        let f = [vec![0.0; g.len()], by, vec![0.0; g.len()]];
+        let st = spectral_stats(&f, &g);
+        assert!((st.corr_length - PI / (2.0 * k0)).abs() < 1e-12, "{}", st.corr_length);
+        assert!((st.cic_kept - (2.0 + (k0 * g.cell()).cos()) / 3.0).abs() < 1e-12, "{}", st.cic_kept);
+        assert!((cic_transfer([0.0, 0.0, 2.0 * PI / 6.0], 1.0) - 5.0 / 6.0).abs() < 1e-15);
     }
 
     #[test]

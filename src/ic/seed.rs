@@ -25,7 +25,7 @@
 //! field at z_init is B_rms (1+z)² (see the issue text / docs/validation/ic.md for why).
 
 use super::field::{
-    band_modes, cic_kept_expected, divergence_free_field, mean_square, sample_vector, spectral_divergence, Grid,
+    band_modes, divergence_free_field, mean_square, sample_vector, spectral_divergence, spectral_stats, Grid,
 };
 use crate::config::{IcConfig, SeedField};
 use crate::sph::density::{density, initial_h, DensityInput};
@@ -56,6 +56,8 @@ pub struct SeedInfo {
     pub div_b_max_gauss_per_cm: f64,
     /// max |∇·B| / rms |∇B| on the grid (round-off level for a divergence-free field).
     pub div_b_relative: f64,
+    /// Correlation length l of the grid field [code length, physical] (chaotic only).
+    pub corr_length: Option<f64>,
     /// Seed-grid cells per side and physical side [code length] (chaotic only).
     pub grid: Option<(usize, f64)>,
     /// Band of the chaotic field: shortest and longest wavelength [code length, physical].
@@ -81,6 +83,9 @@ pub struct SphDivB {
     pub p90: f64,
     /// Median over the interior gas (further than 2h from the sphere's surface).
     pub median_interior: f64,
+    /// Median of l|∇·B|/|B| with l the grid field's correlation length (chaotic only): the
+    /// paper's comparison of |∇·B| with B/l (section 4.2).
+    pub median_l: Option<f64>,
 }
 
 impl SeedInfo {
@@ -106,9 +111,13 @@ impl SeedInfo {
             ));
         }
         if let Some(d) = self.sph_div_b {
+            let l = match (self.corr_length, d.median_l) {
+                (Some(l), Some(m)) => format!("; correlation length l = {l:.1} kpc, median l|div B|/|B| {m:.4}"),
+                _ => String::new(),
+            };
             v.push(format!(
                 "seed div B at z_init (SPH estimator): h|div B|/|B| median {:.4}, mean {:.4}, 90th percentile {:.4}, \
-                 interior median {:.4}",
+                 interior median {:.4}{l}",
                 d.median, d.mean, d.p90, d.median_interior
             ));
         }
@@ -284,11 +293,13 @@ impl Chaotic {
         }
         let (max_div, rms_grad) = spectral_divergence(&field, &grid);
         let grid_ms = mean_square(&field);
+        let stats = spectral_stats(&field, &grid);
         let rms = self.rms;
         let info = SeedInfo {
             grid_mean_sq_over_target: (rms > 0.0).then(|| grid_ms / (rms * rms)),
             interpolation_kept: (region_ms > 0.0).then(|| part_ms / region_ms),
-            interpolation_kept_expected: Some(cic_kept_expected(&field, &grid)),
+            interpolation_kept_expected: Some(stats.cic_kept),
+            corr_length: Some(stats.corr_length),
             div_b_max_gauss_per_cm: max_div * units.magnetic_gauss() / units.length_cm,
             div_b_relative: if rms_grad > 0.0 { max_div / rms_grad } else { 0.0 },
             grid: Some((grid.n, side)),
@@ -396,14 +407,15 @@ pub fn seed_gas(
     info.b_rms_physical_gauss = mean_sq(&b).sqrt() * units.magnetic_gauss();
     info.b_rms_comoving_gauss = info.b_rms_physical_gauss * gas.a * gas.a;
     if b.iter().any(|v| *v != [0.0; 3]) {
-        info.sph_div_b = Some(sph_div_b(gas, &b, sph));
+        info.sph_div_b = Some(sph_div_b(gas, &b, sph, info.corr_length));
     }
     Ok((b, info))
 }
 
 /// h|∇·B|/|B| of the gas field `b` from the SPH density loop (its h solve and its ∇·B,
 /// (1/ρ_a) Σ_b m_b (B_b − B_a)·∇_aW(h_a)), the estimator the run uses; gas only, open boundary.
-pub fn sph_div_b(gas: &GasSample, b: &[[f64; 3]], sph: &SphParams) -> SphDivB {
+/// With the field's correlation length `l`, also the median of l|∇·B|/|B|.
+pub fn sph_div_b(gas: &GasSample, b: &[[f64; 3]], sph: &SphParams, l: Option<f64>) -> SphDivB {
     let n = gas.pos.len();
     let tree = crate::tree::Tree::build(gas.pos, &vec![0.0; n], None, crate::tree::Boundary::open());
     let zeros = vec![[0.0; 3]; n];
@@ -412,12 +424,13 @@ pub fn sph_div_b(gas: &GasSample, b: &[[f64; 3]], sph: &SphParams) -> SphDivB {
     let all: Vec<usize> = (0..n).collect();
     let res = density(sph, &tree, &inp, &all, initial_h(gas.pos, sph));
     let r_surface = max_radius(gas.pos, gas.centre);
-    let (mut rel, mut interior) = (Vec::with_capacity(n), Vec::new());
+    let (mut rel, mut interior, mut rel_l) = (Vec::with_capacity(n), Vec::new(), Vec::with_capacity(n));
     for (i, r) in res.iter().enumerate() {
         let bb = (b[i][0] * b[i][0] + b[i][1] * b[i][1] + b[i][2] * b[i][2]).sqrt();
         if bb > 0.0 {
             let x = r.h * r.div_b.abs() / bb;
             rel.push(x);
+            rel_l.extend(l.map(|l| l * r.div_b.abs() / bb));
             let d = (0..3).map(|c| (gas.pos[i][c] - gas.centre[c]).powi(2)).sum::<f64>().sqrt();
             if d < r_surface - 2.0 * r.h {
                 interior.push(x);
@@ -430,6 +443,7 @@ pub fn sph_div_b(gas: &GasSample, b: &[[f64; 3]], sph: &SphParams) -> SphDivB {
         mean: rel.iter().sum::<f64>() / rel.len().max(1) as f64,
         p90: q[1],
         median_interior: crate::mhd::divb::percentiles(&interior, &[50.0])[0],
+        median_l: l.map(|_| crate::mhd::divb::percentiles(&rel_l, &[50.0])[0]),
     }
 }
 
