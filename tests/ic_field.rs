@@ -236,8 +236,9 @@ fn chaotic_seed_spectrum_follows_alpha_inside_the_band_and_vanishes_outside() {
 }
 
 fn zoom_cfg(extra: &[&str]) -> Config {
-    let mut sets: Vec<String> =
-        ["ic.kind=\"zoom\"", "ic.n_high_res=2000", "ic.n_boundary=0", "ic.b_kind=\"chaotic\""].map(String::from).to_vec();
+    let mut sets: Vec<String> = ["ic.kind=\"zoom\"", "ic.n_high_res=2000", "ic.n_boundary=0", "ic.b_kind=\"chaotic\""]
+        .map(String::from)
+        .to_vec();
     sets.extend(extra.iter().map(|s| s.to_string()));
     Config::from_str_with("", "seed-test", &sets).unwrap()
 }
@@ -276,7 +277,8 @@ fn particles_keep_most_of_a_seed_that_starts_at_four_spacings() {
     let n_min = (6.05 * side / lambda_min).ceil() as usize;
     let (_, coarse) = ic::generate(&zoom_cfg(&[&format!("ic.b_grid={n_min}")])).unwrap();
     for (name, s) in [(format!("b_grid {n}"), s), (format!("b_grid {n_min}"), &coarse.seed)] {
-        let (kept, expected, bound) = (s.interpolation_kept.unwrap(), s.interpolation_kept_expected.unwrap(), cic_bound(s));
+        let (kept, expected, bound) =
+            (s.interpolation_kept.unwrap(), s.interpolation_kept_expected.unwrap(), cic_bound(s));
         println!("{name}: kept {kept:.4}, expected from the CIC transfer {expected:.4}, lower bound {bound:.4}");
         // Every band mode keeps at least `bound` (its CIC transfer); sampling the sphere by
         // particles instead of nodes adds ~1 % scatter.
@@ -317,7 +319,10 @@ fn a_seed_the_particles_cannot_resolve_is_refused_with_the_numbers() {
     let err = |extra: &[&str]| ic::generate(&zoom_cfg(extra)).err().map(|e| e.to_string()).unwrap_or_default();
     let m = err(&["ic.b_lambda_min_kpc=100"]);
     println!("{m}");
-    assert!(m.contains("ic.b_lambda_min_kpc = 100") && m.contains("ic.b_lambda_min_spacings = 4") && m.contains(">= 42"), "{m}");
+    assert!(
+        m.contains("ic.b_lambda_min_kpc = 100") && m.contains("ic.b_lambda_min_spacings = 4") && m.contains(">= 42"),
+        "{m}"
+    );
     let m = err(&["ic.b_grid=8"]);
     println!("{m}");
     assert!(m.contains("ic.b_grid = 8") && m.contains("needs >= 6") && m.contains("must be >= "), "{m}");
@@ -336,8 +341,11 @@ fn a_seed_the_particles_cannot_resolve_is_refused_with_the_numbers() {
 fn the_ic_command_names_the_file_of_a_refused_seed() {
     let dir = tempfile::tempdir().unwrap();
     let f = dir.path().join("unresolved-seed.toml");
-    std::fs::write(&f, "[ic]\nkind = \"zoom\"\nn_high_res = 2000\nn_boundary = 0\nb_kind = \"chaotic\"\nb_lambda_min_kpc = 100\n")
-        .unwrap();
+    std::fs::write(
+        &f,
+        "[ic]\nkind = \"zoom\"\nn_high_res = 2000\nn_boundary = 0\nb_kind = \"chaotic\"\nb_lambda_min_kpc = 100\n",
+    )
+    .unwrap();
     let out_file = dir.path().join("ic.hdf5");
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_frozenflux"))
         .arg("ic")

@@ -96,7 +96,8 @@ impl SeedInfo {
         if let (Some((lmin, lmax)), Some((n, side)), Some(modes), Some(alpha)) =
             (self.band, self.grid, self.band_modes, self.alpha)
         {
-            let spacing = self.gas_spacing.map(|d| format!(" = {:.2} gas spacings of {d:.1} kpc", lmin / d)).unwrap_or_default();
+            let spacing =
+                self.gas_spacing.map(|d| format!(" = {:.2} gas spacings of {d:.1} kpc", lmin / d)).unwrap_or_default();
             v.push(format!(
                 "seed band: lambda {lmin:.1} .. {lmax:.1} kpc physical (lambda_min{spacing}), <|B_k|^2> ~ k^{alpha:.4}, \
                  {modes} modes; seed grid {n}^3 over {side:.1} kpc (lambda_min = {:.1} cells)",
@@ -188,13 +189,15 @@ pub fn key_band(ic: &IcConfig, side: f64) -> Band {
     Band { grid, k_min, k_max }
 }
 
-/// Band of a zoom's chaotic seed on a grid of side `side`, resolved against the mean gas spacing
-/// `spacing` (both physical kpc): λ_min = `b_lambda_min_spacings` × spacing unless
-/// `b_lambda_min_kpc` asks for a longer one. Refuses (with key, value, limit) a λ_min below the
-/// particle limit, a grid whose cells do not resolve λ_min, and a band without grid modes.
-pub fn resolved_band(ic: &IcConfig, spacing: f64, side: f64) -> anyhow::Result<Band> {
+/// Shortest wavelength of a zoom's chaotic seed and the key that set it:
+/// `b_lambda_min_spacings` × `spacing`, or a longer explicit `b_lambda_min_kpc` (a shorter one
+/// is refused with the limit).
+fn shortest_wavelength(ic: &IcConfig, spacing: f64) -> anyhow::Result<(f64, String)> {
     let limit = ic.b_lambda_min_spacings * spacing;
-    if ic.b_lambda_min_kpc > 0.0 && ic.b_lambda_min_kpc < limit * (1.0 - 1e-9) {
+    if ic.b_lambda_min_kpc <= 0.0 {
+        return Ok((limit, format!("ic.b_lambda_min_spacings = {}", ic.b_lambda_min_spacings)));
+    }
+    if ic.b_lambda_min_kpc < limit * (1.0 - 1e-9) {
         anyhow::bail!(
             "ic.b_lambda_min_kpc = {}: the gas particles cannot carry it; the shortest wavelength must span \
              ic.b_lambda_min_spacings = {} mean gas spacings of {spacing:.2} kpc (physical, z_init), so it must be 0 (= that \
@@ -204,11 +207,15 @@ pub fn resolved_band(ic: &IcConfig, spacing: f64, side: f64) -> anyhow::Result<B
             ic.b_lambda_min_kpc / spacing
         );
     }
-    let (lambda_min, key) = if ic.b_lambda_min_kpc > 0.0 {
-        (ic.b_lambda_min_kpc, format!("ic.b_lambda_min_kpc = {}", ic.b_lambda_min_kpc))
-    } else {
-        (limit, format!("ic.b_lambda_min_spacings = {}", ic.b_lambda_min_spacings))
-    };
+    Ok((ic.b_lambda_min_kpc, format!("ic.b_lambda_min_kpc = {}", ic.b_lambda_min_kpc)))
+}
+
+/// Band of a zoom's chaotic seed on a grid of side `side`, resolved against the mean gas spacing
+/// `spacing` (both physical kpc) by [`shortest_wavelength`]. Refuses (with key, value, limit) a
+/// λ_min below the particle limit, a λ_max below λ_min, a grid whose cells do not resolve λ_min
+/// ([`MIN_CELLS_PER_WAVELENGTH`]) and a band without grid modes.
+pub fn resolved_band(ic: &IcConfig, spacing: f64, side: f64) -> anyhow::Result<Band> {
+    let (lambda_min, key) = shortest_wavelength(ic, spacing)?;
     if ic.b_lambda_max_kpc > 0.0 && ic.b_lambda_max_kpc <= lambda_min {
         anyhow::bail!(
             "ic.b_lambda_max_kpc = {}: the band is empty; it must exceed the shortest wavelength {lambda_min:.1} kpc \
@@ -399,7 +406,8 @@ pub fn seed_gas(
         SeedField::Chaotic => {
             let side = 2.0 * max_radius(pos, gas.centre) * 1.05 + 1e-9;
             let band = resolved_band(ic, gas.spacing, side)?;
-            let (b, mut info) = Chaotic { band, alpha: ic.b_alpha, seed, rms }.on_particles(pos, gas.centre, None, true, units);
+            let (b, mut info) =
+                Chaotic { band, alpha: ic.b_alpha, seed, rms }.on_particles(pos, gas.centre, None, true, units);
             info.gas_spacing = Some(gas.spacing);
             (b, info)
         }
