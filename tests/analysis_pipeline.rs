@@ -4,7 +4,7 @@ mod analysis_support;
 use analysis_support::*;
 use frozenflux::analysis::pipeline::{self, AnalyseOptions, Observation};
 use frozenflux::analysis::projection::{Map, MapGeometry};
-use frozenflux::analysis::stats::{random_beams, Beam, BeamError};
+use frozenflux::analysis::stats::{ks_2samp, random_beams, Beam, BeamError};
 use frozenflux::io::{self, SnapshotMeta};
 use std::path::PathBuf;
 
@@ -135,6 +135,118 @@ fn bad_observed_csv_and_too_wide_beam_are_refused() {
         random_beams(&map, &[false; 16], &Beam::TopHat { diameter: 1.0 }, 10, 1).unwrap_err(),
         BeamError::EmptyRegion
     );
+}
+
+/// A sphere of radius R with uniform n_e and a uniform field B along z: every statistic of the
+/// pipeline is known in closed form. Along z, RM(s) = 2 K n_e B √(R² − s²) at projected radius s
+/// (eq. 1, K ≈ 812); along x and y it vanishes. The X-ray surface brightness ∝ √(R² − s²), so the
+/// 90% luminosity region is the disc s < s90 with 1 − (1 − s90²/R²)^{3/2} = 0.9, i.e.
+/// s90 = R √(1 − 0.1^{2/3}); inside it ⟨RM²⟩ = (2KnB)² (R² − s90²/2), the fraction with |RM| > T
+/// is (R² − (T/2KnB)²)/s90² (clipped to [0, 1]; the 3-axis mean is a third of it), and a beam at
+/// a uniformly random point of the disc has RM = 2KnB √(R² − s90² u), u uniform in [0, 1].
+struct UniformSphere {
+    r: f64,
+    n_e: f64,
+    b_ug: f64,
+}
+
+impl UniformSphere {
+    const PAPER: Self = Self { r: 500.0, n_e: 1e-3, b_ug: 1.0 };
+    fn particles(&self) -> frozenflux::particles::Particles {
+        let (r, rho) = (self.r, rho_code(self.n_e));
+        let b = b_code(self.b_ug);
+        let inside = move |x: [f64; 3]| if x.iter().map(|c| c * c).sum::<f64>() < r * r { rho } else { 0.0 };
+        lattice([-r - 50.0; 3], [r + 50.0; 3], 20.0, 1.2, inside, move |_| [0.0, 0.0, b])
+    }
+    /// RM through the centre (s = 0) [rad m⁻²].
+    fn rm_max(&self) -> f64 {
+        2.0 * frozenflux::units::rm_factor_rad_m2() * self.n_e * self.b_ug * self.r
+    }
+    fn s90(&self) -> f64 {
+        self.r * (1.0 - 0.1f64.powf(2.0 / 3.0)).sqrt()
+    }
+    fn rm_at(&self, s: f64) -> f64 {
+        self.rm_max() * (1.0 - (s / self.r).powi(2)).max(0.0).sqrt()
+    }
+    fn fraction_above(&self, t: f64) -> f64 {
+        ((1.0 - (t / self.rm_max()).powi(2)) * (self.r / self.s90()).powi(2)).clamp(0.0, 1.0)
+    }
+    /// `n` RMs of beams at uniformly random points of the 90% disc (seeded).
+    fn beam_sample(&self, n: usize, seed: u64, scale: f64) -> Vec<f64> {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        (0..n).map(|_| scale * self.rm_at(self.s90() * rng.random::<f64>().sqrt())).collect()
+    }
+}
+
+#[test]
+fn uniform_field_sphere_gives_the_analytic_rm_statistics() {
+    let sph = UniformSphere::PAPER;
+    let dir = tempfile::tempdir().unwrap();
+    let rmax = sph.rm_max();
+    let t_rel = [0.3, 0.5, 0.7, 0.8, 0.9];
+    let observed = dir.path().join("observed.csv");
+    // "observed" sources at 30–400 kpc (Abell radius 3 Mpc for h = 0.5) with the analytic RM;
+    // beyond 0.8 R the kernel smoothing of the limb (h ≈ 24 kpc) lowers the RM by > 2%
+    let obs_r: Vec<f64> = (0..40).map(|k| 30.0 + 370.0 * (k as f64 + 0.5) / 40.0).collect();
+    let csv: String = std::iter::once("source,rm_rad_m2,r_over_abell_h50\n".to_string())
+        .chain(obs_r.iter().enumerate().map(|(k, &s)| format!("S{k},{},{}\n", sph.rm_at(s), s / 3000.0)))
+        .collect();
+    std::fs::write(&observed, csv).unwrap();
+    let o = AnalyseOptions {
+        pixels: 110,
+        n_beams: 1000,
+        width: Some(1100.0),
+        thresholds: t_rel.iter().map(|t| t * rmax).collect(),
+        beam: Beam::Gaussian { fwhm: 5.0 },
+        ..opts(Observation::None)
+    };
+    let obs = pipeline::read_observed(&observed).unwrap();
+    let (s, res, _) =
+        pipeline::analyse_snapshot(&sph.particles(), &meta(), true, dir.path(), "sphere", &o, Some(&obs)).unwrap();
+    let ax = &s["axes"];
+    // the 90% X-ray disc
+    let area = ax[2]["xray_90_area_kpc2"].as_f64().unwrap();
+    let s90 = (area / std::f64::consts::PI).sqrt();
+    println!("s90: measured {s90:.1} kpc, analytic {:.1}", sph.s90());
+    assert!((s90 / sph.s90() - 1.0).abs() < 0.01, "s90 {s90} vs {}", sph.s90());
+    // rms RM inside it, and nothing along x and y
+    let rms = ax[2]["rms_rm_in_xray_90"].as_f64().unwrap();
+    let want = rmax * (1.0 - 0.5 * (sph.s90() / sph.r).powi(2)).sqrt();
+    println!("rms RM (z, 90% X-ray): {rms:.2} vs analytic {want:.2} rad/m²");
+    assert!((rms / want - 1.0).abs() < 0.02, "rms RM {rms} vs {want}");
+    for a in [0, 1] {
+        assert!(ax[a]["max_abs_rm"].as_f64().unwrap() < 1e-9 * rmax, "RM along axis {a}");
+    }
+    // excursion fractions (mean of the 3 axes = a third of the z axis')
+    let f: Vec<f64> =
+        s["excursion_fractions_mean_3_axes"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+    for (k, t) in t_rel.iter().enumerate() {
+        let want = sph.fraction_above(t * rmax) / 3.0;
+        println!("F(|RM| > {t} RM_max): {:.4} vs analytic {want:.4}", f[k]);
+        assert!((f[k] - want).abs() < 0.01, "F(> {t} RM_max) = {} vs {want}", f[k]);
+    }
+    // random beams against a sample of the analytic distribution: same → KS p not small; the
+    // analytic distribution scaled by 1.1 → p small. 1000 beams resolve D ≈ 0.06, above what the
+    // limb smoothing and the pixelised 90% contour give (measured D = 0.04 with 2000)
+    let same = ks_2samp(&res.beams, &sph.beam_sample(1000, 7, 1.0)).unwrap();
+    let other = ks_2samp(&res.beams, &sph.beam_sample(1000, 7, 1.1)).unwrap();
+    println!("KS beams vs analytic: D {:.4} p {:.3}; vs 1.1× analytic: D {:.4} p {:.2e}", same.d, same.p, other.d, other.p);
+    assert!(same.p > 0.01 && other.p < 1e-6, "KS same {same:?}, scaled {other:?}");
+    // beams at the observed radii against the observed (analytic) RMs: p not small; against the
+    // observed RMs × 1.1: small. Each radial beam is the analytic RM at its radius to the map's
+    // pixel accuracy (measured: mean −0.4%, extremes −2.9% / +1.6% of RM_max)
+    let ks = &s["ks_vs_observed"];
+    let p = ks["p"].as_f64().unwrap();
+    let sim: Vec<f64> = res.radial_beams.iter().filter(|x| x.0 < 1.0).map(|x| x.1).collect();
+    let off = ks_2samp(&sim, &obs.rm.iter().map(|v| 1.1 * v).collect::<Vec<_>>()).unwrap();
+    println!("KS radial beams vs observed: D {} p {p:.3}; vs 1.1 × observed: D {:.3} p {:.2e}", ks["D"], off.d, off.p);
+    assert_eq!(ks["observed_n_inside_1_abell"].as_u64(), Some(40));
+    assert!(p > 0.01 && off.p < 1e-3, "radial beams vs the analytic 'observed' RMs: {ks}, vs 1.1×: {off:?}");
+    for (r_abell, rm) in &res.radial_beams {
+        let want = sph.rm_at(r_abell * 3000.0);
+        assert!((rm - want).abs() < 0.035 * rmax, "radial beam at {r_abell} A: {rm} vs {want}");
+    }
 }
 
 /// The documented demo (docs/validation/analysis.md): two toy clusters (`ic.kind = "toy-cluster"`)

@@ -10,11 +10,15 @@ use frozenflux::config::Config;
 use frozenflux::units::{rm_factor_rad_m2, UnitSystem};
 use statrs::function::gamma::gamma;
 
-fn run(seed: u64) -> Vec<(f64, f64, f64)> {
+mod results;
+
+/// (r, measured σ_RM, analytic σ_RM) in 75 kpc annuli over the three axes, for one realisation
+/// of `n` particles with the field on a `grid`³ mesh.
+fn run(seed: u64, n: usize, grid: usize) -> Vec<(f64, f64, f64)> {
     let (rc, rmax, n0, b0, beta, lmin, lmax, alpha) = (150.0, 1500.0, 3e-3, 3e-6, 2.0 / 3.0, 150.0, 600.0, -11.0 / 3.0);
     let text = format!(
-        "[run]\nseed = {seed}\n[ic]\nkind = \"toy-cluster\"\nn_high_res = 300000\nb_kind = \"chaotic\"\nb_alpha = {alpha}\n\
-         b_grid = 128\nb_lambda_min_kpc = {lmin}\nb_lambda_max_kpc = {lmax}\ntoy_r_core_kpc = {rc}\ntoy_r_max_kpc = {rmax}\n\
+        "[run]\nseed = {seed}\n[ic]\nkind = \"toy-cluster\"\nn_high_res = {n}\nb_kind = \"chaotic\"\nb_alpha = {alpha}\n\
+         b_grid = {grid}\nb_lambda_min_kpc = {lmin}\nb_lambda_max_kpc = {lmax}\ntoy_r_core_kpc = {rc}\ntoy_r_max_kpc = {rmax}\n\
          toy_n_e0 = {n0}\ntoy_b0_gauss = {b0}\ntoy_eta = 0.0\ntoy_beta = {beta}\n"
     );
     let cfg = Config::from_str_with(&text, "sigma_rm.toml", &[]).unwrap();
@@ -62,28 +66,64 @@ fn run(seed: u64) -> Vec<(f64, f64, f64)> {
     out
 }
 
-/// Slow (≈1 min in release): `cargo test --release --test analysis_sigma_rm -- --ignored --nocapture`.
+/// Mean σ_meas/σ_analytic over the annuli outside r_c, where each 75 kpc annulus over 3 axes
+/// holds ≳ 10 RM patches (λ_RM ≈ 270 kpc) per realisation.
+fn outer_mean(run: &[(f64, f64, f64)]) -> f64 {
+    let outer: Vec<f64> = run.iter().filter(|x| x.0 > 150.0).map(|x| x.1 / x.2).collect();
+    outer.iter().sum::<f64>() / outer.len() as f64
+}
+
+#[test]
+fn sigma_rm_profile_small_version() {
+    // One realisation at 6·10⁴ particles and a 64³ field grid (seconds). Measured mean ratio over
+    // r > r_c: RATIO_SMALL (the 3·10⁵-particle, 3-seed table below: 0.94). A wrong RM constant, B
+    // component or n_e (μ_e) moves it by ≥ 15%; cosmic variance of one seed is ≈ 5% here.
+    let r = run(1, 60_000, 64);
+    let mean = outer_mean(&r);
+    for x in &r {
+        println!("r = {:6.1} kpc: σ_RM {:8.2} analytic {:8.2} ratio {:.3}", x.0, x.1, x.2, x.1 / x.2);
+    }
+    println!("mean ratio for r > r_c: {mean:.3}");
+    assert!((mean - 1.0).abs() < 0.15, "mean σ_RM ratio {mean}");
+}
+
+/// The table of docs/validation/analysis.md, written to validation/results/analysis_sigma_rm.json
+/// (≈ 1 min in release, a few in the test profile:
+/// `cargo test --test analysis_sigma_rm -- --ignored --nocapture`).
 #[test]
 #[ignore]
 fn sigma_rm_profile_of_toy_cluster_matches_analytic() {
-    // One realisation has few independent RM patches (λ_RM ≈ 270 kpc) in the inner annuli, so
-    // compare the seed-averaged ratio for r > r_c, where each 75 kpc annulus over 3 axes holds
-    // ≳ 10 patches per seed.
-    let runs: Vec<Vec<(f64, f64, f64)>> = [1, 2, 3].iter().map(|&s| run(s)).collect();
-    let mut outer = Vec::new();
+    let runs: Vec<Vec<(f64, f64, f64)>> = [1, 2, 3].iter().map(|&s| run(s, 300_000, 128)).collect();
+    let mut rows = Vec::new();
     for k in 0..runs[0].len() {
         let r = runs[0][k].0;
-        let ratio: f64 = runs.iter().map(|x| x[k].1 / x[k].2).sum::<f64>() / runs.len() as f64;
-        println!(
-            "r = {r:6.1} kpc: σ_RM/σ_analytic = {:?} → mean {ratio:.3}",
-            runs.iter().map(|x| (x[k].1 / x[k].2 * 1000.0).round() / 1000.0).collect::<Vec<_>>()
-        );
+        let ratios: Vec<f64> = runs.iter().map(|x| x[k].1 / x[k].2).collect();
+        let mean = ratios.iter().sum::<f64>() / ratios.len() as f64;
+        println!("r = {r:6.1} kpc: σ_RM/σ_analytic = {ratios:?} → mean {mean:.3}");
         if r > 150.0 {
-            assert!((ratio - 1.0).abs() < 0.25, "r = {r}: seed-averaged ratio {ratio}");
-            outer.push(ratio);
+            assert!((mean - 1.0).abs() < 0.25, "r = {r}: seed-averaged ratio {mean}");
         }
+        let mut row = vec![serde_json::json!(r), serde_json::json!(runs[0][k].2)];
+        row.extend(ratios.iter().map(|x| serde_json::json!(x)));
+        row.push(serde_json::json!(mean));
+        rows.push(row);
     }
-    let mean = outer.iter().sum::<f64>() / outer.len() as f64;
+    let mean = runs.iter().map(|r| outer_mean(r)).sum::<f64>() / runs.len() as f64;
     println!("mean ratio for r > r_c: {mean:.3}");
     assert!((mean - 1.0).abs() < 0.1, "mean σ_RM ratio {mean}");
+    use results::col;
+    results::write(
+        "analysis_sigma_rm",
+        "cargo test --test analysis_sigma_rm -- --ignored --nocapture",
+        &[
+            col("r [kpc]", ".1f"),
+            col("σ_analytic, seed 1 [rad m⁻²]", ".1f"),
+            col("σ_meas/σ_analytic seed 1", ".2f"),
+            col("seed 2", ".2f"),
+            col("seed 3", ".2f"),
+            col("seed mean", ".2f"),
+        ],
+        rows,
+        &format!("Mean over r > r_c and 3 seeds: {mean:.3} (asserted: within 10%; each seed-averaged radius within 25%)."),
+    );
 }

@@ -3,7 +3,7 @@
 //! The table in docs/performance/gravity.md comes from
 //! `RAYON_NUM_THREADS=1 cargo test --release --test gravity_cost -- --ignored --nocapture`
 //! (and `=2`); `SIZES=1e4,1e5,1e6` and `DIRECT=1e4,2e4,5e4` choose the particle numbers.
-//! The default run is a quick smoke test of the same code path.
+//! The default run checks that the tree's cost per particle grows like log N, not like N.
 
 use frozenflux::config::GravityConfig;
 use frozenflux::gravity::samples::plummer_sphere;
@@ -57,9 +57,16 @@ fn direct_cost(n: usize) -> (f64, f64) {
 }
 
 #[test]
-fn cost_smoke() {
-    let (build, total, _, ipp) = tree_cost(3000);
-    assert!(build > 0.0 && total > 0.0 && ipp > 10.0 && ipp < 3000.0, "{ipp}");
+fn tree_cost_grows_like_log_n_not_like_n() {
+    // A tree walk costs O(log N) interactions per particle, direct summation N − 1. From N = 2,000
+    // to 16,000 (Plummer spheres, the same opening criterion) log N grows by 1.27× and N by 8×.
+    // Measured: INTERACTIONS; a walk that opened every node (or direct summation) fails both bounds.
+    let (build, total, _, small) = tree_cost(2_000);
+    let (_, _, _, large) = tree_cost(16_000);
+    println!("interactions per particle: N = 2000: {small:.0}, N = 16000: {large:.0} (ratio {:.3})", large / small);
+    assert!(build > 0.0 && total > 0.0);
+    assert!(large / small < 2.0, "interactions per particle grew {:.2}× for 8× the particles", large / small);
+    assert!(large < 0.1 * 16_000.0, "{large} interactions per particle at N = 16,000");
     assert!(direct_cost(500).0 > 0.0);
 }
 

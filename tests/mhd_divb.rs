@@ -1,12 +1,15 @@
 //! The paper's ∇·B claim (section 2.3/4.2), measured in 3D: a divergence-free field on a
-//! perturbed 10³ lattice in a periodic box, stirred by a smooth compressive + shearing flow for
-//! t = 0.6. The paper says that with the v(∇·B) term of eq. (8) dropped |∇·B| grows at most like
-//! |B|, and grows strongly with it. Measured here (docs/validation/mhd.md): NOT reproduced — the
-//! median |∇·B|/|B| grows ≈ 6.7× without the term and ≈ 7.0× with it (at a 5× weaker flow 3.0×
-//! and 2.9×): the term changes little at this resolution, and ∇·B outgrows |B| either way. The
-//! test pins that measured behaviour so a change in it is noticed. In a bulk flow the term
-//! would make a difference — the dropped form is Galilean invariant, the kept term v_a(∇·B)_a is
-//! not — but measured it does not either (second test, with the effect of cleaning).
+//! perturbed 10³ lattice in a periodic box, stirred by a smooth compressive + shearing flow. The
+//! paper says that with the v(∇·B) term of eq. (8) dropped |∇·B| grows at most like |B|, and grows
+//! strongly with it. Measured here: NOT reproduced (docs/validation/mhd.md §5) — the median
+//! |∇·B|/|B| grows ≈ 6.7× by t = 0.6 without the term and ≈ 7.0× with it. That discrepancy is
+//! recorded (printed, and `div_b_claim_table` writes validation/results/mhd_divb_claim.json for
+//! the doc table), not asserted. What is asserted is what the equations require:
+//! - the dropped form of eq. (12) only sees v_ab, so it is Galilean invariant: the same stirring
+//!   inside a bulk flow of 2 c_s gives the same ∇·B growth (to the time-step differences);
+//! - the v_a(∇·B)_a term is proportional to a divergence that starts at the discretisation level,
+//!   so both forms start from the same state;
+//! - ψ cleaning lowers the relative divergence (its purpose).
 
 use frozenflux::config::Config;
 use frozenflux::integrate::{Boundary, Integrator};
@@ -14,6 +17,8 @@ use frozenflux::mhd::divb::{grid_stats, particle_stats, Grid};
 use frozenflux::particles::{Kind, Particles};
 use rand::{Rng, SeedableRng};
 use std::f64::consts::PI;
+
+mod results;
 
 /// Flow amplitude (1: v ≈ 0.5 c_s; 0.2 measured too, see docs/validation/mhd.md).
 const AMP: f64 = 1.0;
@@ -105,70 +110,83 @@ fn growth(a: &Measure, b: &Measure) -> (f64, f64) {
 }
 
 #[test]
-fn div_b_relative_growth_with_and_without_the_div_b_term() {
+fn div_b_growth_with_and_without_the_term_is_recorded() {
     let d = history("div_b_term = false", 0.0, &[0.6]);
     let k = history("div_b_term = true", 0.0, &[0.6]);
     let (dropped, dropped_grid) = growth(&d[0], &d[1]);
     let (kept, kept_grid) = growth(&k[0], &k[1]);
+    // the record (docs/validation/mhd.md §5: the paper's "at most like |B|" would be ≤ 1 dropped)
     println!(
-        "dropped: |divB|50 {:.3e} -> {:.3e}, |B| {:.3} -> {:.3}, growth SPH {dropped:.3} grid {dropped_grid:.3}",
-        d[0].div_b, d[1].div_b, d[0].b, d[1].b
+        "{}",
+        serde_json::json!({
+            "t": 0.6, "dropped": {"growth_sph": dropped, "growth_grid": dropped_grid, "mean_b": [d[0].b, d[1].b]},
+            "kept": {"growth_sph": kept, "growth_grid": kept_grid, "mean_b": [k[0].b, k[1].b]},
+        })
     );
-    println!(
-        "kept:    |divB|50 {:.3e} -> {:.3e}, |B| {:.3} -> {:.3}, growth SPH {kept:.3} grid {kept_grid:.3}",
-        k[0].div_b, k[1].div_b, k[0].b, k[1].b
-    );
-    // both grow well beyond |B| (measured 6.7 / 7.0) …
-    assert!(dropped > 3.0 && kept > 3.0, "dropped {dropped}, kept {kept}");
-    // … and the v(∇·B) term changes the growth by less than 20% (measured +5%)
-    assert!((kept / dropped - 1.0).abs() < 0.2, "kept {kept} vs dropped {dropped}");
+    for g in [dropped, dropped_grid, kept, kept_grid] {
+        assert!(g.is_finite() && g > 0.0, "growth {g}");
+    }
+    // the kept term is ∝ (∇·B)_a, at the discretisation level at the start: same initial state
+    assert!((k[0].rel / d[0].rel - 1.0).abs() < 0.05, "start: kept {} vs dropped {}", k[0].rel, d[0].rel);
 }
 
 #[test]
-fn the_div_b_term_under_a_bulk_flow_and_cleaning() {
-    // the same stirring inside a bulk flow of 2 c_s, t = 0.3: the dropped form only sees v_ab
-    // (Galilean invariant), the kept term v_a(∇·B)_a scales with |v_a| — if it made ∇·B grow
-    // (the paper's claim) it would show here. Measured: it does not (2.75 kept vs 2.61 dropped;
-    // at t = 0.6 6.63 vs 6.67): in the continuum the kept term pins the ∇·B pattern in space
-    // instead of carrying it with the particles, which moves it but does not amplify it.
-    let n = history("", 0.0, &[0.3]);
-    let k = history("div_b_term = true", 2.0, &[0.3]);
+fn dropped_form_is_galilean_invariant_and_cleaning_lowers_div_b() {
+    // measured (t = 0.3): growth 2.61 with and without a 2 c_s bulk flow; median h|∇·B|/|B|
+    // 0.0204 with cleaning vs 0.0286 without
+    let n = history("div_b_term = false", 0.0, &[0.3]);
+    let b = history("div_b_term = false", 2.0, &[0.3]);
     let c = history("cleaning = true", 0.0, &[0.3]);
-    let (dropped, _) = growth(&n[0], &n[1]);
-    let (kept, _) = growth(&k[0], &k[1]);
-    println!("t = 0.3: growth dropped {dropped:.3}, kept with bulk flow 2 c_s {kept:.3}");
+    let (still, _) = growth(&n[0], &n[1]);
+    let (moving, _) = growth(&b[0], &b[1]);
+    println!("t = 0.3: growth dropped {still:.4}, dropped in a bulk flow of 2 c_s {moving:.4}");
     println!(
         "median h|divB|/|B| at t = 0.3: no cleaning {:.4}, cleaning {:.4} (t = 0.02: {:.4} / {:.4})",
         n[1].rel, c[1].rel, n[0].rel, c[0].rel
     );
-    assert!(dropped > 2.0, "dropped {dropped}");
-    assert!((kept / dropped - 1.0).abs() < 0.1, "kept {kept} vs dropped {dropped} under a bulk flow");
-    // cleaning (σ = 1): the median h|∇·B|/|B| is lower (measured 0.0204 vs 0.0286)
+    assert!((moving / still - 1.0).abs() < 0.01, "bulk flow changes the dropped form: {moving} vs {still}");
+    assert!((b[1].rel / n[1].rel - 1.0).abs() < 0.01, "h|divB|/|B| {} vs {}", b[1].rel, n[1].rel);
     assert!(c[1].rel < 0.85 * n[1].rel, "cleaning {} vs none {}", c[1].rel, n[1].rel);
     assert!((c[0].rel / n[0].rel - 1.0).abs() < 0.05, "same start");
 }
 
-/// The measurements of docs/validation/mhd.md §5 (long: `cargo test --release --test mhd_divb -- --ignored --nocapture`).
+/// The table of docs/validation/mhd.md §5, written to validation/results/mhd_divb_claim.json
+/// (test profile, a few minutes: `cargo test --test mhd_divb -- --ignored --nocapture`).
 #[test]
 #[ignore]
 fn div_b_claim_table() {
     let times = [0.3, 0.6, 1.2];
+    let mut rows = Vec::new();
     for (name, mhd, bulk) in [
-        ("dropped", "div_b_term = false", 0.0),
-        ("kept", "div_b_term = true", 0.0),
-        ("dropped, bulk 2c_s", "div_b_term = false", 2.0),
-        ("kept, bulk 2c_s", "div_b_term = true", 2.0),
-        ("cleaning", "cleaning = true", 0.0),
-        ("kept + cleaning, bulk 2c_s", "div_b_term = true\ncleaning = true", 2.0),
+        ("term dropped (paper)", "div_b_term = false", 0.0),
+        ("term kept", "div_b_term = true", 0.0),
+        ("dropped, bulk flow 2 c_s", "div_b_term = false", 2.0),
+        ("kept, bulk flow 2 c_s", "div_b_term = true", 2.0),
+        ("cleaning σ = 1 (term dropped)", "cleaning = true", 0.0),
+        ("kept + cleaning, bulk 2 c_s", "div_b_term = true\ncleaning = true", 2.0),
     ] {
         let h = history(mhd, bulk, &times);
-        let cells: Vec<String> = h[1..]
-            .iter()
-            .map(|m| {
-                let (s, g) = growth(&h[0], m);
-                format!("{s:.2} / {g:.2} / {:.4}", m.rel)
-            })
-            .collect();
-        println!("| {name} | {:.4} | {} |", h[0].rel, cells.join(" | "));
+        let mut row = vec![serde_json::json!(name), serde_json::json!(h[0].rel)];
+        for m in &h[1..] {
+            let (s, g) = growth(&h[0], m);
+            row.extend([serde_json::json!(s), serde_json::json!(g), serde_json::json!(m.rel)]);
+        }
+        println!("{row:?}");
+        rows.push(row);
     }
+    let div = "h\\|∇·B\\|/\\|B\\|";
+    let mut cols = vec![results::col("run", ""), results::col(format!("{div} t = 0.02"), ".4f")];
+    for t in times {
+        cols.push(results::col(format!("SPH growth t = {t}"), ".2f"));
+        cols.push(results::col(format!("grid growth t = {t}"), ".2f"));
+        cols.push(results::col(format!("{div} t = {t}"), ".4f"));
+    }
+    results::write(
+        "mhd_divb_claim",
+        "cargo test --test mhd_divb -- --ignored --nocapture",
+        &cols,
+        rows,
+        "Growth = (median |∇·B| / mean |B|)(t) over its value at t = 0.02 (SPH estimator), and the same for the \
+         eq. (4) grid estimator (interior [0.3, 0.7]³, 16³ points, median |∇·B| / B_rms).",
+    );
 }

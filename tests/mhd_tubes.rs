@@ -34,12 +34,24 @@ fn brio_wu_small_n_norms_waves_and_outputs() {
     }
 }
 
+/// Between the tensor and Lorentz forms' measured drifts (below).
+const BOUND: f64 = 0.03;
+
 #[test]
-fn brio_wu_tensor_form_conserves_energy() {
-    // the tensor force with eq. (12) conserves total energy up to the time integration
-    let (s, _d) = run("brio-wu", 100, &["mhd.force=tensor"]);
-    let de = s.extra["energy_rel_change"].as_f64().unwrap();
-    assert!(de.abs() < 0.02, "energy drift {de}");
+fn brio_wu_tensor_form_conserves_energy_and_the_lorentz_form_does_not() {
+    // Resistivity off (it heats by what it removes, but is not part of the comparison): the
+    // tensor force eq. (13) with the induction eq. (12) conserves E_kin + E_th + E_mag up to the
+    // time integration; the direct Lorentz force eq. (9) does not (it drops the B(∇·B) term).
+    // Measured at n = 100: tensor ΔE/E = −9.0e-3, Lorentz +0.119 (n = 400: −1.7e-3 and +0.47,
+    // docs/validation/mhd.md §3); the bound 0.03 sits between them (the geometric mean).
+    let drift = |force: &str| {
+        let (s, _d) = run("brio-wu", 100, &[&format!("mhd.force={force}"), "mhd.resistivity=false"]);
+        s.extra["energy_rel_change"].as_f64().unwrap()
+    };
+    let (tensor, lorentz) = (drift("tensor"), drift("lorentz"));
+    println!("Brio–Wu n = 100, no resistivity: ΔE/E tensor {tensor:.3e}, Lorentz {lorentz:.3e}");
+    assert!(tensor.abs() < BOUND, "tensor form: energy drift {tensor}");
+    assert!(lorentz.abs() > BOUND, "the Lorentz form should not pass: drift {lorentz}");
 }
 
 #[test]

@@ -8,8 +8,14 @@
 use serde_json::{json, Value};
 use std::path::PathBuf;
 
-/// One column: its heading and the Python format spec of its numbers (".3e", ".4f", "d", …).
-pub struct Column(pub &'static str, pub &'static str);
+/// One column: its heading and the Python format spec of its numbers (".3e", ".4f", "d", …;
+/// empty for text).
+pub struct Column(pub String, pub &'static str);
+
+/// A column headed `name` with numbers in `format`.
+pub fn col(name: impl Into<String>, format: &'static str) -> Column {
+    Column(name.into(), format)
+}
 
 /// Write `validation/results/{name}.json` with the command that reproduces it, the commit and
 /// date it was measured at, the columns and the rows (numbers or strings, one per column).
