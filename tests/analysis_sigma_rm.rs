@@ -76,8 +76,9 @@ fn outer_mean(run: &[(f64, f64, f64)]) -> f64 {
 #[test]
 fn sigma_rm_profile_small_version() {
     // One realisation at 6·10⁴ particles and a 64³ field grid (seconds). Measured mean ratio over
-    // r > r_c: RATIO_SMALL (the 3·10⁵-particle, 3-seed table below: 0.94). A wrong RM constant, B
-    // component or n_e (μ_e) moves it by ≥ 15%; cosmic variance of one seed is ≈ 5% here.
+    // r > r_c: 0.924 (the 3·10⁵-particle, 3-seed run below: 0.942; single seeds there 0.90–0.97).
+    // n_e from hydrogen only (14% low) gives 0.80 and fails; so would a wrong RM constant or B
+    // component.
     let r = run(1, 60_000, 64);
     let mean = outer_mean(&r);
     for x in &r {

@@ -132,8 +132,9 @@ fn div_b_growth_with_and_without_the_term_is_recorded() {
 
 #[test]
 fn dropped_form_is_galilean_invariant_and_cleaning_lowers_div_b() {
-    // measured (t = 0.3): growth 2.61 with and without a 2 c_s bulk flow; median h|∇·B|/|B|
-    // 0.0204 with cleaning vs 0.0286 without
+    // measured (t = 0.3): growth 2.6084 with and without a 2 c_s bulk flow, equal to 1e-13 (the
+    // integrator sees only relative velocities: the same steps); median h|∇·B|/|B| 0.0204 with
+    // cleaning vs 0.0286 without
     let n = history("div_b_term = false", 0.0, &[0.3]);
     let b = history("div_b_term = false", 2.0, &[0.3]);
     let c = history("cleaning = true", 0.0, &[0.3]);
@@ -144,8 +145,8 @@ fn dropped_form_is_galilean_invariant_and_cleaning_lowers_div_b() {
         "median h|divB|/|B| at t = 0.3: no cleaning {:.4}, cleaning {:.4} (t = 0.02: {:.4} / {:.4})",
         n[1].rel, c[1].rel, n[0].rel, c[0].rel
     );
-    assert!((moving / still - 1.0).abs() < 0.01, "bulk flow changes the dropped form: {moving} vs {still}");
-    assert!((b[1].rel / n[1].rel - 1.0).abs() < 0.01, "h|divB|/|B| {} vs {}", b[1].rel, n[1].rel);
+    assert!((moving / still - 1.0).abs() < 1e-6, "bulk flow changes the dropped form: {moving} vs {still}");
+    assert!((b[1].rel / n[1].rel - 1.0).abs() < 1e-6, "h|divB|/|B| {} vs {}", b[1].rel, n[1].rel);
     assert!(c[1].rel < 0.85 * n[1].rel, "cleaning {} vs none {}", c[1].rel, n[1].rel);
     assert!((c[0].rel / n[0].rel - 1.0).abs() < 0.05, "same start");
 }
@@ -174,7 +175,7 @@ fn div_b_claim_table() {
         println!("{row:?}");
         rows.push(row);
     }
-    let div = "h\\|∇·B\\|/\\|B\\|";
+    let div = "h|∇·B|/|B|";
     let mut cols = vec![results::col("run", ""), results::col(format!("{div} t = 0.02"), ".4f")];
     for t in times {
         cols.push(results::col(format!("SPH growth t = {t}"), ".2f"));

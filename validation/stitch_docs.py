@@ -17,7 +17,7 @@ tests, through tests/results/mod.rs):
      "rows": [[100, 0.0229, ...], ...], "notes": "optional sentence under the table"}
 
 Numbers are formatted with the column's Python format spec (default ".4g"); strings are printed as
-they are; null prints as "–". So a table cannot silently go stale: re-running the measurement
+they are ('|' escaped); null prints as "–". So a table cannot silently go stale: re-running the measurement
 rewrites the JSON, and `python3 validation/stitch_docs.py --check` (exit 1) reports any doc whose
 tables or stitched files differ from what the JSON files give.
 """
@@ -51,12 +51,17 @@ INTRO = {
 MARKER = re.compile(r"<!-- results:([\w.-]+) -->\n.*?<!-- /results:\1 -->", re.S)
 
 
+def escape(text: str) -> str:
+    """A '|' inside a cell would end it: escape the ones not escaped already."""
+    return re.sub(r"(?<!\\)\|", r"\\|", text)
+
+
 def cell(value, fmt: str) -> str:
     """One table cell: numbers through the column's format spec, strings as they are."""
     if value is None:
         return "–"
     if isinstance(value, bool) or isinstance(value, str):
-        return str(value)
+        return escape(str(value))
     if fmt == "d":
         return f"{int(round(value)):d}"
     return format(value, fmt)
@@ -72,7 +77,7 @@ def render(name: str) -> str:
         if key not in data:
             raise SystemExit(f"stitch_docs: {path}: key '{key}' missing (needed: command, columns, rows)")
     cols = [c if isinstance(c, dict) else {"name": c} for c in data["columns"]]
-    lines = ["| " + " | ".join(c["name"] for c in cols) + " |", "|" + "---|" * len(cols)]
+    lines = ["| " + " | ".join(escape(c["name"]) for c in cols) + " |", "|" + "---|" * len(cols)]
     for k, row in enumerate(data["rows"]):
         if len(row) != len(cols):
             raise SystemExit(f"stitch_docs: {path}: row {k} has {len(row)} cells, columns are {len(cols)}")
