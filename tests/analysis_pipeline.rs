@@ -231,7 +231,10 @@ fn uniform_field_sphere_gives_the_analytic_rm_statistics() {
     // limb smoothing and the pixelised 90% contour give (measured D = 0.04 with 2000)
     let same = ks_2samp(&res.beams, &sph.beam_sample(1000, 7, 1.0)).unwrap();
     let other = ks_2samp(&res.beams, &sph.beam_sample(1000, 7, 1.1)).unwrap();
-    println!("KS beams vs analytic: D {:.4} p {:.3}; vs 1.1× analytic: D {:.4} p {:.2e}", same.d, same.p, other.d, other.p);
+    println!(
+        "KS beams vs analytic: D {:.4} p {:.3}; vs 1.1× analytic: D {:.4} p {:.2e}",
+        same.d, same.p, other.d, other.p
+    );
     assert!(same.p > 0.01 && other.p < 1e-6, "KS same {same:?}, scaled {other:?}");
     // beams at the observed radii against the observed (analytic) RMs: p not small; against the
     // observed RMs × 1.1: small. Each radial beam is the analytic RM at its radius to the map's

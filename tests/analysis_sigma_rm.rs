@@ -125,6 +125,8 @@ fn sigma_rm_profile_of_toy_cluster_matches_analytic() {
             col("seed mean", ".2f"),
         ],
         rows,
-        &format!("Mean over r > r_c and 3 seeds: {mean:.3} (asserted: within 10%; each seed-averaged radius within 25%)."),
+        &format!(
+            "Mean over r > r_c and 3 seeds: {mean:.3} (asserted: within 10%; each seed-averaged radius within 25%)."
+        ),
     );
 }

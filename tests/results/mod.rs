@@ -22,7 +22,13 @@ pub fn col(name: impl Into<String>, format: &'static str) -> Column {
 /// Panics with the path on a write error or a row of the wrong width (a test helper).
 pub fn write(name: &str, command: &str, columns: &[Column], rows: Vec<Vec<Value>>, notes: &str) -> PathBuf {
     for (k, r) in rows.iter().enumerate() {
-        assert_eq!(r.len(), columns.len(), "results {name}: row {k} has {} cells for {} columns", r.len(), columns.len());
+        assert_eq!(
+            r.len(),
+            columns.len(),
+            "results {name}: row {k} has {} cells for {} columns",
+            r.len(),
+            columns.len()
+        );
     }
     let run = |args: &[&str], prog: &str| {
         std::process::Command::new(prog)
