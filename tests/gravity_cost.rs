@@ -60,7 +60,7 @@ fn direct_cost(n: usize) -> (f64, f64) {
 fn tree_cost_grows_like_log_n_not_like_n() {
     // A tree walk costs O(log N) interactions per particle, direct summation N − 1. From N = 2,000
     // to 16,000 (Plummer spheres, the same opening criterion) log N grows by 1.27× and N by 8×.
-    // Measured: INTERACTIONS; a walk that opened every node (or direct summation) fails both bounds.
+    // Measured: 397 and 598 (×1.51); a walk that opens every node (direct summation) fails both.
     let (build, total, _, small) = tree_cost(2_000);
     let (_, _, _, large) = tree_cost(16_000);
     println!("interactions per particle: N = 2000: {small:.0}, N = 16000: {large:.0} (ratio {:.3})", large / small);
