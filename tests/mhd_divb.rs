@@ -6,7 +6,8 @@
 //! recorded (printed, and `div_b_claim_table` writes validation/results/mhd_divb_claim.json for
 //! the doc table), not asserted. What is asserted is what the equations require:
 //! - the dropped form of eq. (12) only sees v_ab, so it is Galilean invariant: the same stirring
-//!   inside a bulk flow of 2 c_s gives the same ∇·B growth (to the time-step differences);
+//!   inside a bulk flow of 2 c_s gives the same ∇·B growth (measured equal to 1e-13, asserted 1e-6;
+//!   an induction using v_a instead of v_ab gives 18.58 vs 17.32 and fails);
 //! - the v_a(∇·B)_a term is proportional to a divergence that starts at the discretisation level,
 //!   so both forms start from the same state;
 //! - ψ cleaning lowers the relative divergence (its purpose).

@@ -4,10 +4,11 @@
 //! alone (t ≤ 0.3, `tests/gravity_plummer.rs`) says nothing about the shock, where the grad-h
 //! and viscous heating terms of du/dt carry the energy.
 //!
-//! Measured (docs/validation/gadget2.md, `evrard_energy_table`): max |ΔE|/|E0| = DRIFT_OK with the
-//! correct scheme; GADGET-2 itself gives 2.7% on this file. Broken on scratch edits of
-//! `src/sph/pair.rs` (not committed): the viscous heating ½Π v·∇W dropped from du/dt → DRIFT_NOVISC;
-//! the grad-h factor Ω dropped from du/dt only → DRIFT_NOGRADH. The bound lies between.
+//! Measured (docs/validation/gadget2.md, `evrard_energy_table`): max |ΔE|/|E0| = 1.50e-2 with the
+//! correct scheme (705 steps, 56 s wall in the test profile); GADGET-2 itself gives 2.7e-2 on this
+//! file. Broken on scratch edits of `src/sph/pair.rs` (not committed): the grad-h factor Ω dropped
+//! from du/dt only → 7.06e-2; the viscous heating ½Π v·∇W dropped from du/dt → 2.9 (and the bounce
+//! moves to t = 2.12). The bound 3e-2 lies between the correct scheme and the subtler break.
 
 use frozenflux::problems::{run_problem, ProblemArgs};
 
