@@ -143,6 +143,11 @@ fn main() {
     };
     env_logger::Builder::from_env(env_logger::Env::default().default_filter_or(level)).format_timestamp_secs().init();
     if let Err(e) = dispatch(cli.cmd, cli.quiet) {
+        // a run stopped by a signal or run.max_steps wrote a checkpoint: not a failure to report as one
+        if let Some(stopped) = e.downcast_ref::<frozenflux::run::Stopped>() {
+            eprintln!("frozenflux: {stopped}");
+            std::process::exit(stopped.exit_code());
+        }
         eprintln!("error: {e:#}");
         std::process::exit(1);
     }

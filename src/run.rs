@@ -11,15 +11,17 @@
 //! TreePM gravity ([`Integrator::with_comoving`]); the box side is `gravity.box_size` (comoving
 //! code units) or the file's BoxSize; snapshots carry it as the periodic BoxSize.
 //!
-//! Checkpoints (`OUT/restart/`) hold the particles in internal units, written bit-exactly, and a
-//! JSON state (time, next output, energies so far). A restart continues from the checkpoint's time
-//! with time bins re-initialised there: the continuation is not bit-identical to an uninterrupted
-//! run (documented in the README), but no output is lost or overwritten.
+//! Checkpoints (`OUT/restart/checkpoint.bin`, see [`checkpoint`]) hold the complete state of the
+//! integrator and of the output loop, bit for bit; `run --restart` continues from one exactly: its
+//! snapshots are bit-identical to those of a run that was never stopped (same configuration).
+//! A checkpoint is written every `output.checkpoint_minutes`, at the end, after `run.max_steps`
+//! steps, and on SIGINT/SIGTERM ([`signals`]); all files are written atomically, so a SIGKILL at
+//! any moment leaves the previous snapshot and checkpoint intact.
 
 use crate::config::{Config, IcKind, Units};
 use crate::cosmology::Cosmology;
 use crate::ic::IcInfo;
-use crate::integrate::{Boundary, Comoving, HubbleFlow, Integrator};
+use crate::integrate::{Boundary, Comoving, HubbleFlow, IntegrateError, Integrator};
 use crate::io::{self, SnapshotMeta};
 use crate::particles::Particles;
 use crate::problems::output::EnergyRow;
@@ -30,6 +32,11 @@ use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
+
+pub mod checkpoint;
+pub mod signals;
+
+use checkpoint::Cursor;
 
 /// How `run` was invoked.
 #[derive(Debug, Clone)]
@@ -55,16 +62,6 @@ pub struct Frame {
     pub a_init: f64,
     /// Side of the enclosing box at the start (physical).
     pub box_size: f64,
-}
-
-/// What a checkpoint remembers besides the particles.
-#[derive(Debug, Clone, Serialize, Deserialize)]
-struct State {
-    time: f64,
-    steps: u64,
-    next_output: usize,
-    frame: Option<Frame>,
-    energies: Vec<[f64; 7]>,
 }
 
 /// What the run did.
@@ -214,6 +211,102 @@ pub fn ic_snapshot_meta(cfg: &Config, info: &IcInfo) -> SnapshotMeta {
     m
 }
 
+/// Sub-targets per output interval: the integrator is advanced to 20 evenly spaced times between
+/// outputs (energy rows, progress, checkpoints fall on them).
+const SUBSTEPS: usize = 20;
+
+/// The run stopped early and wrote a checkpoint: a SIGINT/SIGTERM arrived, or `run.max_steps`
+/// steps were taken. `run --restart` continues exactly where it stopped.
+#[derive(Debug, Clone)]
+pub struct Stopped {
+    /// The signal that stopped it (None: `run.max_steps`).
+    pub signal: Option<i32>,
+    /// Time of the checkpoint.
+    pub time: f64,
+    /// Steps taken by the whole run (including before earlier restarts).
+    pub steps: u64,
+    /// The checkpoint file.
+    pub checkpoint: PathBuf,
+}
+
+impl Stopped {
+    /// Process exit status: 128 + the signal number (the shell convention), 1 for `run.max_steps`.
+    pub fn exit_code(&self) -> i32 {
+        self.signal.map_or(1, |s| 128 + s)
+    }
+}
+
+impl std::fmt::Display for Stopped {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self.signal {
+            Some(s) => write!(f, "stopped by {} at t = {} after {} steps", signals::name(s), self.time, self.steps)?,
+            None => write!(f, "stopped after run.max_steps = {} steps at t = {}", self.steps, self.time)?,
+        }
+        write!(f, "; checkpoint written to {}: continue with `frozenflux run --restart`", self.checkpoint.display())?;
+        if self.signal.is_none() {
+            write!(f, " and a larger run.max_steps (0 = no limit)")?;
+        }
+        Ok(())
+    }
+}
+
+impl std::error::Error for Stopped {}
+
+/// Initial particles, cosmological frame and periodic box side of a fresh (not restarted) run.
+fn initial_state(
+    cfg: &Config,
+    opts: &RunOptions,
+    units: &UnitSystem,
+    periodic: bool,
+) -> Result<(Particles, Option<Frame>, f64)> {
+    let mut box_size = cfg.gravity.box_size;
+    let (mut particles, frame) = match cfg.ic.kind {
+        IcKind::File => {
+            if cfg.run.cosmological && !periodic {
+                bail!(
+                    "ic.kind = \"file\" with run.cosmological = true is integrated as a periodic comoving box and \
+                     needs gravity.solver = \"treepm\"; set run.cosmological = false for non-cosmological GADGET ICs"
+                );
+            }
+            let path = opts.base_dir.join(&cfg.ic.file);
+            let (mut p, mut meta) = io::read_any(&path)?;
+            log::info!("read {} particles from {} ({})", p.len(), path.display(), meta.source);
+            if periodic {
+                // The file's h-units (GADGET kpc/h, 1e10 Msun/h) with the run's h.
+                let file_box = meta.box_size / cfg.cosmology.hubble;
+                io::rescale_hubble(&mut p, &mut meta, cfg.cosmology.hubble);
+                if box_size <= 0.0 {
+                    box_size = file_box;
+                }
+                set_initial_gas_energy(&mut p, cfg, units);
+            }
+            (p, None)
+        }
+        _ => {
+            let (p, info) = crate::ic::generate(cfg)?;
+            for line in info.lines() {
+                log::info!("ic: {line}");
+            }
+            (p, ic_frame(cfg, &info).map(|f| f.0))
+        }
+    };
+    if cfg.mhd.enabled && particles.gas.b.iter().any(|b| *b != [0.0; 3]) {
+        for w in crate::mhd::check_field(&particles, units.magnetic_gauss())? {
+            log::warn!("{w}");
+        }
+    }
+    if cfg.gravity.collisionless_gas && particles.n_gas() > 0 {
+        log::info!("gravity.collisionless_gas: {} gas particles become collisionless", particles.n_gas());
+        let mut q = Particles::new(particles.dim);
+        for i in 0..particles.len() {
+            let kind = if i < particles.n_gas() { crate::particles::Kind::DarkMatter } else { particles.kind[i] };
+            q.push(kind, particles.id[i], particles.mass[i], particles.pos[i], particles.vel[i]);
+        }
+        particles = q;
+    }
+    Ok((particles, frame, box_size))
+}
+
 /// Run a simulation as configured.
 pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunReport> {
     let began = Instant::now();
@@ -232,59 +325,24 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunReport> {
              generated cosmological ICs are isolated spheres: use solver = \"tree\" for them"
         );
     }
-    let mut box_size = cfg.gravity.box_size;
-    let (mut particles, frame, state) = if opts.restart {
-        let (p, _) = io::read_snapshot(&restart_dir.join("checkpoint.hdf5")).context("reading the checkpoint")?;
-        let text = std::fs::read_to_string(restart_dir.join("state.json")).context("reading restart/state.json")?;
-        let st: State = serde_json::from_str(&text).context("parsing restart/state.json")?;
-        log::info!("restarting from t = {} (step {}), next output {}", st.time, st.steps, st.next_output);
-        (p, st.frame, Some(st))
+    let saved = if opts.restart {
+        for d in [out.as_path(), restart_dir.as_path()] {
+            let n = io::remove_stale_temporaries(d);
+            if n > 0 {
+                log::info!("removed {n} temporary file(s) of an interrupted write in {}", d.display());
+            }
+        }
+        Some(checkpoint::read(&restart_dir)?)
     } else {
-        match cfg.ic.kind {
-            IcKind::File => {
-                if cfg.run.cosmological && !periodic {
-                    bail!(
-                        "ic.kind = \"file\" with run.cosmological = true is integrated as a periodic comoving box and \
-                         needs gravity.solver = \"treepm\"; set run.cosmological = false for non-cosmological GADGET ICs"
-                    );
-                }
-                let path = opts.base_dir.join(&cfg.ic.file);
-                let (mut p, mut meta) = io::read_any(&path)?;
-                log::info!("read {} particles from {} ({})", p.len(), path.display(), meta.source);
-                if periodic {
-                    // The file's h-units (GADGET kpc/h, 1e10 Msun/h) with the run's h.
-                    let file_box = meta.box_size / cfg.cosmology.hubble;
-                    io::rescale_hubble(&mut p, &mut meta, cfg.cosmology.hubble);
-                    if box_size <= 0.0 {
-                        box_size = file_box;
-                    }
-                    set_initial_gas_energy(&mut p, cfg, &units);
-                }
-                (p, None, None)
-            }
-            _ => {
-                let (p, info) = crate::ic::generate(cfg)?;
-                for line in info.lines() {
-                    log::info!("ic: {line}");
-                }
-                (p, ic_frame(cfg, &info).map(|f| f.0), None)
-            }
-        }
+        None
     };
-    if cfg.mhd.enabled && particles.gas.b.iter().any(|b| *b != [0.0; 3]) {
-        for w in crate::mhd::check_field(&particles, units.magnetic_gauss())? {
-            log::warn!("{w}");
+    let (mut particles, frame, box_size) = match &saved {
+        Some(s) => {
+            let p = s.integrator.record("particles").and_then(crate::io::checkpoint::particles_from_record);
+            (p.map_err(anyhow::Error::msg).context("reading the checkpoint's particles")?, s.frame, s.box_size)
         }
-    }
-    if cfg.gravity.collisionless_gas && particles.n_gas() > 0 && !opts.restart {
-        log::info!("gravity.collisionless_gas: {} gas particles become collisionless", particles.n_gas());
-        let mut q = Particles::new(particles.dim);
-        for i in 0..particles.len() {
-            let kind = if i < particles.n_gas() { crate::particles::Kind::DarkMatter } else { particles.kind[i] };
-            q.push(kind, particles.id[i], particles.mass[i], particles.pos[i], particles.vel[i]);
-        }
-        particles = q;
-    }
+        None => initial_state(cfg, opts, &units, periodic)?,
+    };
     if periodic && box_size <= 0.0 {
         bail!("a periodic box needs its side: set gravity.box_size (comoving, code length units)");
     }
@@ -298,31 +356,25 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunReport> {
         None => (cfg.run.t_begin, cfg.run.t_end),
     };
     let outputs = output_times(cfg, cosmo.as_ref(), &units, t_start_run, t_end);
-    let t_now = state.as_ref().map(|s| s.time).unwrap_or(t_start_run);
     // The potential of the starting state, so the first energies.csv row has it too (periodic:
-    // of the comoving positions, as the integrator computes it).
-    if let Some(mut g) = new_solver()? {
-        if periodic {
-            let a = a_start(t_now);
-            let mut q = particles.clone();
-            let b = Boundary::periodic([box_size; 3]);
-            q.pos.iter_mut().for_each(|x| *x = b.wrap([x[0] / a, x[1] / a, x[2] / a]));
-            particles.pot = crate::gravity::compute_all(g.as_mut(), &q).1.iter().map(|f| f / a).collect();
-        } else {
-            particles.pot = crate::gravity::compute_all(g.as_mut(), &particles).1;
+    // of the comoving positions, as the integrator computes it). A checkpoint has it already.
+    match new_solver()? {
+        Some(mut g) if saved.is_none() => {
+            if periodic {
+                let a = a_start(t_start_run);
+                let mut q = particles.clone();
+                let b = Boundary::periodic([box_size; 3]);
+                q.pos.iter_mut().for_each(|x| *x = b.wrap([x[0] / a, x[1] / a, x[2] / a]));
+                particles.pot = crate::gravity::compute_all(g.as_mut(), &q).1.iter().map(|f| f / a).collect();
+            } else {
+                particles.pot = crate::gravity::compute_all(g.as_mut(), &particles).1;
+            }
         }
+        _ => {}
     }
-    // After a restart, continue with the first output after the checkpoint's time (so a restart
-    // may also extend the run to a later end time).
-    let mut next_output = match &state {
-        Some(s) => outputs.iter().position(|&t| t > s.time + 1e-12 * s.time.abs().max(1.0)).unwrap_or(outputs.len()),
-        None => 0,
-    };
-    let mut energies: Vec<[f64; 7]> = state.as_ref().map(|s| s.energies.clone()).unwrap_or_default();
-    let steps_before = state.as_ref().map(|s| s.steps).unwrap_or(0);
 
     let mut cfg_run = cfg.clone();
-    cfg_run.run.t_begin = t_now;
+    cfg_run.run.t_begin = t_start_run;
     let gravity = new_solver()?;
     if let Some(g) = &gravity {
         log::info!("gravity: {}", g.name());
@@ -350,6 +402,15 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunReport> {
         integ = integ.with_block_cap(Box::new(move |t| dlna / c.hubble_rate(c.a_of_time(t, &u), &u)));
     }
     log::info!("sph: {}", integ.params().describe());
+    let (mut energies, mut next_output, mut resume_at) = match &saved {
+        Some(s) => {
+            integ.restore_state(&s.integrator)?;
+            let (k, at) = checkpoint::resume(&s.cursor, &outputs, integ.time());
+            log::info!("restarting from t = {} (step {}), next output {k}", integ.time(), integ.steps());
+            (s.energies.clone(), k, at)
+        }
+        None => (Vec::new(), 0, None),
+    };
 
     let scale_factor = |t: f64| cosmo.as_ref().map(|c| c.a_of_time(t, &units)).unwrap_or(1.0);
     let meta_at = |t: f64| {
@@ -401,34 +462,55 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunReport> {
     let progress_x = |t: f64| if cosmo.is_some() { scale_factor(t).ln() } else { t };
     let mut progress = Progress::new(progress_x(t_start_run), progress_x(t_end), cfg.output.log_interval_s, opts.quiet);
     let mut last_checkpoint = Instant::now();
-    let substeps = 20usize;
+    let signals = signals::StopSignals::listen()?;
+    let save = |integ: &Integrator, cursor: Cursor, energies: &[[f64; 7]]| {
+        checkpoint::write(&restart_dir, integ, cursor, frame, box_size, energies)
+    };
     if next_output == 0 {
         write_snap(&integ, 0, &mut report)?;
-        energies.push(energy_row_array(&integ.energies(), scale_factor(t_now)));
+        energies.push(energy_row_array(&integ.energies(), scale_factor(integ.time())));
         next_output = 1;
     }
     while next_output < outputs.len() {
-        let (t_prev, t_next) = (outputs[next_output - 1].max(integ.time()), outputs[next_output]);
-        for s in 1..=substeps {
-            let target = t_prev + (t_next - t_prev) * s as f64 / substeps as f64;
+        let t_next = outputs[next_output];
+        // The interval's start and first sub-target; a restart continues the saved ones, so
+        // the sub-targets (and with them the blocks) are those of an uninterrupted run.
+        let (t_prev, first) = match resume_at.take() {
+            Some(c) => (c.t_prev, c.substep),
+            None => (outputs[next_output - 1].max(integ.time()), 1),
+        };
+        for s in first..=SUBSTEPS {
+            let target = t_prev + (t_next - t_prev) * s as f64 / SUBSTEPS as f64;
             if target <= integ.time() {
                 continue;
             }
-            integ.advance_to(target).map_err(|e| {
-                let _ = write_energies(out, &energies, cosmo.is_some());
-                anyhow::anyhow!(
-                    "{e}; the last good snapshot is {}",
-                    report.snapshots.last().map(|p| p.display().to_string()).unwrap_or_else(|| "(none)".into())
-                )
-            })?;
+            let reached = match integ.advance_to_unless(target, &|| signals.received().is_some()) {
+                Ok(reached) => reached,
+                Err(IntegrateError::StepLimit(..)) => false,
+                Err(e) => {
+                    let _ = write_energies(out, &energies, cosmo.is_some());
+                    bail!(
+                        "{e}; the last good snapshot is {}",
+                        report.snapshots.last().map(|p| p.display().to_string()).unwrap_or_else(|| "(none)".into())
+                    )
+                }
+            };
+            if !reached {
+                let cursor = Cursor { next_output, t_prev, t_next, substep: s };
+                let file = save(&integ, cursor, &energies)?;
+                write_energies(out, &energies, cosmo.is_some())?;
+                progress.finish("stopped");
+                let stopped = Stopped { signal: signals.received(), time: integ.time(), steps: integ.steps(), checkpoint: file };
+                return Err(stopped.into());
+            }
             energies.push(energy_row_array(&integ.energies(), scale_factor(target)));
             let msg = match &cosmo {
-                Some(_) => format!("step {} z={:.3}", steps_before + integ.steps(), 1.0 / scale_factor(target) - 1.0),
-                None => format!("step {} t={target:.4}", steps_before + integ.steps()),
+                Some(_) => format!("step {} z={:.3}", integ.steps(), 1.0 / scale_factor(target) - 1.0),
+                None => format!("step {} t={target:.4}", integ.steps()),
             };
             progress.update(progress_x(target), &msg);
             if last_checkpoint.elapsed().as_secs_f64() > 60.0 * cfg.output.checkpoint_minutes {
-                checkpoint(&restart_dir, &integ, frame, next_output, &energies, steps_before)?;
+                save(&integ, Cursor { next_output, t_prev, t_next, substep: s + 1 }, &energies)?;
                 last_checkpoint = Instant::now();
             }
         }
@@ -437,39 +519,16 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunReport> {
         next_output += 1;
     }
     write_energies(out, &energies, cosmo.is_some())?;
-    checkpoint(&restart_dir, &integ, frame, next_output, &energies, steps_before)?;
-    report.steps = steps_before + integ.steps();
+    save(&integ, Cursor { next_output, t_prev: integ.time(), t_next: f64::NAN, substep: 0 }, &energies)?;
+    report.steps = integ.steps();
     report.wall_s = began.elapsed().as_secs_f64();
     progress.finish(&format!("{} steps, {} snapshots", report.steps, report.snapshots.len()));
-    log::info!("{} steps, {} particle force evaluations in this session", integ.steps(), integ.force_evaluations());
+    log::info!("{} steps, {} particle force evaluations", integ.steps(), integ.force_evaluations());
     report.energies = energies
         .iter()
         .map(|r| EnergyRow { t: r[0], kinetic: r[1], thermal: r[2], potential: r[3], magnetic: r[4] })
         .collect();
     Ok(report)
-}
-
-/// Write `restart/checkpoint.hdf5` (internal units, exact) and `restart/state.json`.
-fn checkpoint(
-    dir: &Path,
-    integ: &Integrator,
-    frame: Option<Frame>,
-    next_output: usize,
-    energies: &[[f64; 7]],
-    steps_before: u64,
-) -> Result<()> {
-    let meta = SnapshotMeta { time: integ.time(), units: UnitSystem::dimensionless(), ..SnapshotMeta::default() };
-    io::write_snapshot(&dir.join("checkpoint.hdf5"), &integ.physical_particles(), &meta)?;
-    let st = State {
-        time: integ.time(),
-        steps: steps_before + integ.steps(),
-        next_output,
-        frame,
-        energies: energies.to_vec(),
-    };
-    io::atomic_write(&dir.join("state.json"), serde_json::to_string(&st)?.as_bytes())?;
-    log::debug!("checkpoint at t = {}", integ.time());
-    Ok(())
 }
 
 /// Gas with u = 0 in a periodic-box IC file (GADGET-2's convention) gets the temperature

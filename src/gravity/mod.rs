@@ -46,6 +46,17 @@ pub trait GravitySolver: Send + Sync {
     fn interactions(&self) -> u64 {
         0
     }
+    /// State carried from one call to the next that changes later results (a tree kept between
+    /// rebuilds, the relative criterion's old accelerations, a PM mesh), for exact restarts.
+    /// Stateless solvers keep the default (an empty record).
+    fn save_state(&self) -> crate::io::checkpoint::Record {
+        crate::io::checkpoint::Record::new()
+    }
+    /// Restore what [`save_state`](Self::save_state) returned, for the particles `p` it was
+    /// saved with (a solver of the same configuration).
+    fn restore_state(&mut self, _state: &crate::io::checkpoint::Record, _p: &Particles) -> Result<(), String> {
+        Ok(())
+    }
 }
 
 /// The solver selected by `[gravity]`, with gravitational constant `g` (from the unit system);

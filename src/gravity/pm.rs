@@ -102,6 +102,21 @@ impl PmMesh {
         self.n
     }
 
+    /// The long-range potential of the last [`PmMesh::solve`] (n³ values; empty before one).
+    pub fn potential(&self) -> &[f64] {
+        &self.phi
+    }
+
+    /// Replace the mesh potential by one saved with [`PmMesh::potential`] (exact restarts).
+    pub fn set_potential(&mut self, phi: &[f64]) -> Result<(), String> {
+        let n3 = self.n * self.n * self.n;
+        if !phi.is_empty() && phi.len() != n3 {
+            return Err(format!("PM potential has {} values, the {}³ mesh needs {n3}", phi.len(), self.n));
+        }
+        self.phi = phi.to_vec();
+        Ok(())
+    }
+
     /// Gravitational constant the mesh was built with.
     pub fn g(&self) -> f64 {
         self.g

@@ -42,6 +42,8 @@ use crate::particles::Particles;
 use rayon::prelude::*;
 use std::collections::HashMap;
 
+mod state;
+
 /// Hard limit of the tree depth (the root has depth 0).
 pub const MAX_DEPTH: usize = 128;
 
@@ -634,6 +636,14 @@ impl GravitySolver for TreeGravity {
 
     fn interactions(&self) -> u64 {
         self.interactions
+    }
+
+    fn save_state(&self) -> crate::io::checkpoint::Record {
+        self.export_state()
+    }
+
+    fn restore_state(&mut self, state: &crate::io::checkpoint::Record, p: &Particles) -> Result<(), String> {
+        self.import_state(state, p)
     }
 }
 

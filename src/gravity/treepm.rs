@@ -127,4 +127,20 @@ impl GravitySolver for TreePm {
     fn interactions(&self) -> u64 {
         self.tree.interactions()
     }
+
+    fn save_state(&self) -> crate::io::checkpoint::Record {
+        let mut r = crate::io::checkpoint::Record::new();
+        r.put_record("tree", self.tree.export_state());
+        r.put_u64("solved", self.solved as u64);
+        r.put_u64("mesh_solves", self.mesh_solves);
+        r.put_f64s("phi", self.pm.potential());
+        r
+    }
+
+    fn restore_state(&mut self, state: &crate::io::checkpoint::Record, p: &Particles) -> Result<(), String> {
+        self.tree.import_state(state.record("tree")?, p)?;
+        self.solved = state.u64("solved")? != 0;
+        self.mesh_solves = state.u64("mesh_solves")?;
+        self.pm.set_potential(state.f64s("phi", None)?)
+    }
 }

@@ -60,6 +60,8 @@ pub use frame::{Comoving, HubbleFlow};
 mod frame;
 use crate::tree::Tree;
 
+mod state;
+
 /// What can go wrong while integrating.
 #[derive(Debug, thiserror::Error)]
 pub enum IntegrateError {
@@ -918,11 +920,21 @@ impl Integrator {
     /// Advance until `time() == t` exactly (the last block is shortened to land on t). A block
     /// already begun by [`Integrator::step`] is finished first, so mixing the two may pass t.
     pub fn advance_to(&mut self, t: f64) -> Result<(), IntegrateError> {
+        self.advance_to_unless(t, &|| false).map(|_| ())
+    }
+
+    /// [`Integrator::advance_to`], asking `stop` before every step: returns `Ok(false)` when it
+    /// said yes (possibly inside a block; [`Integrator::save_state`] then captures a state that
+    /// `advance_to(t)` continues exactly), `Ok(true)` when `t` was reached.
+    pub fn advance_to_unless(&mut self, t: f64, stop: &dyn Fn() -> bool) -> Result<bool, IntegrateError> {
         let eps = 1e-12 * t.abs().max(1.0);
         while self.block.is_some() || self.t < t - eps {
+            if stop() {
+                return Ok(false);
+            }
             self.step_towards(t)?;
         }
-        Ok(())
+        Ok(true)
     }
 }
 

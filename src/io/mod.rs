@@ -8,6 +8,7 @@
 //! Everything written goes to a temporary name in the same directory and is renamed into place
 //! when complete ([`atomic_write`]), so an interrupted write never destroys an older file.
 
+pub mod checkpoint;
 pub mod gadget1;
 pub mod info;
 pub mod snapshot;
@@ -109,14 +110,65 @@ pub enum IoError {
     },
 }
 
-/// Write `bytes` to `path` via a temporary file in the same directory and a rename.
+/// Write `bytes` to `path` via a temporary file in the same directory, flushed to disk, then
+/// renamed over `path` (a rename within a directory is atomic): a crash or SIGKILL at any moment
+/// leaves either the old file or the new one, never a partial file under `path`.
+///
+/// Testing hook: when the environment variable `FROZENFLUX_PAUSE_BEFORE_RENAME` is `PATTERN` or
+/// `PATTERN:N`, the N-th (default: first) write of a file whose name contains `PATTERN` prints
+/// `paused before rename: TMP` to stderr and sleeps (up to 10 minutes) with the complete
+/// temporary file written and the rename not yet done, so a test can kill the process mid-write
+/// deterministically.
 pub fn atomic_write(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    use std::io::Write as _;
     let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
     std::fs::create_dir_all(dir)?;
     let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
-    std::fs::write(&tmp, bytes)?;
+    let tmp = dir.join(format!(".{name}{TMP_MARK}{}", std::process::id()));
+    {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+    }
+    pause_before_rename(&name, &tmp);
     std::fs::rename(&tmp, path)
+}
+
+/// What [`atomic_write`] puts between the file name and the process id of its temporary files.
+pub const TMP_MARK: &str = ".tmp";
+
+fn pause_before_rename(name: &str, tmp: &Path) {
+    static MATCHES: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let Ok(spec) = std::env::var("FROZENFLUX_PAUSE_BEFORE_RENAME") else { return };
+    let (pat, nth) = match spec.rsplit_once(':') {
+        Some((p, n)) if n.parse::<usize>().is_ok() => (p, n.parse().unwrap_or(1)),
+        _ => (spec.as_str(), 1),
+    };
+    if pat.is_empty() || !name.contains(pat) {
+        return;
+    }
+    if MATCHES.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1 == nth {
+        eprintln!("paused before rename: {}", tmp.display());
+        std::thread::sleep(std::time::Duration::from_secs(600));
+    }
+}
+
+/// Remove temporary files that an interrupted [`atomic_write`] left in `dir` (`.NAME.tmpPID`);
+/// returns how many were removed.
+pub fn remove_stale_temporaries(dir: &Path) -> usize {
+    let Ok(entries) = std::fs::read_dir(dir) else { return 0 };
+    let stale = |n: &str| {
+        n.starts_with('.')
+            && n.rfind(TMP_MARK).is_some_and(|k| {
+                let pid = &n[k + TMP_MARK.len()..];
+                !pid.is_empty() && pid.bytes().all(|b| b.is_ascii_digit())
+            })
+    };
+    entries
+        .filter_map(|e| e.ok())
+        .filter(|e| stale(&e.file_name().to_string_lossy()))
+        .filter(|e| std::fs::remove_file(e.path()).is_ok())
+        .count()
 }
 
 /// Reinterpret data read with HubbleParam `meta.hubble` as having HubbleParam `hubble`: lengths

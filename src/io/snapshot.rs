@@ -198,6 +198,12 @@ pub fn read_snapshot(path: &Path) -> Result<(Particles, SnapshotMeta), IoError> 
     Ok(out)
 }
 
+/// [`read_snapshot`] of bytes in memory (the file's content); errors say what is wrong.
+pub fn decode_bytes(bytes: Vec<u8>) -> Result<(Particles, SnapshotMeta), String> {
+    let file = File::from_bytes(bytes).map_err(|e| format!("cannot open as HDF5: {e}"))?;
+    decode(&file)
+}
+
 fn decode(file: &File) -> Result<(Particles, SnapshotMeta), String> {
     let hdr = file.group("Header").map_err(|e| format!("no /Header group ({e}): not a GADGET-layout snapshot"))?;
     let ha = hdr.attrs().map_err(|e| format!("/Header attributes unreadable: {e}"))?;
@@ -369,7 +375,7 @@ pub fn has_magnetic_field(path: &Path) -> bool {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
     pub(crate) fn sample(cosmo: bool) -> (Particles, SnapshotMeta) {

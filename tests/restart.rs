@@ -1,0 +1,222 @@
+//! Exact restart (issue 14): a run stopped at a checkpoint and continued with `run --restart`
+//! writes the same bytes, snapshot for snapshot, as a run that was never stopped — for a hydro
+//! run with the tree's refresh and relative criterion (GADGET-2's gassphere), an MHD run with
+//! divergence cleaning (toy cluster) and a cosmological zoom run. Also: SIGTERM writes a
+//! checkpoint and exits cleanly, and a SIGKILL in the middle of a snapshot or checkpoint write
+//! leaves the previous files intact and the restart still exact.
+
+use frozenflux::config::Config;
+use frozenflux::run::{run, RunOptions, Stopped};
+use std::path::{Path, PathBuf};
+
+fn example(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("examples").join(name)
+}
+
+fn sets(list: &[&str]) -> Vec<String> {
+    list.iter().map(|s| s.to_string()).collect()
+}
+
+/// One `run` in this process; the parameter text written into snapshots is fixed, so runs that
+/// differ only in `run.max_steps` can be compared byte for byte.
+fn run_here(out: &Path, params: &Path, set: &[String], restart: bool) -> anyhow::Result<frozenflux::run::RunReport> {
+    let cfg = Config::load(Some(params), set)?;
+    let opts = RunOptions {
+        out: out.to_path_buf(),
+        restart,
+        quiet: true,
+        base_dir: params.parent().unwrap().to_path_buf(),
+        params_text: "restart test".into(),
+    };
+    run(&cfg, &opts)
+}
+
+/// Every output file of a run directory (snapshots, halo catalogues, energies), sorted by name.
+fn outputs(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut v: Vec<_> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap())
+        .filter(|e| e.file_type().unwrap().is_file())
+        .map(|e| (e.file_name().to_string_lossy().into_owned(), std::fs::read(e.path()).unwrap()))
+        .collect();
+    v.sort();
+    v
+}
+
+fn assert_same_outputs(a: &Path, b: &Path) {
+    let (oa, ob) = (outputs(a), outputs(b));
+    let names = |o: &[(String, Vec<u8>)]| o.iter().map(|x| x.0.clone()).collect::<Vec<_>>();
+    assert_eq!(names(&oa), names(&ob), "the same files");
+    for ((name, x), (_, y)) in oa.iter().zip(&ob) {
+        assert!(x == y, "{name} differs between the uninterrupted and the restarted run");
+    }
+}
+
+/// Uninterrupted run vs the same run stopped by `run.max_steps = stop_at` and restarted
+/// (with the limit lifted); returns the steps of the uninterrupted run.
+fn stop_and_restart_is_exact(params: &Path, common: &[&str], stop_at: u64) -> u64 {
+    let (straight, stopped) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let report = run_here(straight.path(), params, &sets(common), false).unwrap();
+    assert!(report.steps > stop_at, "the run must outlast the stop ({} steps)", report.steps);
+
+    let mut limited = sets(common);
+    limited.push(format!("run.max_steps={stop_at}"));
+    let err = run_here(stopped.path(), params, &limited, false).unwrap_err();
+    let stop = err.downcast_ref::<Stopped>().unwrap_or_else(|| panic!("stopped by max_steps, got {err:#}"));
+    assert_eq!(stop.steps, stop_at);
+    assert!(stop.checkpoint.exists());
+    // still limited: stops again at once, at the same place
+    let again = run_here(stopped.path(), params, &limited, true).unwrap_err();
+    assert_eq!(again.downcast_ref::<Stopped>().map(|s| s.steps), Some(stop_at));
+
+    let mut unlimited = sets(common);
+    unlimited.push("run.max_steps=0".into());
+    let rest = run_here(stopped.path(), params, &unlimited, true).unwrap();
+    assert_eq!(rest.steps, report.steps, "same number of steps in all");
+    assert_same_outputs(straight.path(), stopped.path());
+    report.steps
+}
+
+#[test]
+fn hydro_gassphere_restart_is_bit_identical() {
+    // Tree gravity with the relative criterion and refreshes between rebuilds, grad-h SPH,
+    // individual time bins: a mid-block stop.
+    let common = ["run.t_end=0.06", "output.n_snapshots=3", "gravity.tree_rebuild_fraction=0.5"];
+    stop_and_restart_is_exact(&example("gadget2-gassphere.toml"), &common, 7);
+}
+
+#[test]
+fn mhd_with_cleaning_restart_is_bit_identical() {
+    let common = [
+        "ic.n_high_res=600",
+        "ic.b_grid=16",
+        "mhd.cleaning=true",
+        "run.t_end=0.004",
+        "output.n_snapshots=2",
+        "gravity.solver=tree",
+    ];
+    stop_and_restart_is_exact(&example("dbl99-toy-cluster.toml"), &common, 5);
+}
+
+#[test]
+fn cosmological_zoom_restart_is_bit_identical() {
+    let common = [
+        "ic.n_high_res=300",
+        "ic.n_boundary=200",
+        "ic.b_grid=16",
+        "cosmology.z_final=11",
+        "output.n_snapshots=2",
+    ];
+    stop_and_restart_is_exact(&example("dbl99-chaotic-small.toml"), &common, 5);
+}
+
+/// The CLI on the gassphere example with a checkpoint after every sub-target (so a kill always
+/// has a recent checkpoint to fall back to).
+fn cli_run(out: &Path, restart: bool) -> std::process::Command {
+    let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_frozenflux"));
+    c.args(["-q", "run"]).arg(example("gadget2-gassphere.toml")).arg("--out").arg(out);
+    for s in ["run.t_end=0.12", "output.n_snapshots=3", "output.checkpoint_minutes=1e-9", "output.force=false"] {
+        c.args(["--set", s]);
+    }
+    if restart {
+        c.arg("--restart");
+    }
+    c
+}
+
+fn cli_straight() -> tempfile::TempDir {
+    let dir = tempfile::tempdir().unwrap();
+    let out = cli_run(dir.path(), false).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    dir
+}
+
+fn cli_restart(dir: &Path) {
+    let out = cli_run(dir, true).output().unwrap();
+    assert!(out.status.success(), "restart failed: {}", String::from_utf8_lossy(&out.stderr));
+}
+
+fn wait_for(path: &Path, child: &mut std::process::Child) {
+    let t0 = std::time::Instant::now();
+    while !path.exists() {
+        assert!(child.try_wait().unwrap().is_none(), "the run ended before {} appeared", path.display());
+        assert!(t0.elapsed().as_secs() < 600, "{} never appeared", path.display());
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+}
+
+fn kill(child: &std::process::Child, signal: &str) {
+    let st = std::process::Command::new("kill").arg(format!("-{signal}")).arg(child.id().to_string()).status();
+    assert!(st.unwrap().success());
+}
+
+#[cfg(unix)]
+#[test]
+fn sigterm_writes_a_checkpoint_and_the_restart_is_exact() {
+    use std::os::unix::process::ExitStatusExt;
+    let straight = cli_straight();
+    let dir = tempfile::tempdir().unwrap();
+    let mut child = cli_run(dir.path(), false).stderr(std::process::Stdio::piped()).spawn().unwrap();
+    wait_for(&dir.path().join("snap_001.hdf5"), &mut child);
+    kill(&child, "TERM");
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(128 + 15), "exit status 143 after SIGTERM; {:?} {stderr}", out.status.signal());
+    assert!(stderr.contains("stopped by SIGTERM") && stderr.contains("--restart"), "{stderr}");
+    assert!(!dir.path().join("snap_003.hdf5").exists(), "stopped before the end");
+    cli_restart(dir.path());
+    assert_same_outputs(straight.path(), dir.path());
+}
+
+/// SIGKILL while the N-th write of `file` sits complete in its temporary file, not yet renamed:
+/// the previous version survives, and the restart is still exact.
+#[cfg(unix)]
+fn sigkill_mid_write(file: &str, nth: usize, straight: &Path) {
+    use std::io::BufRead;
+    let dir = tempfile::tempdir().unwrap();
+    let mut child = cli_run(dir.path(), false)
+        .env("FROZENFLUX_PAUSE_BEFORE_RENAME", format!("{file}:{nth}"))
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let stderr = std::io::BufReader::new(child.stderr.take().unwrap());
+    let line = stderr.lines().map(|l| l.unwrap()).find(|l| l.starts_with("paused before rename: ")).expect("paused");
+    let tmp = PathBuf::from(line.trim_start_matches("paused before rename: "));
+    kill(&child, "KILL");
+    child.wait().unwrap();
+    assert!(tmp.exists(), "the complete temporary file is there");
+    match file {
+        "checkpoint.bin" => {
+            let ck = dir.path().join("restart/checkpoint.bin");
+            assert!(frozenflux::io::checkpoint::Record::read(&ck).is_ok(), "the previous checkpoint is intact");
+        }
+        _ => {
+            assert!(!dir.path().join(file).exists(), "{file} not yet in place");
+            let prev = dir.path().join("snap_001.hdf5");
+            assert_eq!(std::fs::read(&prev).unwrap(), std::fs::read(straight.join("snap_001.hdf5")).unwrap());
+        }
+    }
+    cli_restart(dir.path());
+    assert!(!tmp.exists(), "the restart removed the stale temporary file");
+    assert_same_outputs(straight, dir.path());
+}
+
+#[cfg(unix)]
+#[test]
+fn sigkill_during_snapshot_or_checkpoint_writes_keeps_the_previous_files() {
+    let straight = cli_straight();
+    sigkill_mid_write("snap_002.hdf5", 1, straight.path());
+    sigkill_mid_write("checkpoint.bin", 12, straight.path());
+}
+
+#[test]
+fn extending_a_finished_run_matches_a_straight_run() {
+    // The issue's measurement at small scale: run to T, restart extended to 2T with twice the
+    // snapshots (the same output times up to T), against a straight run to 2T.
+    let params = example("gadget2-gassphere.toml");
+    let (straight, extended) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    run_here(straight.path(), &params, &sets(&["run.t_end=0.06", "output.n_snapshots=4"]), false).unwrap();
+    run_here(extended.path(), &params, &sets(&["run.t_end=0.03", "output.n_snapshots=2"]), false).unwrap();
+    run_here(extended.path(), &params, &sets(&["run.t_end=0.06", "output.n_snapshots=4"]), true).unwrap();
+    assert_same_outputs(straight.path(), extended.path());
+}
