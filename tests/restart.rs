@@ -102,7 +102,7 @@ fn mhd_with_cleaning_restart_is_bit_identical() {
 fn cosmological_zoom_restart_is_bit_identical() {
     let common = [
         "ic.n_high_res=300",
-        "ic.n_boundary=200",
+        "ic.n_boundary=300",
         "ic.b_grid=16",
         "cosmology.z_final=11",
         "output.n_snapshots=2",
