@@ -10,7 +10,7 @@ fn run_demo(out: &Path, threads: usize) {
         .env("RAYON_NUM_THREADS", threads.to_string())
         .args(["-q", "run", "--out"])
         .arg(out)
-        .args(["--set", "ic.n_high_res=400", "--set", "ic.n_boundary=300", "--set", "ic.b_grid=16"])
+        .args(["--set", "ic.n_high_res=400", "--set", "ic.n_boundary=450", "--set", "ic.b_grid=16"])
         .args(["--set", "ic.b_kind=\"chaotic\"", "--set", "cosmology.z_final=7", "--set", "output.n_snapshots=2"])
         .status()
         .unwrap();
