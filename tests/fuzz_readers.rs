@@ -3,7 +3,7 @@
 //! give a value or a clean error, never a panic. A short run of every target is part of the test
 //! suite; the long campaign is `fuzz_campaign` (ignored by default):
 //!
-//!     FUZZ_SECONDS=1500 cargo test --release --test fuzz_readers -- --ignored --nocapture
+//!     FUZZ_SECONDS=1500 cargo test --test fuzz_readers -- --ignored --nocapture
 //!
 //! which cycles through the targets until the time is up, prints how many inputs each got, and
 //! writes every input that panicked to `target/fuzz-findings/` (results: docs/validation/run.md).
@@ -203,14 +203,14 @@ fn valid_seeds_read_back() {
 #[test]
 fn readers_give_errors_not_panics() {
     // the default hook would print every caught panic; keep the first one for the message
-    let cases = std::env::var("FUZZ_CASES").ok().and_then(|s| s.parse().ok()).unwrap_or(300);
+    let cases = std::env::var("FUZZ_CASES").ok().and_then(|s| s.parse().ok()).unwrap_or(2000);
     let mut found = Vec::new();
     fuzz(cases, f64::INFINITY, |name, bytes| found.push(format!("{name}: {} bytes", bytes.len())));
     assert!(found.is_empty(), "readers panicked on {} input(s): {:?}", found.len(), &found[..found.len().min(5)]);
 }
 
 #[test]
-#[ignore = "long fuzz campaign: FUZZ_SECONDS=1500 cargo test --release --test fuzz_readers -- --ignored"]
+#[ignore = "long fuzz campaign: FUZZ_SECONDS=1500 cargo test --test fuzz_readers -- --ignored"]
 fn fuzz_campaign() {
     let seconds = std::env::var("FUZZ_SECONDS").ok().and_then(|s| s.parse().ok()).unwrap_or(60.0);
     let dir = root().join("target/fuzz-findings");

@@ -79,9 +79,11 @@ fn stop_and_restart_is_exact(params: &Path, common: &[&str], stop_at: u64) -> u6
 
 #[test]
 fn hydro_gassphere_restart_is_bit_identical() {
-    // Tree gravity with the relative criterion and refreshes between rebuilds, grad-h SPH,
-    // individual time bins: a mid-block stop.
-    let common = ["run.t_end=0.06", "output.n_snapshots=3", "gravity.tree_rebuild_fraction=0.5"];
+    // Tree gravity with the relative criterion, grad-h SPH, individual time bins: a mid-block
+    // stop. The tree is rebuilt only after 5 N force evaluations and refreshed in between, so
+    // its kept structure is part of the state: without restoring it (tried once) snap_002 and
+    // snap_003 differ; with the default 0.1 every call rebuilds and it would not be tested.
+    let common = ["run.t_end=0.06", "output.n_snapshots=3", "gravity.tree_rebuild_fraction=5"];
     stop_and_restart_is_exact(&example("gadget2-gassphere.toml"), &common, 7);
 }
 
