@@ -500,7 +500,8 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunReport> {
                 let file = save(&integ, cursor, &energies)?;
                 write_energies(out, &energies, cosmo.is_some())?;
                 progress.finish("stopped");
-                let stopped = Stopped { signal: signals.received(), time: integ.time(), steps: integ.steps(), checkpoint: file };
+                let stopped =
+                    Stopped { signal: signals.received(), time: integ.time(), steps: integ.steps(), checkpoint: file };
                 return Err(stopped.into());
             }
             energies.push(energy_row_array(&integ.energies(), scale_factor(target)));

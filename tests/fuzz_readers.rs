@@ -100,7 +100,11 @@ fn targets() -> Vec<Target> {
         },
         Target {
             name: "set",
-            seeds: vec![b"sph.alpha=0.5".to_vec(), b"output.redshifts=[1.0, 0.5]".to_vec(), b"ic.kind=\"zoom\"".to_vec()],
+            seeds: vec![
+                b"sph.alpha=0.5".to_vec(),
+                b"output.redshifts=[1.0, 0.5]".to_vec(),
+                b"ic.kind=\"zoom\"".to_vec(),
+            ],
             read: |b| {
                 let _ = Config::from_str_with("", "fuzz.toml", &[String::from_utf8_lossy(b).into_owned()]);
             },
@@ -223,6 +227,10 @@ fn fuzz_campaign() {
         std::fs::write(dir.join(format!("{name}-{n:04}.bin")), bytes).unwrap();
     });
     let _ = std::panic::take_hook();
-    println!("fuzz campaign: {:.0} s, inputs per target {counts:?}, {n} panicking input(s) in {}", began.elapsed().as_secs_f64(), dir.display());
+    println!(
+        "fuzz campaign: {:.0} s, inputs per target {counts:?}, {n} panicking input(s) in {}",
+        began.elapsed().as_secs_f64(),
+        dir.display()
+    );
     assert_eq!(n, 0, "panicking inputs saved in {}", dir.display());
 }

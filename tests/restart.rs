@@ -102,13 +102,8 @@ fn mhd_with_cleaning_restart_is_bit_identical() {
 
 #[test]
 fn cosmological_zoom_restart_is_bit_identical() {
-    let common = [
-        "ic.n_high_res=300",
-        "ic.n_boundary=300",
-        "ic.b_grid=16",
-        "cosmology.z_final=11",
-        "output.n_snapshots=2",
-    ];
+    let common =
+        ["ic.n_high_res=300", "ic.n_boundary=300", "ic.b_grid=16", "cosmology.z_final=11", "output.n_snapshots=2"];
     stop_and_restart_is_exact(&example("dbl99-chaotic-small.toml"), &common, 5);
 }
 
@@ -221,4 +216,59 @@ fn extending_a_finished_run_matches_a_straight_run() {
     run_here(extended.path(), &params, &sets(&["run.t_end=0.03", "output.n_snapshots=2"]), false).unwrap();
     run_here(extended.path(), &params, &sets(&["run.t_end=0.06", "output.n_snapshots=4"]), true).unwrap();
     assert_same_outputs(straight.path(), extended.path());
+}
+
+/// Particles in a periodic unit box with a deterministic scatter.
+fn box_particles(n: usize, shift: f64) -> frozenflux::particles::Particles {
+    use frozenflux::particles::{Kind, Particles};
+    let mut p = Particles::new(3);
+    let mut x = 0.123_f64;
+    let mut next = || {
+        x = (x * 3.7 + 0.31).fract();
+        x
+    };
+    for i in 0..n {
+        let pos = [next(), next(), next()];
+        p.push(Kind::DarkMatter, i as u64, 1.0 / n as f64, pos, [0.0; 3]);
+        p.softening[i] = 0.01;
+    }
+    for (i, x) in p.pos.iter_mut().enumerate() {
+        x[0] = (x[0] + shift * (i % 7) as f64).rem_euclid(1.0);
+    }
+    p
+}
+
+fn forces(
+    g: &mut dyn frozenflux::gravity::GravitySolver,
+    p: &frozenflux::particles::Particles,
+    active: &[usize],
+) -> Vec<u64> {
+    let (mut acc, mut pot) = (vec![[0.0; 3]; active.len()], vec![0.0; active.len()]);
+    g.compute(p, active, &mut acc, &mut pot);
+    acc.iter().flatten().chain(&pot).map(|x| x.to_bits()).collect()
+}
+
+#[test]
+fn tree_and_treepm_state_round_trips_exactly() {
+    use frozenflux::gravity::{GravitySolver, TreeGravity, TreeParams, TreePm, TreePmParams};
+    use frozenflux::io::checkpoint::Record;
+    let tree = TreeParams { rebuild_fraction: 10.0, ..TreeParams::new(1.0) };
+    let pm = TreePmParams { tree, box_size: 1.0, pm_grid: 32, asmth: 1.25, rcut: 4.5, pm_min_active: 0.5 };
+    let make_tree = move || -> Box<dyn GravitySolver> { Box::new(TreeGravity::new(tree)) };
+    let make_pm = move || -> Box<dyn GravitySolver> { Box::new(TreePm::new(pm)) };
+    let solvers: [&dyn Fn() -> Box<dyn GravitySolver>; 2] = [&make_tree, &make_pm];
+    let (p0, p1, p2) = (box_particles(600, 0.0), box_particles(600, 0.002), box_particles(600, 0.004));
+    let all: Vec<usize> = (0..600).collect();
+    let few: Vec<usize> = (0..600).step_by(10).collect();
+    for make in solvers {
+        let mut a = make();
+        forces(a.as_mut(), &p0, &all); // build (and mesh solve)
+        forces(a.as_mut(), &p1, &few); // refresh only, mesh kept
+        let saved = Record::decode(&a.save_state().encode()).unwrap();
+        let mut b = make();
+        b.restore_state(&saved, &p1).unwrap();
+        let expected = forces(a.as_mut(), &p2, &few);
+        assert_eq!(forces(b.as_mut(), &p2, &few), expected, "restored solver, same bits");
+        assert_ne!(forces(make().as_mut(), &p2, &few), expected, "a fresh solver differs: the state matters");
+    }
 }

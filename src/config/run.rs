@@ -31,7 +31,7 @@ crate::section! {
         seed: u64 = 1999;
         /// Worker threads; 0 uses every core.
         threads: usize = 0, range(0, 4096);
-        /// Stop after this many steps (0 = no limit); a safety net for test runs.
+        /// Stop after this many steps of the whole run, restarts included, with a checkpoint (0 = no limit).
         max_steps: u64 = 0;
     }
 }

@@ -335,7 +335,8 @@ impl<'a> Reader<'a> {
                 1 => Column::U64(self.words(&name)?),
                 2 => Column::U8(self.bytes(&name)?.to_vec()),
                 3 => Column::Text(
-                    String::from_utf8(self.bytes(&name)?.to_vec()).map_err(|_| format!("entry '{name}' is not UTF-8"))?,
+                    String::from_utf8(self.bytes(&name)?.to_vec())
+                        .map_err(|_| format!("entry '{name}' is not UTF-8"))?,
                 ),
                 4 => {
                     let inner = self.bytes(&name)?;

@@ -18,7 +18,8 @@ const SIGNALS: [i32; 2] = [signal_hook::consts::SIGINT, signal_hook::consts::SIG
 fn install() -> Result<(), String> {
     for sig in SIGNALS {
         let action = move || {
-            if ACTIVE.load(Ordering::SeqCst) > 0 && STOP.compare_exchange(0, sig, Ordering::SeqCst, Ordering::SeqCst).is_ok()
+            if ACTIVE.load(Ordering::SeqCst) > 0
+                && STOP.compare_exchange(0, sig, Ordering::SeqCst, Ordering::SeqCst).is_ok()
             {
                 return;
             }

@@ -14,10 +14,9 @@ impl Octree {
         r.put_u64s("order", &self.order.iter().map(|&i| i as u64).collect::<Vec<_>>());
         r.put_vec3s("center", &nd.iter().map(|n| n.center).collect::<Vec<_>>());
         r.put_f64s("half", &nd.iter().map(|n| n.half).collect::<Vec<_>>());
-        let links: [(&str, fn(&Node) -> u32); 3] = [("first", |n| n.first), ("count", |n| n.count), ("next", |n| n.next)];
-        for (name, f) in links {
-            r.put_u64s(name, &nd.iter().map(|n| f(n) as u64).collect::<Vec<_>>());
-        }
+        r.put_u64s("first", &nd.iter().map(|n| n.first as u64).collect::<Vec<_>>());
+        r.put_u64s("count", &nd.iter().map(|n| n.count as u64).collect::<Vec<_>>());
+        r.put_u64s("next", &nd.iter().map(|n| n.next as u64).collect::<Vec<_>>());
         r.put_u8s("leaf", &nd.iter().map(|n| n.leaf as u8).collect::<Vec<_>>());
         r.put_u64("depth", self.depth as u64);
         r
