@@ -25,7 +25,8 @@ fn root() -> PathBuf {
 struct Target {
     name: &'static str,
     seeds: Vec<Vec<u8>>,
-    read: fn(&[u8]),
+    /// Read the bytes; true when they parsed (false: a clean error).
+    read: fn(&[u8]) -> bool,
 }
 
 fn gadget_seed() -> Vec<u8> {
@@ -77,26 +78,16 @@ fn checkpoint_seed() -> Vec<u8> {
 
 fn targets() -> Vec<Target> {
     vec![
-        Target {
-            name: "gadget",
-            seeds: vec![gadget_seed()],
-            read: |b| {
-                let _ = gadget1::parse(b);
-            },
-        },
+        Target { name: "gadget", seeds: vec![gadget_seed()], read: |b| gadget1::parse(b).is_ok() },
         Target {
             name: "hdf5",
             seeds: vec![hdf5_seed(false), hdf5_seed(true)],
-            read: |b| {
-                let _ = snapshot::decode_bytes(b.to_vec());
-            },
+            read: |b| snapshot::decode_bytes(b.to_vec()).is_ok(),
         },
         Target {
             name: "toml",
             seeds: toml_seeds(),
-            read: |b| {
-                let _ = Config::from_str_with(&String::from_utf8_lossy(b), "fuzz.toml", &[]);
-            },
+            read: |b| Config::from_str_with(&String::from_utf8_lossy(b), "fuzz.toml", &[]).is_ok(),
         },
         Target {
             name: "set",
@@ -105,17 +96,15 @@ fn targets() -> Vec<Target> {
                 b"output.redshifts=[1.0, 0.5]".to_vec(),
                 b"ic.kind=\"zoom\"".to_vec(),
             ],
-            read: |b| {
-                let _ = Config::from_str_with("", "fuzz.toml", &[String::from_utf8_lossy(b).into_owned()]);
-            },
+            read: |b| Config::from_str_with("", "fuzz.toml", &[String::from_utf8_lossy(b).into_owned()]).is_ok(),
         },
         Target {
             name: "checkpoint",
             seeds: vec![checkpoint_seed()],
             read: |b| {
                 // re-sealed, so the parser (not just the hash check) sees the damage
-                let _ = Record::decode(&seal(b[..b.len().saturating_sub(8)].to_vec()));
-                let _ = Record::decode(b);
+                let resealed = Record::decode(&seal(b[..b.len().saturating_sub(8)].to_vec())).is_ok();
+                Record::decode(b).is_ok() || resealed
             },
         },
     ]
@@ -173,19 +162,21 @@ fn build(input: &Input, seeds: &[Vec<u8>]) -> Vec<u8> {
 
 /// Feed `cases` generated inputs to every target (stop early on the first panic: a test failure
 /// names the target and the input's length; the campaign keeps going and saves the input).
-fn fuzz(cases: u64, seconds: f64, mut on_panic: impl FnMut(&str, &[u8])) -> Vec<(&'static str, u64)> {
+/// Returns per target (name, inputs, inputs that parsed).
+fn fuzz(cases: u64, seconds: f64, mut on_panic: impl FnMut(&str, &[u8])) -> Vec<(&'static str, u64, u64)> {
     let targets = targets();
     let mut runner = TestRunner::deterministic();
     let strategy = inputs();
     let began = std::time::Instant::now();
-    let mut counts: Vec<(&'static str, u64)> = targets.iter().map(|t| (t.name, 0)).collect();
+    let mut counts: Vec<(&'static str, u64, u64)> = targets.iter().map(|t| (t.name, 0, 0)).collect();
     let mut k = 0u64;
     while k < cases && began.elapsed().as_secs_f64() < seconds {
         let input = strategy.new_tree(&mut runner).unwrap().current();
         for (t, count) in targets.iter().zip(counts.iter_mut()) {
             let bytes = build(&input, &t.seeds);
-            if catch_unwind(AssertUnwindSafe(|| (t.read)(&bytes))).is_err() {
-                on_panic(t.name, &bytes);
+            match catch_unwind(AssertUnwindSafe(|| (t.read)(&bytes))) {
+                Ok(parsed) => count.2 += parsed as u64,
+                Err(_) => on_panic(t.name, &bytes),
             }
             count.1 += 1;
         }
@@ -228,7 +219,7 @@ fn fuzz_campaign() {
     });
     let _ = std::panic::take_hook();
     println!(
-        "fuzz campaign: {:.0} s, inputs per target {counts:?}, {n} panicking input(s) in {}",
+        "fuzz campaign: {:.0} s, (target, inputs, parsed) {counts:?}, {n} panicking input(s) in {}",
         began.elapsed().as_secs_f64(),
         dir.display()
     );
