@@ -54,7 +54,8 @@ fn assert_same_outputs(a: &Path, b: &Path) {
 
 /// Uninterrupted run vs the same run stopped by `run.max_steps = stop_at` and restarted
 /// (with the limit lifted); returns the steps of the uninterrupted run.
-fn stop_and_restart_is_exact(params: &Path, common: &[&str], stop_at: u64) -> u64 {
+/// With `mid_block`, the stop must fall inside a block of several occupied time bins.
+fn stop_and_restart_is_exact(params: &Path, common: &[&str], stop_at: u64, mid_block: bool) -> u64 {
     let (straight, stopped) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
     let report = run_here(straight.path(), params, &sets(common), false).unwrap();
     assert!(report.steps > stop_at, "the run must outlast the stop ({} steps)", report.steps);
@@ -64,7 +65,15 @@ fn stop_and_restart_is_exact(params: &Path, common: &[&str], stop_at: u64) -> u6
     let err = run_here(stopped.path(), params, &limited, false).unwrap_err();
     let stop = err.downcast_ref::<Stopped>().unwrap_or_else(|| panic!("stopped by max_steps, got {err:#}"));
     assert_eq!(stop.steps, stop_at);
-    assert!(stop.checkpoint.exists());
+    let saved = frozenflux::io::checkpoint::Record::read(&stop.checkpoint).unwrap();
+    let integ = saved.record("integrator").unwrap();
+    if mid_block {
+        assert!(integ.has("block"), "the stop falls inside a block");
+        let mut bins = integ.u8s("bin", None).unwrap().to_vec();
+        bins.sort_unstable();
+        bins.dedup();
+        assert!(bins.len() >= 2, "several time bins occupied: {bins:?}");
+    }
     // still limited: stops again at once, at the same place
     let again = run_here(stopped.path(), params, &limited, true).unwrap_err();
     assert_eq!(again.downcast_ref::<Stopped>().map(|s| s.steps), Some(stop_at));
@@ -79,12 +88,12 @@ fn stop_and_restart_is_exact(params: &Path, common: &[&str], stop_at: u64) -> u6
 
 #[test]
 fn hydro_gassphere_restart_is_bit_identical() {
-    // Tree gravity with the relative criterion, grad-h SPH, individual time bins: a mid-block
-    // stop. The tree is rebuilt only after 5 N force evaluations and refreshed in between, so
-    // its kept structure is part of the state: without restoring it (tried once) snap_002 and
-    // snap_003 differ; with the default 0.1 every call rebuilds and it would not be tested.
-    let common = ["run.t_end=0.06", "output.n_snapshots=3", "gravity.tree_rebuild_fraction=5"];
-    stop_and_restart_is_exact(&example("gadget2-gassphere.toml"), &common, 7);
+    // Tree gravity with the relative criterion, grad-h SPH, hierarchical time bins (a small
+    // Courant factor spreads the particles over several bins), stopped inside a block. The tree
+    // is rebuilt only after 5 N force evaluations and refreshed in between, so its kept structure
+    // is part of the state (with the default 0.1 every call of this all-active run rebuilds).
+    let common = ["run.t_end=0.4", "output.n_snapshots=1", "timestep.courant=0.05", "gravity.tree_rebuild_fraction=5"];
+    stop_and_restart_is_exact(&example("gadget2-gassphere.toml"), &common, 27, true);
 }
 
 #[test]
@@ -97,14 +106,14 @@ fn mhd_with_cleaning_restart_is_bit_identical() {
         "output.n_snapshots=2",
         "gravity.solver=tree",
     ];
-    stop_and_restart_is_exact(&example("dbl99-toy-cluster.toml"), &common, 5);
+    stop_and_restart_is_exact(&example("dbl99-toy-cluster.toml"), &common, 5, false);
 }
 
 #[test]
 fn cosmological_zoom_restart_is_bit_identical() {
     let common =
         ["ic.n_high_res=300", "ic.n_boundary=300", "ic.b_grid=16", "cosmology.z_final=11", "output.n_snapshots=2"];
-    stop_and_restart_is_exact(&example("dbl99-chaotic-small.toml"), &common, 5);
+    stop_and_restart_is_exact(&example("dbl99-chaotic-small.toml"), &common, 5, false);
 }
 
 /// The CLI on the gassphere example with a checkpoint after every sub-target (so a kill always
