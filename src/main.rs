@@ -1,6 +1,6 @@
 //! The `frozenflux` command line (contract in README.md / DESIGN.md).
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use frozenflux::config::Config;
 use frozenflux::particles::Kind;
@@ -46,24 +46,31 @@ enum Cmd {
         #[arg(long = "set", value_name = "KEY=VALUE")]
         sets: Vec<String>,
     },
-    /// Run a standard test problem (sod, sedov, brio-wu, evrard, ...).
+    /// Run a standard test problem (sod, sedov, brio-wu, evrard, ...); `problem NAME --help` describes NAME.
+    #[command(disable_help_flag = true)]
     Problem {
-        /// Problem name.
-        name: String,
-        /// Resolution (shock tubes: particles in the dense half).
+        /// Problem name (`frozenflux problem --help` lists them).
+        name: Option<String>,
+        /// Resolution (its meaning depends on the problem: see `problem NAME --help`).
         #[arg(long)]
         n: Option<usize>,
-        /// End time.
+        /// End time in the problem's units (default: the problem's standard end time).
         #[arg(long = "t-end")]
         t_end: Option<f64>,
         /// Output directory.
         #[arg(long, default_value = "problem-out")]
         out: PathBuf,
-        /// Override a parameter: section.key=value (repeatable).
+        /// Override a parameter: section.key=value (repeatable; run.threads sets the thread count).
         #[arg(long = "set", value_name = "KEY=VALUE")]
         sets: Vec<String>,
+        /// Print help (with NAME: what the problem sets up, its --n and --t-end, its reference solution).
+        #[arg(short, long)]
+        help: bool,
     },
-    /// Halos, B–ρ growth, slices, RM maps and statistics from snapshots.
+    /// Halos, B–ρ growth, slices, RM maps and statistics from snapshots (lengths in physical kpc).
+    ///
+    /// Every option defaults to the [analysis] section of --params (or the built-in defaults);
+    /// a flag overrides it. Snapshots without gas still get their halo catalogue.
     Analyse {
         /// Snapshot files.
         #[arg(required = true)]
@@ -71,6 +78,8 @@ enum Cmd {
         /// Output directory.
         #[arg(long, default_value = "analysis")]
         out: PathBuf,
+        #[command(flatten)]
+        flags: AnalyseFlags,
     },
     /// Rotation-measure map of a snapshot as FITS + PNG.
     Rm {
@@ -121,13 +130,119 @@ enum Cmd {
     },
     /// Print the commented default parameter file, or validate one.
     Params {
-        /// Print the demo-cluster parameters (the defaults are the demo).
-        #[arg(long)]
+        /// Print the parameter file of the built-in demo (what `frozenflux run` with no file runs).
+        #[arg(long, conflicts_with = "check")]
         demo: bool,
         /// Validate this file and report every problem in it.
         #[arg(long)]
         check: Option<PathBuf>,
     },
+}
+
+/// The configuration `frozenflux run` uses: the file, or the built-in demo when there is none.
+fn run_config(params: Option<&std::path::Path>, sets: &[String]) -> Result<Config> {
+    Ok(Config::load(params, sets)?)
+}
+
+/// Size rayon's global pool from `run.threads` (0 = all cores).
+fn set_threads(threads: usize) {
+    if threads > 0 {
+        if let Err(e) = rayon::ThreadPoolBuilder::new().num_threads(threads).build_global() {
+            log::warn!("run.threads = {threads}: the thread pool was already set up ({e})");
+        }
+    }
+    log::info!("{} thread(s)", rayon::current_num_threads());
+}
+
+/// `run.threads` from a problem's `--set` overrides (validated like the parameter file's key).
+fn threads_from_sets(sets: &[String]) -> Result<usize> {
+    let own: Vec<String> =
+        sets.iter().filter(|s| s.split('=').next().map(str::trim) == Some("run.threads")).cloned().collect();
+    Ok(Config::from_str_with("", "<command line>", &own)?.run.threads)
+}
+
+/// `frozenflux problem [NAME] --help`.
+fn problem_help(name: Option<&str>) -> Result<()> {
+    let mut cmd = <Cli as clap::CommandFactory>::command();
+    let generic = cmd.find_subcommand_mut("problem").expect("problem subcommand").render_long_help();
+    match name {
+        None => println!("{generic}\nProblems: {}\n", frozenflux::problems::NAMES.join(", ")),
+        Some(n) => match frozenflux::problems::help(n) {
+            Some(h) => println!("{}\n{generic}", h.text()),
+            None => anyhow::bail!("unknown problem '{n}'; known problems: {}", frozenflux::problems::NAMES.join(", ")),
+        },
+    }
+    Ok(())
+}
+
+/// The analyse options: `--params` (or the defaults), then every flag given, as `--set`
+/// overrides of `[analysis]` so that they are range-checked like the file's keys.
+fn analyse_options(f: &AnalyseFlags) -> Result<frozenflux::analysis::pipeline::AnalyseOptions> {
+    let q = |s: &str| format!("{s:?}");
+    let mut sets = Vec::new();
+    let mut set = |k: &str, v: Option<String>| {
+        if let Some(v) = v {
+            sets.push(format!("analysis.{k}={v}"));
+        }
+    };
+    set("pixels", f.pixels.map(|v| v.to_string()));
+    set("n_beams", f.beams.map(|v| v.to_string()));
+    set("beam_fwhm_kpc", f.beam_width.map(|v| format!("{v:?}")));
+    set("beam", f.beam.as_deref().map(q));
+    set(
+        "axes",
+        f.axes.as_deref().map(|a| format!("[{}]", a.split(',').map(|s| q(s.trim())).collect::<Vec<_>>().join(", "))),
+    );
+    set("axis", f.axis.as_deref().map(q));
+    if let Some(c) = &f.centre {
+        let c = frozenflux::analysis::pipeline::parse_center(c)?;
+        set("centre_kpc", Some(format!("[{:?}, {:?}, {:?}]", c[0], c[1], c[2])));
+    }
+    set("halo", f.halo.map(|v| v.to_string()));
+    set("map_width", f.width.as_deref().map(q));
+    set("as_z0", f.as_z0.then(|| "true".to_string()));
+    let cfg = Config::load(f.params.as_deref(), &sets)
+        .map_err(anyhow::Error::from)
+        .context("analyse options (flags override the [analysis] section of --params)")?;
+    frozenflux::analysis::pipeline::AnalyseOptions::from_config(&cfg)
+}
+
+/// The options of `frozenflux analyse` (each one overrides its `[analysis]` key).
+#[derive(clap::Args)]
+struct AnalyseFlags {
+    /// Parameter file whose [analysis] section (and run.seed) sets the defaults of the options below.
+    #[arg(long)]
+    params: Option<PathBuf>,
+    /// Pixels per side of every map [analysis.pixels, default 256].
+    #[arg(long)]
+    pixels: Option<usize>,
+    /// Number of random beams for the RM statistics [analysis.n_beams, default 10000].
+    #[arg(long)]
+    beams: Option<usize>,
+    /// Beam width in physical kpc: FWHM (gaussian) or diameter (tophat) [analysis.beam_fwhm_kpc, default 10].
+    #[arg(long = "beam-width", value_name = "KPC")]
+    beam_width: Option<f64>,
+    /// Beam profile: gaussian or tophat [analysis.beam].
+    #[arg(long)]
+    beam: Option<String>,
+    /// Lines of sight of the maps, comma-separated, e.g. x,y,z [analysis.axes].
+    #[arg(long, value_name = "AXES")]
+    axes: Option<String>,
+    /// Line of sight of the beams, RM profile and |B| slice: x, y or z [analysis.axis, default z].
+    #[arg(long)]
+    axis: Option<String>,
+    /// Map centre X,Y,Z in physical kpc [analysis.centre_kpc, default: the halo's centre].
+    #[arg(long, alias = "center", value_name = "X,Y,Z")]
+    centre: Option<String>,
+    /// Halo framing the maps: 0 = the most massive, 1 = the next, ... (id in halos.csv) [analysis.halo].
+    #[arg(long)]
+    halo: Option<usize>,
+    /// Map side: 3000 (kpc), "3 Mpc", "1.2 r200" (of the halo) or "1 abell" (1.5/h Mpc) [analysis.map_width, default 1.2 r200].
+    #[arg(long, value_name = "WIDTH")]
+    width: Option<String>,
+    /// Read each snapshot at z > 0 as z = 0 (paper section 3: H(z) for H0, normalisation x D(z)/D(0)) [analysis.as_z0].
+    #[arg(long = "as-z0")]
+    as_z0: bool,
 }
 
 fn main() {
@@ -150,8 +265,14 @@ fn main() {
 
 fn dispatch(cmd: Cmd, quiet: bool) -> Result<()> {
     match cmd {
-        Cmd::Params { demo: _, check: None } => {
+        Cmd::Params { demo: false, check: None } => {
             print!("{}", Config::default_toml());
+            Ok(())
+        }
+        Cmd::Params { demo: true, .. } => {
+            println!("# The built-in demo: what `frozenflux run` with no parameter file runs.");
+            println!("# `frozenflux run THIS_FILE` runs the same.");
+            print!("{}", run_config(None, &[])?.to_commented_toml());
             Ok(())
         }
         Cmd::Params { check: Some(file), .. } => {
@@ -159,20 +280,24 @@ fn dispatch(cmd: Cmd, quiet: bool) -> Result<()> {
             println!("{}: OK", file.display());
             Ok(())
         }
-        Cmd::Problem { name, n, t_end, out, sets } => {
+        Cmd::Problem { help: true, name, .. } => problem_help(name.as_deref()),
+        Cmd::Problem { name: None, .. } => anyhow::bail!(
+            "problem needs a NAME; known problems: {} (`frozenflux problem NAME --help` describes one)",
+            frozenflux::problems::NAMES.join(", ")
+        ),
+        Cmd::Problem { name: Some(name), n, t_end, out, sets, help: false } => {
+            set_threads(threads_from_sets(&sets)?);
             let args = frozenflux::problems::ProblemArgs { n, t_end, out, sets };
             let summary = frozenflux::problems::run_problem(&name, &args)?;
             println!("{}", serde_json::to_string_pretty(&summary)?);
             Ok(())
         }
         Cmd::Run { params, out, sets, restart } => {
-            let cfg = Config::load(params.as_deref(), &sets)?;
+            let cfg = run_config(params.as_deref(), &sets)?;
             let out = out.unwrap_or_else(|| PathBuf::from(&cfg.output.dir));
             let base_dir = params.as_ref().and_then(|p| p.parent().map(PathBuf::from)).unwrap_or_default();
             let params_text = cfg.to_commented_toml();
-            if cfg.run.threads > 0 {
-                rayon::ThreadPoolBuilder::new().num_threads(cfg.run.threads).build_global().ok();
-            }
+            set_threads(cfg.run.threads);
             let opts = frozenflux::run::RunOptions { out: out.clone(), restart, quiet, base_dir, params_text };
             let report = frozenflux::run::run(&cfg, &opts)?;
             println!(
@@ -200,8 +325,8 @@ fn dispatch(cmd: Cmd, quiet: bool) -> Result<()> {
             println!("wrote {}", out.display());
             Ok(())
         }
-        Cmd::Analyse { snapshots, out } => {
-            let opts = frozenflux::analysis::pipeline::AnalyseOptions::default();
+        Cmd::Analyse { snapshots, out, flags } => {
+            let opts = analyse_options(&flags)?;
             let summary = frozenflux::analysis::pipeline::analyse(&snapshots, &out, &opts)?;
             println!(
                 "wrote {} ({} snapshot(s))",

@@ -130,8 +130,9 @@ fn check_output_dir(out: &Path, force: bool, restart: bool) -> Result<()> {
     Ok(())
 }
 
-/// Times at which snapshots are written (index 0 = the start).
-fn output_times(cfg: &Config, cosmo: Option<&Cosmology>, units: &UnitSystem, t0: f64, t1: f64) -> Vec<f64> {
+/// Times at which snapshots are written (index 0 = the start). An output redshift outside the
+/// run is an error (also caught by `Config::check`), never dropped silently.
+fn output_times(cfg: &Config, cosmo: Option<&Cosmology>, units: &UnitSystem, t0: f64, t1: f64) -> Result<Vec<f64>> {
     let n = cfg.output.n_snapshots;
     match cosmo {
         Some(c) => {
@@ -145,13 +146,22 @@ fn output_times(cfg: &Config, cosmo: Option<&Cosmology>, units: &UnitSystem, t0:
             } else {
                 let mut zs = cfg.output.redshifts.clone();
                 zs.sort_by(|a, b| b.total_cmp(a));
-                ts.extend(
-                    zs.iter().map(|z| c.time(1.0 / (1.0 + z), units)).filter(|&t| t > t0 && t <= t1 * (1.0 + 1e-12)),
-                );
+                for z in zs {
+                    let t = c.time(1.0 / (1.0 + z), units);
+                    if !(t > t0 && t <= t1 * (1.0 + 1e-12)) {
+                        bail!(
+                            "output.redshifts: {z} is outside the run's range; allowed: cosmology.z_final = {} <= z < \
+                             cosmology.z_init = {}",
+                            cfg.cosmology.z_final,
+                            cfg.cosmology.z_init
+                        );
+                    }
+                    ts.push(t);
+                }
             }
-            ts
+            Ok(ts)
         }
-        None => (0..=n.max(1)).map(|k| t0 + (t1 - t0) * k as f64 / n.max(1) as f64).collect(),
+        None => Ok((0..=n.max(1)).map(|k| t0 + (t1 - t0) * k as f64 / n.max(1) as f64).collect()),
     }
 }
 
@@ -226,6 +236,14 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunReport> {
     let restart_dir = out.join("restart");
     // Periodic comoving box: cosmological file ICs with the TreePM solver.
     let periodic = cfg.run.cosmological && cfg.gravity.solver == crate::config::Solver::Treepm;
+    if periodic && cfg.mhd.enabled && cfg.mhd.cleaning {
+        bail!(
+            "mhd.cleaning = true is not available in a periodic comoving run (run.cosmological = true with \
+             gravity.solver = \"treepm\"): the cleaning equations lack their comoving factors (the a-scaling of c_h, \
+             of the ψ damping and of the ∇·B source); set mhd.cleaning = false, or run the isolated physical-frame \
+             sphere (gravity.solver = \"tree\")"
+        );
+    }
     if periodic && cfg.ic.kind != IcKind::File {
         bail!(
             "gravity.solver = \"treepm\" integrates a periodic comoving box from an IC file (ic.kind = \"file\"); the \
@@ -297,7 +315,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunReport> {
         }
         None => (cfg.run.t_begin, cfg.run.t_end),
     };
-    let outputs = output_times(cfg, cosmo.as_ref(), &units, t_start_run, t_end);
+    let outputs = output_times(cfg, cosmo.as_ref(), &units, t_start_run, t_end)?;
     let t_now = state.as_ref().map(|s| s.time).unwrap_or(t_start_run);
     // The potential of the starting state, so the first energies.csv row has it too (periodic:
     // of the comoving positions, as the integrator computes it).
@@ -376,7 +394,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunReport> {
             io::atomic_write(&out.join(format!("halos_{k:03}.csv")), csv.as_bytes())?;
         }
         if cfg.analysis.on_the_fly {
-            let opts = crate::analysis::pipeline::AnalyseOptions::from_config(cfg);
+            let opts = crate::analysis::pipeline::AnalyseOptions::from_config(cfg)?;
             crate::analysis::pipeline::analyse(
                 std::slice::from_ref(&path),
                 &out.join(format!("analysis_{k:03}")),

@@ -130,3 +130,254 @@ fn run_from_gadget_file_then_restart_to_a_later_time() {
     // Evrard sphere starts at E = -0.652 + 0.05 with G = 1; energy stays close while nothing collapses.
     assert!((last[5] + 0.602).abs() < 0.01, "total energy {}", last[5]);
 }
+
+#[path = "analysis_support/mod.rs"]
+mod analysis_support;
+
+fn stderr(o: &std::process::Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// A summary.json; for `analyse` of one snapshot, that snapshot's entry.
+fn json(path: &std::path::Path) -> serde_json::Value {
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    match v.get("snapshots") {
+        Some(s) => s[0].clone(),
+        None => v,
+    }
+}
+
+#[test]
+fn params_demo_prints_the_file_run_uses_without_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = bin().args(["params", "--demo"]).output().unwrap();
+    assert!(out.status.success(), "{}", stderr(&out));
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.starts_with("# The built-in demo"), "{text}");
+    let cfg = frozenflux::config::Config::from_str_with(&text, "demo.toml", &[]).unwrap();
+    assert_eq!(cfg, frozenflux::config::Config::load(None, &[]).unwrap(), "the demo file is what `run` runs");
+    let f = dir.path().join("demo.toml");
+    std::fs::write(&f, &text).unwrap();
+    assert!(bin().args(["params", "--check"]).arg(&f).output().unwrap().status.success());
+}
+
+#[test]
+fn problem_help_is_the_problems_own() {
+    let help = |name: &str| {
+        let o = bin().args(["problem", name, "--help"]).output().unwrap();
+        assert!(o.status.success(), "{}", stderr(&o));
+        String::from_utf8(o.stdout).unwrap()
+    };
+    let sod = help("sod");
+    assert!(sod.contains("Sod (1978)") && sod.contains("particles in the dense half") && sod.contains("exact Riemann"));
+    let plummer = help("plummer");
+    assert!(plummer.contains("Plummer sphere") && plummer.contains("number of particles (default 10000)"));
+    assert!(plummer.contains("Lagrangian radii") && !plummer.contains("Sod"));
+    for text in [&sod, &plummer] {
+        assert!(text.contains("--t-end") && text.contains("--set"), "generic options listed too:\n{text}");
+    }
+    let all = bin().args(["problem", "--help"]).output().unwrap();
+    let all = String::from_utf8(all.stdout).unwrap();
+    for name in frozenflux::problems::NAMES {
+        assert!(all.contains(name), "{name} missing in\n{all}");
+    }
+    let bad = bin().args(["problem", "nope", "--help"]).output().unwrap();
+    assert!(!bad.status.success() && stderr(&bad).contains("known problems: sod"));
+}
+
+#[test]
+fn problem_honours_run_threads() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = bin()
+        .args(["problem", "sod", "--n", "40", "--t-end", "0.01", "--set", "run.threads=1", "--out"])
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("1 thread(s)"), "{}", stderr(&o));
+    let bad = bin().args(["problem", "sod", "--set", "run.threads=-2", "--out"]).arg(dir.path()).output().unwrap();
+    assert!(!bad.status.success() && stderr(&bad).contains("run.threads"), "{}", stderr(&bad));
+}
+
+#[test]
+fn output_redshifts_outside_the_run_are_refused_by_value() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = dir.path().join("z.toml");
+    std::fs::write(
+        &f,
+        "[run]\ncosmological = true\n[cosmology]\nz_init = 15.0\n[output]\nredshifts = [20.0, 0.5, 0.5]\n",
+    )
+    .unwrap();
+    let o = bin().args(["params", "--check"]).arg(&f).output().unwrap();
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(e.contains("z.toml:6: output.redshifts = [20.0, 0.5, 0.5]: 20 is outside the run's range"), "{e}");
+    assert!(e.contains("cosmology.z_final = 0 <= z < cosmology.z_init = 15"), "{e}");
+    assert!(e.contains("0.5 is listed twice"), "{e}");
+    let run = bin().arg("run").arg(&f).arg("--out").arg(dir.path().join("o")).output().unwrap();
+    assert!(!run.status.success() && stderr(&run).contains("20 is outside"), "{}", stderr(&run));
+    assert!(!dir.path().join("o/snap_000.hdf5").exists());
+}
+
+#[test]
+fn cleaning_in_a_comoving_periodic_run_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let ex = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("examples/gadget2-lcdm_gas.toml");
+    let o = bin().arg("run").arg(&ex).args(["--set", "mhd.cleaning=true", "--out"]).arg(dir.path()).output().unwrap();
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(
+        e.contains("mhd.cleaning = true") && e.contains("periodic comoving") && e.contains("comoving factors"),
+        "{e}"
+    );
+}
+
+/// A magnetised β-model cluster (gas only, 12,167 particles) written as a snapshot.
+fn toy_snapshot(path: &std::path::Path, meta: &frozenflux::io::SnapshotMeta) {
+    use analysis_support::*;
+    let rmax = 360.0;
+    let p = lattice(
+        [-rmax; 3],
+        [rmax; 3],
+        30.0,
+        1.2,
+        beta_model(2e-2, 100.0, 2.0 / 3.0, rmax),
+        random_field(b_code(2.0), 60.0, 300.0, 20, 7),
+    );
+    frozenflux::io::write_snapshot(path, &p, meta).unwrap();
+}
+
+fn eds_meta(z: f64) -> frozenflux::io::SnapshotMeta {
+    frozenflux::io::SnapshotMeta {
+        cosmological: true,
+        time: 1.0 / (1.0 + z),
+        redshift: z,
+        hubble: 0.5,
+        omega_m: 1.0,
+        params: frozenflux::config::Config::default_toml(),
+        ..Default::default()
+    }
+}
+
+/// `analyse` with small maps and few beams unless `flags` set them.
+fn analyse(snap: &std::path::Path, out: &std::path::Path, flags: &[&str]) -> std::process::Output {
+    let mut cmd = bin();
+    cmd.arg("-q").arg("analyse").arg(snap).arg("--out").arg(out).args(flags);
+    for (k, v) in [("--pixels", "32"), ("--beams", "100")] {
+        if !flags.contains(&k) {
+            cmd.args([k, v]);
+        }
+    }
+    cmd.output().unwrap()
+}
+
+#[test]
+fn analyse_flags_frame_the_maps() {
+    let dir = tempfile::tempdir().unwrap();
+    let snap = dir.path().join("toy.hdf5");
+    toy_snapshot(&snap, &eds_meta(0.0));
+    // default framing: 1.2 R200 of the main halo
+    let o = analyse(&snap, &dir.path().join("a"), &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let s = json(&dir.path().join("a/summary.json"));
+    let r200 = s["r200_kpc"].as_f64().unwrap();
+    assert!((s["map_width_kpc"].as_f64().unwrap() - 1.2 * r200).abs() < 1e-9 * r200, "{s}");
+    // explicit width, centre, one axis, top-hat beam
+    let o = analyse(
+        &snap,
+        &dir.path().join("b"),
+        &["--width", "0.5 Mpc", "--centre", "10,0,-10", "--axes", "z", "--beam", "tophat", "--beam-width", "20"],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let s = json(&dir.path().join("b/summary.json"));
+    assert_eq!(s["map_width_kpc"].as_f64().unwrap(), 500.0);
+    assert_eq!(s["map_centre_kpc"], serde_json::json!([10.0, 0.0, -10.0]));
+    assert_eq!(s["axes"].as_array().unwrap().len(), 1);
+    assert_eq!(s["beam"]["shape"], "tophat");
+    assert!(dir.path().join("b/sigma_z.fits").exists() && !dir.path().join("b/sigma_x.fits").exists());
+    // the same from a parameter file
+    let f = dir.path().join("an.toml");
+    std::fs::write(&f, "[analysis]\nmap_width = \"2 abell\"\naxes = [\"x\"]\naxis = \"x\"\n").unwrap();
+    let o = analyse(&snap, &dir.path().join("c"), &["--params", f.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let s = json(&dir.path().join("c/summary.json"));
+    assert_eq!(s["map_width_kpc"].as_f64().unwrap(), 2.0 * 3000.0);
+    assert_eq!(s["primary_axis"], "x");
+    assert!(dir.path().join("c/fig3_bslice_x.png").exists());
+}
+
+#[test]
+fn analyse_refuses_bad_options_by_key_value_and_range() {
+    let dir = tempfile::tempdir().unwrap();
+    let snap = dir.path().join("toy.hdf5");
+    toy_snapshot(&snap, &eds_meta(0.0));
+    for (flags, want) in [
+        (vec!["--pixels", "2"], "analysis.pixels = 2: must be in [8, 16384]"),
+        (vec!["--width", "3 parsec"], "analysis.map_width = \"3 parsec\""),
+        (vec!["--axes", "x,w"], "analysis.axes"),
+        (vec!["--centre", "1,2"], "three finite numbers"),
+        (vec!["--halo", "9"], "analysis.halo = 9: the catalogue has"),
+        (vec!["--beam", "square"], "analysis.beam"),
+    ] {
+        let o = analyse(&snap, &dir.path().join("x"), &flags);
+        assert!(!o.status.success(), "{flags:?} accepted");
+        assert!(stderr(&o).contains(want), "{flags:?}: {}", stderr(&o));
+    }
+    let f = dir.path().join("bad.toml");
+    std::fs::write(&f, "[analysis]\npixels = 64\nhydrogen_fraction = 2.0\n").unwrap();
+    let o = analyse(&snap, &dir.path().join("x"), &["--params", f.to_str().unwrap()]);
+    assert!(stderr(&o).contains("bad.toml:3: analysis.hydrogen_fraction = 2.0: must be in [0, 1]"), "{}", stderr(&o));
+}
+
+#[test]
+fn analyse_as_z0_rereads_a_z1_output_the_papers_way() {
+    let dir = tempfile::tempdir().unwrap();
+    let snap = dir.path().join("z1.hdf5");
+    toy_snapshot(&snap, &eds_meta(1.0));
+    let plain = analyse(&snap, &dir.path().join("plain"), &[]);
+    assert!(plain.status.success(), "{}", stderr(&plain));
+    let o = analyse(&snap, &dir.path().join("z0"), &["--as-z0"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let (a, b) = (json(&dir.path().join("plain/summary.json")), json(&dir.path().join("z0/summary.json")));
+    let f = |v: &serde_json::Value, k: &str| v[k].as_f64().unwrap_or_else(|| panic!("{k} in {v}"));
+    assert_eq!(f(&a, "redshift"), 1.0);
+    assert_eq!(f(&b, "redshift"), 0.0);
+    // EdS: H(z) = H0 (1+z)^{3/2}, so hubble 0.5 → 0.5·2^{3/2}; Ω unchanged; D(z)/D(0) = 1/(1+z)
+    let h = 0.5 * 2f64.powf(1.5);
+    let z0 = &b["as_z0"];
+    assert!((f(z0, "hubble_as_z0") / h - 1.0).abs() < 1e-12, "{z0}");
+    assert!((f(z0, "omega_m_as_z0") - 1.0).abs() < 1e-12 && f(z0, "omega_lambda_as_z0") == 0.0);
+    assert!((f(z0, "normalisation_factor_D_z_over_D_0") - 0.5).abs() < 1e-6, "{z0}");
+    assert!((f(z0, "sigma8_as_z0") - 0.6).abs() < 1e-6, "{z0}");
+    // the Abell radius 1.5/h Mpc follows the new h; ρ_crit = 3H(z)²/8πG, hence R200 and M200, do not move
+    assert!((f(&a, "abell_radius_kpc") - 3000.0).abs() < 1e-9);
+    assert!((f(&b, "abell_radius_kpc") - 1500.0 / h).abs() < 1e-9);
+    for k in ["m200_msun", "r200_kpc", "rho_crit_code"] {
+        assert!((f(&a, k) / f(&b, k) - 1.0).abs() < 1e-12, "{k}: {} vs {}", f(&a, k), f(&b, k));
+    }
+    // thermal and synchrotron emission are local; the inverse-Compton check sees the z = 0 CMB
+    let (ea, eb) = (&a["emission"], &b["emission"]);
+    assert_eq!(f(ea, "l_thermal_0p1_2p4kev_erg_s"), f(eb, "l_thermal_0p1_2p4kev_erg_s"));
+    assert_eq!(f(ea, "l_sync_1p4ghz_erg_s_hz"), f(eb, "l_sync_1p4ghz_erg_s_hz"));
+    assert!(f(eb, "l_ic_0p1_2p4kev_erg_s") < f(ea, "l_ic_0p1_2p4kev_erg_s"));
+    // a non-cosmological snapshot has no redshift to re-read
+    let flat = dir.path().join("flat.hdf5");
+    toy_snapshot(&flat, &frozenflux::io::SnapshotMeta { hubble: 0.5, ..Default::default() });
+    let o = analyse(&flat, &dir.path().join("flat"), &["--as-z0"]);
+    assert!(!o.status.success() && stderr(&o).contains("not cosmological"), "{}", stderr(&o));
+}
+
+#[test]
+fn analyse_an_nbody_snapshot_gives_its_halo_catalogue() {
+    let dir = tempfile::tempdir().unwrap();
+    let snap = dir.path().join("galaxy.hdf5");
+    assert!(bin().arg("convert").arg(example("galaxy")).arg(&snap).output().unwrap().status.success());
+    let o = bin().arg("-q").arg("analyse").arg(&snap).arg("--out").arg(dir.path().join("a")).output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let halos = std::fs::read_to_string(dir.path().join("a/halos.csv")).unwrap();
+    assert!(halos.lines().count() >= 2, "{halos}");
+    let s = json(&dir.path().join("a/summary.json"));
+    assert_eq!(s["n_gas"], 0);
+    assert!(s["m200_msun"].as_f64().unwrap() > 0.0 && s["gas_products_skipped"].is_string(), "{s}");
+    assert!(!dir.path().join("a/sigma_z.fits").exists());
+}

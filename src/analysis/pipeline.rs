@@ -9,6 +9,7 @@ use super::maps::{self, FitsMeta};
 use super::observe;
 use super::projection::{Map, MapGeometry};
 use super::stats::{self, Beam};
+use crate::config::{parse_axis_name, BeamShape, MapWidth};
 use crate::io::SnapshotMeta;
 use crate::particles::{Kind, Particles};
 use crate::plot::{self, Colormap, LinePlot, MapImage, Overlay, Scale, Series, Style};
@@ -36,7 +37,12 @@ pub enum Observation {
     File(PathBuf),
 }
 
-/// Options of the analysis (CLI / `[analysis]` defaults).
+/// Default map side in units of R200 of the framing halo (`analysis.map_width = "1.2 r200"`):
+/// the paper's Fig. 4 shows ~3 Mpc of a 10¹⁵ M☉ cluster (R200 ≈ 2.6 Mpc at H0 = 50), "the
+/// virial radius outside the box".
+pub const DEFAULT_WIDTH_R200: f64 = 1.2;
+
+/// Options of the analysis (CLI / `[analysis]` defaults). Lengths are physical kpc.
 #[derive(Debug, Clone)]
 pub struct AnalyseOptions {
     /// Pixels per side of the maps.
@@ -49,9 +55,21 @@ pub struct AnalyseOptions {
     pub gamma: f64,
     /// FOF linking length in units of the mean interparticle spacing.
     pub fof_b: f64,
-    /// Map width in physical kpc (`None`: 4 R200 of the main halo).
+    /// Map width in physical kpc; overrides `framing` when given.
     pub width: Option<f64>,
-    /// Telescope beam.
+    /// How the map width follows the object when `width` is `None`.
+    pub framing: MapWidth,
+    /// Map centre in physical kpc (`None`: the centre of halo `halo`).
+    pub centre: Option<[f64; 3]>,
+    /// Index of the halo (0 = most massive) whose centre and R200 frame the maps.
+    pub halo: usize,
+    /// Lines of sight of the projected maps (0, 1, 2 = x, y, z); contains `axis`.
+    pub axes: Vec<usize>,
+    /// Line of sight of the beams, RM profile, slice, radio map and PNGs.
+    pub axis: usize,
+    /// Re-read snapshots at z > 0 as z = 0 ([`as_z0`]).
+    pub as_z0: bool,
+    /// Telescope beam (physical kpc).
     pub beam: Beam,
     /// |RM| thresholds for the excursion sets [rad m⁻²].
     pub thresholds: Vec<f64>,
@@ -74,6 +92,12 @@ impl Default for AnalyseOptions {
             gamma: 5.0 / 3.0,
             fof_b: 0.2,
             width: None,
+            framing: MapWidth::R200(DEFAULT_WIDTH_R200),
+            centre: None,
+            halo: 0,
+            axes: vec![0, 1, 2],
+            axis: 2,
+            as_z0: false,
             beam: Beam::Gaussian { fwhm: 10.0 },
             thresholds: vec![1.0, 3.0, 10.0, 30.0, 100.0, 300.0, 1000.0],
             observed: Observation::Clarke2001,
@@ -85,21 +109,88 @@ impl Default for AnalyseOptions {
 }
 
 impl AnalyseOptions {
-    /// Options from the `[analysis]` section (seed from `[run]`, other fields at their defaults).
-    pub fn from_config(cfg: &crate::config::Config) -> Self {
+    /// Options from the `[analysis]` section (seed from `[run]`, γ and thresholds at their
+    /// defaults). The keys were range-checked by `Config::check`; a hand-built invalid
+    /// configuration is an error naming its key.
+    pub fn from_config(cfg: &crate::config::Config) -> Result<Self> {
         let c = &cfg.analysis;
-        Self {
+        let axis_of = |key: &str, s: &str| parse_axis_name(s).map_err(|e| anyhow::anyhow!("analysis.{key}: {e}"));
+        let mut axes = c.axes.iter().map(|s| axis_of("axes", s)).collect::<Result<Vec<_>>>()?;
+        let axis = axis_of("axis", &c.axis)?;
+        if !axes.contains(&axis) {
+            axes.push(axis);
+        }
+        let centre = match c.centre_kpc.as_slice() {
+            [] => None,
+            &[x, y, z] => Some([x, y, z]),
+            v => bail!("analysis.centre_kpc = {v:?}: must be empty or three numbers [x, y, z] (physical kpc)"),
+        };
+        let framing = MapWidth::parse(&c.map_width).map_err(|e| anyhow::anyhow!("analysis.map_width = {e}"))?;
+        let beam = match c.beam {
+            BeamShape::Gaussian => Beam::Gaussian { fwhm: c.beam_fwhm_kpc },
+            BeamShape::Tophat => Beam::TopHat { diameter: c.beam_fwhm_kpc },
+        };
+        Ok(Self {
             pixels: c.pixels,
             n_beams: c.n_beams,
             hydrogen_fraction: c.hydrogen_fraction,
             fof_b: c.fof_linking_length,
-            beam: Beam::Gaussian { fwhm: c.beam_fwhm_kpc },
+            framing,
+            centre,
+            halo: c.halo,
+            axes,
+            axis,
+            as_z0: c.as_z0,
+            beam,
             per_bin: c.profile_bin_size,
             electrons: Electrons { fraction: c.relativistic_fraction, ..Electrons::default() },
             seed: cfg.run.seed,
             ..Self::default()
-        }
+        })
     }
+}
+
+/// The paper's re-reading of an output at redshift z > 0 as the present epoch (section 3):
+/// "we then have to use H(z) instead of H0, and the normalisation is reduced by (1+z)⁻¹".
+///
+/// The particles (physical kpc, M☉, km/s, µG) are unchanged; what changes is the cosmology
+/// the analysis reads them with: redshift 0 (a = 1), hubble → hubble·E(z) (so every h-scaled
+/// length such as the Abell radius 1.5 h⁻¹ Mpc shrinks by E(z)), Ω_m → Ω_m(z) =
+/// Ω_m(1+z)³/E², Ω_Λ → Ω_Λ/E² (both unchanged in EdS), the box side re-expressed in the new
+/// h-units, and the CMB of the inverse-Compton check at z = 0. ρ_crit, hence R200 and M200,
+/// stays what it was (3H(z)²/8πG). The linear normalisation of the model is D(z)/D(0) of the
+/// original one ((1+z)⁻¹ in EdS); it is reported (with σ8 when the snapshot carries its
+/// parameter file), since it labels the model the snapshot now stands for.
+pub fn as_z0(meta: &SnapshotMeta) -> Result<(SnapshotMeta, Value)> {
+    if !meta.cosmological {
+        bail!("analysis.as_z0 (--as-z0): the snapshot is not cosmological; there is no redshift to re-read as z = 0");
+    }
+    let z = meta.redshift;
+    if !(z > 0.0 && z.is_finite()) {
+        bail!("analysis.as_z0 (--as-z0): the snapshot is at z = {z}; re-reading as z = 0 needs z > 0");
+    }
+    let e = halos::e_of_z(z, meta.omega_m, meta.omega_lambda);
+    let a = meta.scale_factor();
+    let norm = crate::cosmology::Cosmology::new(meta.omega_m, meta.omega_lambda, meta.hubble)?.growth(a);
+    let mut m = meta.clone();
+    m.hubble = meta.hubble * e;
+    m.omega_m = meta.omega_m * (1.0 + z).powi(3) / (e * e);
+    m.omega_lambda = meta.omega_lambda / (e * e);
+    m.redshift = 0.0;
+    m.time = 1.0;
+    m.box_size = meta.box_size * a / meta.hubble * m.hubble;
+    let sigma8 = crate::config::Config::from_str_with(&meta.params, "snapshot parameters", &[])
+        .ok()
+        .filter(|_| !meta.params.trim().is_empty())
+        .map(|c| c.cosmology.sigma8);
+    let info = json!({
+        "redshift_read": z, "hubble_read": meta.hubble, "omega_m_read": meta.omega_m,
+        "omega_lambda_read": meta.omega_lambda,
+        "hubble_as_z0": m.hubble, "omega_m_as_z0": m.omega_m, "omega_lambda_as_z0": m.omega_lambda,
+        "normalisation_factor_D_z_over_D_0": norm,
+        "sigma8_read": sigma8, "sigma8_as_z0": sigma8.map(|s| s * norm),
+    });
+    Ok((m, info))
 }
 
 /// Finite and > 0.
@@ -148,12 +239,13 @@ pub fn snapshot_halos(p: &Particles, meta: &SnapshotMeta, b: f64) -> Vec<Halo> {
     halos::find_halos(&p.pos, &p.mass, hi_res, link, if l > 0.0 { Some(l) } else { None }, rho_crit(meta), 11)
 }
 
-/// Read a snapshot; also whether it carries a magnetic field.
+/// Read a snapshot; also whether it carries a magnetic field. Gas without density or smoothing
+/// length gets them from an SPH density pass; a snapshot without gas is returned as it is.
 pub fn read(path: &Path) -> Result<(Particles, SnapshotMeta, bool)> {
     let (mut p, meta) = crate::io::read_any(path).with_context(|| format!("reading {}", path.display()))?;
     let has_b = crate::io::snapshot::has_magnetic_field(path);
     if p.n_gas() == 0 {
-        bail!("{}: the snapshot has no gas particles; nothing to project", path.display());
+        return Ok((p, meta, has_b));
     }
     // files from other codes (or initial conditions) may lack Density/SmoothingLength: solve them
     let par = crate::sph::SphParams::from_config(&crate::config::SphConfig::default(), p.dim);
@@ -389,18 +481,30 @@ pub fn analyse(snapshots: &[PathBuf], out: &Path, opts: &AnalyseOptions) -> Resu
         let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "snap".into());
         let dir = if snapshots.len() == 1 { out.to_path_buf() } else { out.join(&stem) };
         std::fs::create_dir_all(&dir)?;
-        let (p, meta, has_b) = read(path)?;
-        let (summary, res, hcsv) = analyse_snapshot(&p, &meta, has_b, &dir, &stem, opts, observed.as_ref())?;
+        let (p, meta_read, has_b) = read(path)?;
+        let (meta, reread) = match opts.as_z0 {
+            true => {
+                let (m, info) = as_z0(&meta_read).with_context(|| path.display().to_string())?;
+                (m, Some(info))
+            }
+            false => (meta_read.clone(), None),
+        };
+        let (mut summary, res, hcsv) = analyse_snapshot(&p, &meta, has_b, &dir, &stem, opts, observed.as_ref())?;
+        if let Some(info) = reread {
+            summary["as_z0"] = info;
+            write(&dir.join("summary.json"), serde_json::to_string_pretty(&summary)?.as_bytes())?;
+        }
         for line in hcsv.lines().skip(1) {
             all_halos.push_str(&format!("{line},{stem}\n"));
         }
         per_snap.push(summary);
         results.push(res);
-        let a = meta.scale_factor();
+        // the growth figure compares the snapshots as written (also under --as-z0)
+        let a = meta_read.scale_factor();
         if first.is_none() {
-            first = Some((p, a, meta.time));
+            first = Some((p, a, meta_read.time));
         } else {
-            last = Some((p, a, meta.time));
+            last = Some((p, a, meta_read.time));
         }
     }
     if snapshots.len() > 1 {
@@ -647,9 +751,166 @@ pub fn analyse(snapshots: &[PathBuf], out: &Path, opts: &AnalyseOptions) -> Resu
     Ok(summary)
 }
 
+/// What every product of one snapshot needs: where to write, names, unit conversions, options.
+struct Ctx<'a> {
+    dir: &'a Path,
+    name: &'a str,
+    /// Redshift the snapshot is read at.
+    z: f64,
+    /// One code length in kpc.
+    lk: f64,
+    /// One code mass in M☉.
+    msun: f64,
+    /// Abell radius of the snapshot's cosmology [kpc].
+    abell_kpc: f64,
+    opts: &'a AnalyseOptions,
+}
+
+/// Where the maps look: centre and side (code units), the R200 of the framing halo (0: none),
+/// and how the side was chosen.
+struct Frame {
+    centre: [f64; 3],
+    width: f64,
+    r200: f64,
+    rule: String,
+}
+
+/// The map frame from the options: an explicit centre or the chosen halo's (else the densest
+/// gas particle), an explicit width or the framing rule (R200 of that halo, Abell radii, kpc).
+fn map_frame(p: &Particles, hal: &[Halo], c: &Ctx) -> Result<Frame> {
+    let (o, lk) = (c.opts, c.lk);
+    let halo = hal.get(o.halo);
+    if halo.is_none() && o.halo > 0 {
+        bail!(
+            "{}: analysis.halo = {}: the catalogue has {} halo(s); allowed: 0..={}",
+            c.name,
+            o.halo,
+            hal.len(),
+            hal.len().saturating_sub(1)
+        );
+    }
+    let centre = match (o.centre, halo) {
+        (Some(x), _) => [x[0] / lk, x[1] / lk, x[2] / lk],
+        (None, Some(h)) => h.centre,
+        (None, None) => {
+            log::warn!(
+                "{}: no halo found (no FOF group with an SO radius); maps centred on the densest gas particle",
+                c.name
+            );
+            let k = (0..p.n_gas()).max_by(|&a, &b| p.gas.rho[a].total_cmp(&p.gas.rho[b])).unwrap_or(0);
+            p.pos[k]
+        }
+    };
+    let r200 = halo.map_or(0.0, |h| h.r200);
+    let abell = |f: f64| (f * c.abell_kpc / lk, format!("{f} Abell radii ({:.0} kpc each)", c.abell_kpc));
+    let (width, rule) = match (o.width, o.framing) {
+        (Some(w), _) | (None, MapWidth::Kpc(w)) => (w / lk, format!("{w} kpc")),
+        (None, MapWidth::R200(f)) if r200 > 0.0 => (f * r200, format!("{f} R200 ({:.0} kpc)", r200 * lk)),
+        (None, MapWidth::R200(f)) => {
+            log::warn!("{}: no halo, so no R200 to frame the maps; using {f} Abell radii", c.name);
+            abell(f)
+        }
+        (None, MapWidth::Abell(f)) => abell(f),
+    };
+    if !positive(width) {
+        bail!("{}: map width {} kpc: must be finite and > 0 (analysis.map_width / --width)", c.name, width * lk);
+    }
+    Ok(Frame { centre, width, r200, rule })
+}
+
+/// The maps of one line of sight (and what the snapshot summary and the primary-axis products
+/// need from them).
+struct AxisMaps {
+    summary: Value,
+    fractions: Vec<f64>,
+    xray_mask: Vec<bool>,
+    xray_area_kpc2: f64,
+    sigma: Map,
+    rm: Option<Map>,
+}
+
+/// Σ, X-ray and emission-measure FITS (and RM when `has_b`) along `geom.axis`; the PNGs of the
+/// primary axis.
+fn axis_maps(g: &GasPhysics, geom: MapGeometry, c: &Ctx, has_b: bool, primary: bool) -> Result<AxisMaps> {
+    let (dir, name, z, lk, msun) = (c.dir, c.name, c.z, c.lk, c.msun);
+    let an = axis_name(geom.axis);
+    let sigma = maps::surface_density(g, &geom);
+    let xray = maps::xray_surface_brightness(g, &geom);
+    let em = maps::emission_measure(g, &geom);
+    let (mask, level) = maps::luminosity_region(&xray, 0.9);
+    let area = maps::mask_area(&xray, &mask) * lk * lk;
+    let sig_cgs = Map { geom, data: sigma.data.iter().map(|v| v * msun / (lk * lk)).collect() };
+    write_fits(&dir.join(format!("sigma_{an}.fits")), &sig_cgs, z, "Msun/kpc^2", "surface density", lk)?;
+    write_fits(&dir.join(format!("xray_{an}.fits")), &xray, z, "erg/s/cm^2", "bolometric bremsstrahlung", lk)?;
+    write_fits(&dir.join(format!("em_{an}.fits")), &em, z, "cm^-6 kpc", "emission measure", lk)?;
+    if primary {
+        let white = Overlay::Contour(mask.clone(), RGBColor(255, 255, 255));
+        let title = format!("{name}: X-ray surface brightness along {an}, 90% contour");
+        log_png(&dir.join(format!("xray_{an}.png")), &xray, lk, &title, "erg/s/cm^2", vec![white])?;
+        let title = format!("{name}: gas surface density along {an}");
+        log_png(&dir.join(format!("sigma_{an}.png")), &sig_cgs, lk, &title, "Msun/kpc^2", vec![])?;
+    }
+    let mut ax = json!({"axis": an, "xray_90_area_kpc2": area, "xray_90_level": level});
+    let mut out = AxisMaps {
+        summary: Value::Null,
+        fractions: Vec::new(),
+        xray_mask: mask,
+        xray_area_kpc2: area,
+        sigma,
+        rm: None,
+    };
+    if has_b {
+        let rm = maps::rotation_measure(g, &geom);
+        write_fits(&dir.join(format!("rm_{an}.fits")), &rm, z, "rad/m^2", "rotation measure", lk)?;
+        let title = format!("{name}: RM along {an}");
+        rm_png(
+            &dir.join(format!("rm_{an}.png")),
+            &rm,
+            Some(&out.sigma),
+            Some(&out.xray_mask),
+            lk,
+            Some(c.abell_kpc),
+            &title,
+        )?;
+        out.fractions = stats::excursion_fractions(&rm, &out.xray_mask, &c.opts.thresholds);
+        let inside: Vec<f64> = rm.data.iter().zip(&out.xray_mask).filter(|(_, m)| **m).map(|(v, _)| *v).collect();
+        let mean_in = if inside.is_empty() { 0.0 } else { inside.iter().sum::<f64>() / inside.len() as f64 };
+        ax["rms_rm_in_xray_90"] = json!(maps::rms_in(&rm, &out.xray_mask));
+        ax["mean_rm_in_xray_90"] = json!(mean_in);
+        ax["max_abs_rm"] = json!(rm.data.iter().map(|v| v.abs()).fold(0.0, f64::max));
+        ax["excursion_fractions"] = json!(out.fractions);
+        out.rm = Some(rm);
+    }
+    out.summary = ax;
+    Ok(out)
+}
+
+/// Volume-weighted mean n_e and rms |B| of the gas within `radius` of `centre`, and its
+/// Alfvén-to-sound speed ratios (for eq. 15 and M-14).
+fn core_means(g: &GasPhysics, centre: [f64; 3], radius: f64, opts: &AnalyseOptions) -> (f64, f64, Vec<f64>) {
+    let (mut sv, mut sn, mut sb2) = (0.0, 0.0, 0.0);
+    let mu = crate::units::mu_ionised(opts.hydrogen_fraction);
+    let mut va_cs = Vec::new();
+    for j in 0..g.pos.len() {
+        let r2: f64 = (0..3).map(|c| (g.pos[j][c] - centre[c]).powi(2)).sum();
+        if r2 < radius * radius {
+            let (cs, va) = sound_and_alfven(g.temp[j], g.rho_cgs[j], g.b_ug[j], opts.gamma, mu);
+            if cs > 0.0 {
+                va_cs.push(va / cs);
+            }
+            sv += g.vol[j];
+            sn += g.vol[j] * g.n_e[j];
+            sb2 += g.vol[j] * g.b_ug[j].iter().map(|x| x * x).sum::<f64>();
+        }
+    }
+    let (ne, b) = if sv > 0.0 { (sn / sv, (sb2 / sv).sqrt()) } else { (0.0, 0.0) };
+    (ne, b, va_cs)
+}
+
 /// Analyse one snapshot (already in memory) into `dir`: halos.csv, FITS maps, PNGs, beams,
 /// statistics and its summary.json. Returns the summary, what the cross-snapshot figures need,
-/// and the halos.csv text. `has_b = false` skips everything that needs a magnetic field.
+/// and the halos.csv text. `has_b = false` skips everything that needs a magnetic field; a
+/// snapshot without gas (N-body) gets its halo catalogue and summary only.
 #[allow(clippy::too_many_arguments)]
 pub fn analyse_snapshot(
     p: &Particles,
@@ -667,316 +928,285 @@ pub fn analyse_snapshot(
     let hal = snapshot_halos(p, meta, opts.fof_b);
     let hcsv = halos::halos_csv(&hal, lk, msun);
     write(&dir.join("halos.csv"), hcsv.as_bytes())?;
-    let g = gas_physics(p, &u, opts.hydrogen_fraction, opts.gamma);
-    let (centre, r200) = match hal.first() {
-        Some(h) => (h.centre, h.r200),
-        None => {
-            log::warn!(
-                "{name}: no halo found (no FOF group with an SO radius); maps centred on the densest gas particle"
-            );
-            let k = (0..p.n_gas()).max_by(|&a, &b| p.gas.rho[a].total_cmp(&p.gas.rho[b])).unwrap_or(0);
-            let ext = p.pos[..p.n_gas()]
-                .iter()
-                .map(|x| (0..3).map(|c| (x[c] - p.pos[k][c]).abs()).fold(0.0, f64::max))
-                .fold(0.0, f64::max);
-            (p.pos[k], 0.5 * ext)
-        }
-    };
-    let width = opts.width.map(|w| w / lk).unwrap_or(4.0 * r200);
-    if !positive(width) {
-        bail!("{name}: map width is zero (no extent); give --width");
-    }
     let abell_kpc = halos::abell_radius_kpc(meta.hubble);
-    let mut fractions_sum = vec![0.0; opts.thresholds.len()];
-    let mut axes = Vec::new();
-    let mut rm_z: Option<(Map, Vec<bool>)> = None;
-    for axis in 0..3 {
-        let geom = MapGeometry::new(axis, centre, width, opts.pixels);
-        let an = axis_name(axis);
-        let sigma = maps::surface_density(&g, &geom);
-        let xray = maps::xray_surface_brightness(&g, &geom);
-        let em = maps::emission_measure(&g, &geom);
-        let (mask, level) = maps::luminosity_region(&xray, 0.9);
-        let area = maps::mask_area(&xray, &mask) * lk * lk;
-        let sig_cgs = Map { geom, data: sigma.data.iter().map(|v| v * msun / (lk * lk)).collect() };
-        write_fits(&dir.join(format!("sigma_{an}.fits")), &sig_cgs, z, "Msun/kpc^2", "surface density", lk)?;
-        write_fits(&dir.join(format!("xray_{an}.fits")), &xray, z, "erg/s/cm^2", "bolometric bremsstrahlung", lk)?;
-        write_fits(&dir.join(format!("em_{an}.fits")), &em, z, "cm^-6 kpc", "emission measure", lk)?;
-        if axis == 2 {
-            log_png(
-                &dir.join("xray_z.png"),
-                &xray,
-                lk,
-                &format!("{name}: X-ray (90% contour)"),
-                "erg/s/cm^2",
-                vec![Overlay::Contour(mask.clone(), RGBColor(255, 255, 255))],
-            )?;
-            log_png(
-                &dir.join("sigma_z.png"),
-                &sig_cgs,
-                lk,
-                &format!("{name}: gas surface density"),
-                "Msun/kpc^2",
-                vec![],
-            )?;
-        }
-        let mut ax = json!({"axis": an, "xray_90_area_kpc2": area, "xray_90_level": level});
-        if has_b {
-            let rm = maps::rotation_measure(&g, &geom);
-            write_fits(&dir.join(format!("rm_{an}.fits")), &rm, z, "rad/m^2", "rotation measure", lk)?;
-            rm_png(
-                &dir.join(format!("rm_{an}.png")),
-                &rm,
-                Some(&sigma),
-                Some(&mask),
-                lk,
-                Some(abell_kpc),
-                &format!("{name}: RM along {an}"),
-            )?;
-            let fr = stats::excursion_fractions(&rm, &mask, &opts.thresholds);
-            for (s, f) in fractions_sum.iter_mut().zip(&fr) {
-                *s += f / 3.0;
-            }
-            let mean_in = {
-                let v: Vec<f64> = rm.data.iter().zip(&mask).filter(|(_, m)| **m).map(|(v, _)| *v).collect();
-                if v.is_empty() {
-                    0.0
-                } else {
-                    v.iter().sum::<f64>() / v.len() as f64
-                }
-            };
-            ax["rms_rm_in_xray_90"] = json!(maps::rms_in(&rm, &mask));
-            ax["mean_rm_in_xray_90"] = json!(mean_in);
-            ax["max_abs_rm"] = json!(rm.data.iter().map(|v| v.abs()).fold(0.0, f64::max));
-            ax["excursion_fractions"] = json!(fr);
-            if axis == 2 {
-                rm_z = Some((rm, mask.clone()));
-            }
-        }
-        axes.push(ax);
-    }
+    let c = Ctx { dir, name, z, lk, msun, abell_kpc, opts };
     let mut s = json!({
         "snapshot": name,
         "redshift": z,
         "has_magnetic_field": has_b,
         "n_gas": p.n_gas(),
+        "n_dark_matter": p.count(Kind::DarkMatter),
+        "n_boundary": p.count(Kind::Boundary),
         "halos": hal.iter().map(|h| json!({
             "id": h.id, "centre_kpc": [h.centre[0]*lk, h.centre[1]*lk, h.centre[2]*lk],
             "r200_kpc": h.r200*lk, "m200_msun": h.m200*msun, "n_particles": h.n_particles})).collect::<Vec<_>>(),
-        "map_centre_kpc": [centre[0]*lk, centre[1]*lk, centre[2]*lk],
-        "map_width_kpc": width * lk,
         "abell_radius_kpc": abell_kpc,
         "rho_crit_code": rho_crit(meta),
-        "axes": axes,
-        "thresholds_rad_m2": opts.thresholds,
     });
-    if let Some(h) = hal.first() {
+    if let Some(h) = hal.get(opts.halo) {
+        s["framing_halo"] = json!(h.id);
         s["m200_msun"] = json!(h.m200 * msun);
         s["r200_kpc"] = json!(h.r200 * lk);
         s["centre_kpc"] = json!([h.centre[0] * lk, h.centre[1] * lk, h.centre[2] * lk]);
     }
-    // mean n_e, B (volume weighted) for eq. (15) inside the radius r_X of the circle with the
-    // area of the 90% X-ray region (z axis); path length L = 2 r_X
-    let r_x = (axes[2]["xray_90_area_kpc2"].as_f64().unwrap_or(0.0) / std::f64::consts::PI).sqrt() / lk;
-    let r_avg = if r_x > 0.0 { r_x } else { r200 };
-    let (mut sv, mut sn, mut sb2) = (0.0, 0.0, 0.0);
-    let mu = crate::units::mu_ionised(opts.hydrogen_fraction);
-    let mut va_cs = Vec::new();
-    for j in 0..g.pos.len() {
-        let r2: f64 = (0..3).map(|c| (g.pos[j][c] - centre[c]).powi(2)).sum();
-        if r2 < r_avg * r_avg {
-            let (cs, va) = sound_and_alfven(g.temp[j], g.rho_cgs[j], g.b_ug[j], opts.gamma, mu);
-            if cs > 0.0 {
-                va_cs.push(va / cs);
-            }
-            let b2: f64 = g.b_ug[j].iter().map(|x| x * x).sum();
-            sv += g.vol[j];
-            sn += g.vol[j] * g.n_e[j];
-            sb2 += g.vol[j] * b2;
+    let mut res = SnapResult { name: name.into(), abell_kpc, ..Default::default() };
+    if p.n_gas() == 0 {
+        log::warn!("{name}: no gas particles: halo catalogue only (maps, RM, emission and the slice need gas)");
+        s["gas_products_skipped"] = json!("the snapshot has no gas particles");
+        write(&dir.join("summary.json"), serde_json::to_string_pretty(&s)?.as_bytes())?;
+        return Ok((s, res, hcsv));
+    }
+    let g = gas_physics(p, &u, opts.hydrogen_fraction, opts.gamma);
+    let frame = map_frame(p, &hal, &c)?;
+    let centre = frame.centre;
+    s["map_centre_kpc"] = json!([centre[0] * lk, centre[1] * lk, centre[2] * lk]);
+    s["map_width_kpc"] = json!(frame.width * lk);
+    s["map_width_rule"] = json!(frame.rule);
+    let mut fractions = vec![0.0; opts.thresholds.len()];
+    let mut axes = Vec::new();
+    let mut primary = None;
+    for &axis in &opts.axes {
+        let geom = MapGeometry::new(axis, centre, frame.width, opts.pixels);
+        let m = axis_maps(&g, geom, &c, has_b, axis == opts.axis)?;
+        for (s, f) in fractions.iter_mut().zip(&m.fractions) {
+            *s += f / opts.axes.len() as f64;
+        }
+        axes.push(m.summary.clone());
+        if axis == opts.axis {
+            primary = Some(m);
         }
     }
-    let (ne_bar, b_bar) = if sv > 0.0 { (sn / sv, (sb2 / sv).sqrt()) } else { (0.0, 0.0) };
+    let pm = primary.ok_or_else(|| anyhow::anyhow!("analysis.axis must be one of analysis.axes"))?;
+    s["axes"] = json!(axes);
+    s["primary_axis"] = json!(axis_name(opts.axis));
+    s["thresholds_rad_m2"] = json!(opts.thresholds);
+    // mean n_e, B (volume weighted) for eq. (15) inside the radius r_X of the circle with the
+    // area of the 90% X-ray region (primary axis); path length L = 2 r_X
+    let r_x = (pm.xray_area_kpc2 / std::f64::consts::PI).sqrt() / lk;
+    let r_avg = if r_x > 0.0 {
+        r_x
+    } else if frame.r200 > 0.0 {
+        frame.r200
+    } else {
+        0.5 * frame.width
+    };
+    let (ne_bar, b_bar, va_cs) = core_means(&g, centre, r_avg, opts);
     s["xray_radius_kpc"] = json!(r_avg * lk);
     s["mean_ne_cm3_inside_xray_radius"] = json!(ne_bar);
     s["rms_b_ug_inside_xray_radius"] = json!(b_bar);
     s["alfven_over_sound_inside_xray_radius"] =
         json!({"p50": stats::percentile(&va_cs, 50.0), "p90": stats::percentile(&va_cs, 90.0)});
-    let mut res = SnapResult { name: name.into(), abell_kpc, ..Default::default() };
-    if !has_b {
-        log::warn!("{name}: the snapshot has no MagneticField; RM maps, beams and RM statistics are skipped (density and X-ray maps were made)");
-        s["rm_skipped"] = json!("snapshot has no MagneticField");
-    } else if let Some((rm, mask)) = rm_z {
-        res.fractions = fractions_sum.clone();
-        s["excursion_fractions_mean_3_axes"] = json!(fractions_sum);
-        let mut csv = String::from("threshold_rad_m2,F_mean_3_axes\n");
-        for (t, f) in opts.thresholds.iter().zip(&fractions_sum) {
-            csv.push_str(&format!("{t},{f}\n"));
-        }
-        write(&dir.join("excursion.csv"), csv.as_bytes())?;
-        let l_coh = coherence_length(&rm, &mask) * lk;
-        let big_l = 2.0 * r_avg * lk;
-        s["eq15"] = json!({
-            "coherence_length_kpc": l_coh, "path_length_kpc": big_l, "mean_ne_cm3": ne_bar, "mean_b_ug": b_bar,
-            "rms_rm_estimate": if l_coh > 0.0 { maps::rm_rms_estimate(l_coh, big_l, ne_bar, b_bar) } else { 0.0 },
-            "rms_rm_measured_z": maps::rms_in(&rm, &mask),
-        });
-        // σ_RM(r) profile in annuli
-        let nb = 20;
-        let rmax = 0.5 * rm.geom.width;
-        let mut acc = vec![(0.0, 0.0, 0usize); nb];
-        for j in 0..rm.geom.pixels {
-            for i in 0..rm.geom.pixels {
-                let r = rm.geom.pixel_radius(i, j);
-                let k = (r / rmax * nb as f64) as usize;
-                if k < nb {
-                    let v = rm.at(i, j);
-                    acc[k].0 += v;
-                    acc[k].1 += v * v;
-                    acc[k].2 += 1;
-                }
+    match (&pm.rm, has_b) {
+        (Some(rm), true) => {
+            res.fractions = fractions.clone();
+            s["excursion_fractions_mean_3_axes"] = json!(fractions);
+            s["excursion_axes"] = json!(opts.axes.iter().map(|&a| axis_name(a)).collect::<Vec<_>>());
+            let mut csv = String::from("threshold_rad_m2,F_mean_over_axes\n");
+            for (t, f) in opts.thresholds.iter().zip(&fractions) {
+                csv.push_str(&format!("{t},{f}\n"));
             }
+            write(&dir.join("excursion.csv"), csv.as_bytes())?;
+            let l_coh = coherence_length(rm, &pm.xray_mask) * lk;
+            let big_l = 2.0 * r_avg * lk;
+            s["eq15"] = json!({
+                "coherence_length_kpc": l_coh, "path_length_kpc": big_l, "mean_ne_cm3": ne_bar, "mean_b_ug": b_bar,
+                "rms_rm_estimate": if l_coh > 0.0 { maps::rm_rms_estimate(l_coh, big_l, ne_bar, b_bar) } else { 0.0 },
+                "rms_rm_measured": maps::rms_in(rm, &pm.xray_mask),
+            });
+            write(&dir.join("rm_profile.csv"), rm_profile_csv(rm, lk).as_bytes())?;
+            beam_statistics(rm, &pm.xray_mask, &c, observed, &mut s, &mut res)?;
+            s["divb_h_over_b"] = divb_percentiles(p);
+            bslice_png(&g, &rm.geom, &pm.xray_mask, &c)?;
+            s["emission"] = emission_check(&g, centre, r_avg, z, &opts.electrons);
+            radio_map(&g, &rm.geom, pm.xray_mask, &c)?;
         }
-        let mut csv = String::from("r_kpc,mean_rm,sigma_rm,n_pixels\n");
-        for (k, a) in acc.iter().enumerate() {
-            if a.2 > 0 {
-                let m = a.0 / a.2 as f64;
-                csv.push_str(&format!(
-                    "{},{},{},{}\n",
-                    (k as f64 + 0.5) * rmax / nb as f64 * lk,
-                    m,
-                    (a.1 / a.2 as f64 - m * m).max(0.0).sqrt(),
-                    a.2
-                ));
-            }
+        _ => {
+            log::warn!("{name}: the snapshot has no MagneticField; RM maps, beams and RM statistics are skipped (density and X-ray maps were made)");
+            s["rm_skipped"] = json!("snapshot has no MagneticField");
         }
-        write(&dir.join("rm_profile.csv"), csv.as_bytes())?;
-        // beams
-        let beam = match opts.beam {
-            Beam::Gaussian { fwhm } => Beam::Gaussian { fwhm: fwhm / lk },
-            Beam::TopHat { diameter } => Beam::TopHat { diameter: diameter / lk },
-        };
-        match stats::random_beams(&rm, &mask, &beam, opts.n_beams, opts.seed) {
-            Ok(b) => {
-                let mut csv = String::from("u_kpc,v_kpc,rm_rad_m2\n");
-                for x in &b {
-                    csv.push_str(&format!("{},{},{}\n", x[0] * lk, x[1] * lk, x[2]));
-                }
-                write(&dir.join("beams.csv"), csv.as_bytes())?;
-                res.beams = b.iter().map(|x| x[2]).collect();
-                let v = &res.beams;
-                s["beams"] = json!({"n": v.len(), "mean": v.iter().sum::<f64>() / v.len() as f64,
-                    "rms": (v.iter().map(|x| x*x).sum::<f64>() / v.len() as f64).sqrt(),
-                    "p25": stats::percentile(v, 25.0), "median": stats::percentile(v, 50.0), "p75": stats::percentile(v, 75.0)});
-            }
-            Err(e) => {
-                log::warn!("{name}: beams skipped: {e}");
-                s["beams_skipped"] = json!(e.to_string());
-            }
-        }
-        if let Some(o) = observed {
-            let radii: Vec<f64> = o.r_abell.iter().map(|r| r * abell_kpc / lk).collect();
-            let inner: Vec<f64> = o.rm.iter().zip(&o.r_abell).filter(|(_, r)| **r < 1.0).map(|(v, _)| *v).collect();
-            let inner_r: Vec<f64> = o.r_abell.iter().filter(|r| **r < 1.0).map(|r| r * abell_kpc / lk).collect();
-            match stats::radial_beams(&rm, &beam, &radii, opts.n_beams, opts.seed ^ 0x5eed) {
-                Ok(b) => {
-                    let cen = rm.geom.center;
-                    let (ua, va) = rm.geom.uv();
-                    res.radial_beams = b
-                        .iter()
-                        .map(|x| (((x[0] - cen[ua]).powi(2) + (x[1] - cen[va]).powi(2)).sqrt() * lk / abell_kpc, x[2]))
-                        .collect();
-                    let sim_inner: Vec<f64> = res.radial_beams.iter().filter(|x| x.0 < 1.0).map(|x| x.1).collect();
-                    let ks_all = stats::ks_2samp(&sim_inner, &inner);
-                    let ps = stats::ks_p_distribution(&rm, &beam, &inner_r, &inner, 30, 100, opts.seed ^ 0xc0ffee)
-                        .unwrap_or_default();
-                    s["ks_vs_observed"] = json!({
-                        "observed_n_inside_1_abell": inner.len(),
-                        "radial_beams_inside_1_abell": sim_inner.len(),
-                        "D": ks_all.map(|r| r.d), "p": ks_all.map(|r| r.p),
-                        "p_30_beams_100_draws": {"p10": stats::percentile(&ps, 10.0), "median": stats::percentile(&ps, 50.0), "p90": stats::percentile(&ps, 90.0)},
-                    });
-                }
-                Err(e) => {
-                    s["ks_vs_observed_skipped"] = json!(e.to_string());
-                }
-            }
-        }
-        // ∇·B: |∇·B| h / |B| percentiles
-        let mut div: Vec<f64> = (0..p.n_gas())
-            .filter_map(|j| {
-                let b = p.gas.b[j];
-                let bn = (b[0] * b[0] + b[1] * b[1] + b[2] * b[2]).sqrt();
-                (bn > 0.0).then(|| p.gas.div_b[j].abs() * p.gas.h[j] / bn)
-            })
-            .collect();
-        div.sort_by(f64::total_cmp);
-        s["divb_h_over_b"] = json!({"p50": stats::percentile(&div, 50.0), "p90": stats::percentile(&div, 90.0), "p99": stats::percentile(&div, 99.0)});
-        // Fig. 3: |B| slice with arrows and the 90% X-ray contour, axes in Mpc
-        let geom = rm.geom;
-        let bmag: Vec<f64> = g.b_ug.iter().map(|b| (b[0] * b[0] + b[1] * b[1] + b[2] * b[2]).sqrt()).collect();
-        let sl = maps::slice_of(&g, &geom, &bmag);
-        write_fits(&dir.join("bslice_z.fits"), &sl, z, "uG", "|B| slice", lk)?;
-        let (ua, va) = geom.uv();
-        let coarse = MapGeometry { pixels: 24, ..geom };
-        let bu = maps::slice_of(&g, &coarse, &g.b_ug.iter().map(|b| b[ua]).collect::<Vec<_>>());
-        let bv = maps::slice_of(&g, &coarse, &g.b_ug.iter().map(|b| b[va]).collect::<Vec<_>>());
-        let bmax = bu.data.iter().zip(&bv.data).map(|(a, b)| (a * a + b * b).sqrt()).fold(0.0, f64::max).max(1e-300);
-        let step = coarse.pixel_size() * lk / 1000.0 * 0.9;
-        let arrows: Vec<[f64; 4]> = (0..24 * 24)
-            .map(|k| {
-                let (i, j) = (k % 24, k / 24);
-                let (pu, pv) = coarse.pixel_center(i, j);
-                let (a, b) = (bu.data[k] / bmax, bv.data[k] / bmax);
-                [pu * lk / 1000.0, pv * lk / 1000.0, a * step, b * step]
-            })
-            .collect();
-        let hi = sl.max();
-        if hi > 0.0 {
-            plot::map_png(
-                &dir.join("fig3_bslice_z.png"),
-                &MapImage {
-                    data: &sl.data,
-                    n: sl.geom.pixels,
-                    extent: extent(&sl, lk, 1000.0),
-                    title: format!("{name}: |B| slice, field arrows, 90% X-ray contour"),
-                    labels: labels(&sl, "Mpc"),
-                    bar_label: "|B| [uG]".into(),
-                    cmap: Colormap::Grey,
-                    scale: Scale::Log((hi * 1e-3).max(1e-300), hi),
-                    overlays: vec![
-                        Overlay::Contour(mask.clone(), RGBColor(255, 60, 60)),
-                        Overlay::Arrows(arrows, RGBColor(60, 120, 255)),
-                    ],
-                },
-            )
-            .map_err(anyhow::Error::msg)?;
-        }
-        // M-19: emission check inside R200
-        s["emission"] = emission_check(&g, centre, r_avg, z, &opts.electrons);
-        let nu = 1.4e9;
-        let sync: Vec<f64> = (0..g.pos.len())
-            .map(|j| {
-                emission::synchrotron_emissivity(
-                    nu,
-                    1e-6 * g.b_ug[j].iter().map(|x| x * x).sum::<f64>().sqrt(),
-                    g.n_e[j],
-                    &opts.electrons,
-                )
-            })
-            .collect();
-        let radio = maps::project_emissivity(&g, &geom, &sync);
-        write_fits(&dir.join("radio_1p4ghz_z.fits"), &radio, z, "erg/s/cm^2/Hz", "synchrotron 1.4 GHz (4pi)", lk)?;
-        log_png(
-            &dir.join("radio_1p4ghz_z.png"),
-            &radio,
-            lk,
-            &format!("{name}: synchrotron 1.4 GHz"),
-            "erg/s/cm^2/Hz",
-            vec![Overlay::Contour(mask, RGBColor(255, 255, 255))],
-        )?;
     }
     write(&dir.join("summary.json"), serde_json::to_string_pretty(&s)?.as_bytes())?;
     Ok((s, res, hcsv))
+}
+
+/// σ_RM(r) in 20 annuli out to half the map width: `r_kpc,mean_rm,sigma_rm,n_pixels`.
+fn rm_profile_csv(rm: &Map, lk: f64) -> String {
+    let nb = 20;
+    let rmax = 0.5 * rm.geom.width;
+    let mut acc = vec![(0.0, 0.0, 0usize); nb];
+    for j in 0..rm.geom.pixels {
+        for i in 0..rm.geom.pixels {
+            let k = (rm.geom.pixel_radius(i, j) / rmax * nb as f64) as usize;
+            if k < nb {
+                let v = rm.at(i, j);
+                acc[k].0 += v;
+                acc[k].1 += v * v;
+                acc[k].2 += 1;
+            }
+        }
+    }
+    let mut csv = String::from("r_kpc,mean_rm,sigma_rm,n_pixels\n");
+    for (k, a) in acc.iter().enumerate().filter(|(_, a)| a.2 > 0) {
+        let m = a.0 / a.2 as f64;
+        let sd = (a.1 / a.2 as f64 - m * m).max(0.0).sqrt();
+        csv.push_str(&format!("{},{m},{sd},{}\n", (k as f64 + 0.5) * rmax / nb as f64 * lk, a.2));
+    }
+    csv
+}
+
+/// Random beams inside the X-ray boundary (Fig. 6) and beams following the observed radial
+/// distribution with their KS tests against the observed RMs (Figs. 7, 8).
+fn beam_statistics(
+    rm: &Map,
+    mask: &[bool],
+    c: &Ctx,
+    observed: Option<&Observed>,
+    s: &mut Value,
+    res: &mut SnapResult,
+) -> Result<()> {
+    let (opts, lk, name) = (c.opts, c.lk, c.name);
+    let beam = match opts.beam {
+        Beam::Gaussian { fwhm } => Beam::Gaussian { fwhm: fwhm / lk },
+        Beam::TopHat { diameter } => Beam::TopHat { diameter: diameter / lk },
+    };
+    s["beam"] = json!(match opts.beam {
+        Beam::Gaussian { fwhm } => json!({"shape": "gaussian", "fwhm_kpc": fwhm}),
+        Beam::TopHat { diameter } => json!({"shape": "tophat", "diameter_kpc": diameter}),
+    });
+    match stats::random_beams(rm, mask, &beam, opts.n_beams, opts.seed) {
+        Ok(b) => {
+            let mut csv = String::from("u_kpc,v_kpc,rm_rad_m2\n");
+            for x in &b {
+                csv.push_str(&format!("{},{},{}\n", x[0] * lk, x[1] * lk, x[2]));
+            }
+            write(&c.dir.join("beams.csv"), csv.as_bytes())?;
+            res.beams = b.iter().map(|x| x[2]).collect();
+            let v = &res.beams;
+            s["beams"] = json!({"n": v.len(), "mean": v.iter().sum::<f64>() / v.len() as f64,
+                "rms": (v.iter().map(|x| x*x).sum::<f64>() / v.len() as f64).sqrt(),
+                "p25": stats::percentile(v, 25.0), "median": stats::percentile(v, 50.0), "p75": stats::percentile(v, 75.0)});
+        }
+        Err(e) => {
+            log::warn!("{name}: beams skipped: {e}");
+            s["beams_skipped"] = json!(e.to_string());
+        }
+    }
+    let Some(o) = observed else { return Ok(()) };
+    let abell = c.abell_kpc;
+    let radii: Vec<f64> = o.r_abell.iter().map(|r| r * abell / lk).collect();
+    let inner: Vec<f64> = o.rm.iter().zip(&o.r_abell).filter(|(_, r)| **r < 1.0).map(|(v, _)| *v).collect();
+    let inner_r: Vec<f64> = o.r_abell.iter().filter(|r| **r < 1.0).map(|r| r * abell / lk).collect();
+    match stats::radial_beams(rm, &beam, &radii, opts.n_beams, opts.seed ^ 0x5eed) {
+        Ok(b) => {
+            let cen = rm.geom.center;
+            let (ua, va) = rm.geom.uv();
+            res.radial_beams = b
+                .iter()
+                .map(|x| (((x[0] - cen[ua]).powi(2) + (x[1] - cen[va]).powi(2)).sqrt() * lk / abell, x[2]))
+                .collect();
+            let sim_inner: Vec<f64> = res.radial_beams.iter().filter(|x| x.0 < 1.0).map(|x| x.1).collect();
+            let ks_all = stats::ks_2samp(&sim_inner, &inner);
+            let ps = stats::ks_p_distribution(rm, &beam, &inner_r, &inner, 30, 100, opts.seed ^ 0xc0ffee)
+                .unwrap_or_default();
+            s["ks_vs_observed"] = json!({
+                "observed_n_inside_1_abell": inner.len(),
+                "radial_beams_inside_1_abell": sim_inner.len(),
+                "D": ks_all.map(|r| r.d), "p": ks_all.map(|r| r.p),
+                "p_30_beams_100_draws": {"p10": stats::percentile(&ps, 10.0), "median": stats::percentile(&ps, 50.0), "p90": stats::percentile(&ps, 90.0)},
+            });
+        }
+        Err(e) => {
+            s["ks_vs_observed_skipped"] = json!(e.to_string());
+        }
+    }
+    Ok(())
+}
+
+/// 50/90/99th percentiles of h|∇·B|/|B| over the magnetised gas particles.
+fn divb_percentiles(p: &Particles) -> Value {
+    let mut div: Vec<f64> = (0..p.n_gas())
+        .filter_map(|j| {
+            let b = p.gas.b[j];
+            let bn = (b[0] * b[0] + b[1] * b[1] + b[2] * b[2]).sqrt();
+            (bn > 0.0).then(|| p.gas.div_b[j].abs() * p.gas.h[j] / bn)
+        })
+        .collect();
+    div.sort_by(f64::total_cmp);
+    json!({"p50": stats::percentile(&div, 50.0), "p90": stats::percentile(&div, 90.0), "p99": stats::percentile(&div, 99.0)})
+}
+
+/// Arrows per side of the slice's field-direction grid.
+const ARROWS_PER_SIDE: usize = 16;
+
+/// Fig. 3: |B| slice through the map centre (FITS + PNG, axes in Mpc), the in-plane field
+/// direction as arrows of equal length where |B_plane| exceeds 1% of its maximum, and the 90%
+/// X-ray contour.
+fn bslice_png(g: &GasPhysics, geom: &MapGeometry, mask: &[bool], c: &Ctx) -> Result<()> {
+    let (lk, n) = (c.lk, ARROWS_PER_SIDE);
+    let bmag: Vec<f64> = g.b_ug.iter().map(|b| (b[0] * b[0] + b[1] * b[1] + b[2] * b[2]).sqrt()).collect();
+    let sl = maps::slice_of(g, geom, &bmag);
+    let an = axis_name(geom.axis);
+    write_fits(&c.dir.join(format!("bslice_{an}.fits")), &sl, c.z, "uG", "|B| slice", lk)?;
+    let (ua, va) = geom.uv();
+    let coarse = MapGeometry { pixels: n, ..*geom };
+    let bu = maps::slice_of(g, &coarse, &g.b_ug.iter().map(|b| b[ua]).collect::<Vec<_>>());
+    let bv = maps::slice_of(g, &coarse, &g.b_ug.iter().map(|b| b[va]).collect::<Vec<_>>());
+    let norm: Vec<f64> = bu.data.iter().zip(&bv.data).map(|(a, b)| (a * a + b * b).sqrt()).collect();
+    let bmax = norm.iter().cloned().fold(0.0, f64::max);
+    let len = coarse.pixel_size() * lk / 1000.0 * 0.8;
+    let arrows: Vec<[f64; 4]> = (0..n * n)
+        .filter(|&k| bmax > 0.0 && norm[k] > 0.01 * bmax)
+        .map(|k| {
+            let (pu, pv) = coarse.pixel_center(k % n, k / n);
+            let (du, dv) = (bu.data[k] / norm[k] * len, bv.data[k] / norm[k] * len);
+            [pu * lk / 1000.0 - 0.5 * du, pv * lk / 1000.0 - 0.5 * dv, du, dv]
+        })
+        .collect();
+    let hi = sl.max();
+    if !positive(hi) {
+        return Ok(());
+    }
+    plot::map_png(
+        &c.dir.join(format!("fig3_bslice_{an}.png")),
+        &MapImage {
+            data: &sl.data,
+            n: sl.geom.pixels,
+            extent: extent(&sl, lk, 1000.0),
+            title: format!("{}: |B| slice, field direction, 90% X-ray contour", c.name),
+            labels: labels(&sl, "Mpc"),
+            bar_label: "|B| [uG]".into(),
+            cmap: Colormap::Grey,
+            scale: Scale::Log((hi * 1e-3).max(1e-300), hi),
+            overlays: vec![
+                Overlay::Contour(mask.to_vec(), RGBColor(255, 60, 60)),
+                Overlay::Arrows(arrows, RGBColor(40, 110, 255)),
+            ],
+        },
+    )
+    .map_err(anyhow::Error::msg)
+}
+
+/// Projected 1.4 GHz synchrotron emission of the relativistic electrons (FITS + PNG).
+fn radio_map(g: &GasPhysics, geom: &MapGeometry, mask: Vec<bool>, c: &Ctx) -> Result<()> {
+    let e = &c.opts.electrons;
+    let sync: Vec<f64> = (0..g.pos.len())
+        .map(|j| {
+            let b = 1e-6 * g.b_ug[j].iter().map(|x| x * x).sum::<f64>().sqrt();
+            emission::synchrotron_emissivity(1.4e9, b, g.n_e[j], e)
+        })
+        .collect();
+    let radio = maps::project_emissivity(g, geom, &sync);
+    let an = axis_name(geom.axis);
+    let fits = c.dir.join(format!("radio_1p4ghz_{an}.fits"));
+    write_fits(&fits, &radio, c.z, "erg/s/cm^2/Hz", "synchrotron 1.4 GHz (4pi)", c.lk)?;
+    log_png(
+        &c.dir.join(format!("radio_1p4ghz_{an}.png")),
+        &radio,
+        c.lk,
+        &format!("{}: synchrotron 1.4 GHz along {an}", c.name),
+        "erg/s/cm^2/Hz",
+        vec![Overlay::Contour(mask, RGBColor(255, 255, 255))],
+    )
 }
 
 /// Thermal vs non-thermal luminosities of the gas within `radius` of `centre` (M-19; the analysis
@@ -1008,7 +1238,7 @@ pub fn emission_check(g: &GasPhysics, centre: [f64; 3], radius: f64, z: f64, e: 
 }
 
 /// `frozenflux rm`: one RM map as FITS (+ PNG beside it with the same stem). Centre defaults to
-/// the main halo, width to 4 R200. Refuses snapshots without a magnetic field.
+/// the main halo, width to the analysis default (1.2 R200). Refuses snapshots without a magnetic field.
 pub fn rm_command(
     snapshot: &Path,
     axis: &str,
@@ -1025,6 +1255,9 @@ pub fn rm_command(
         bail!("{}: the snapshot has no PartType0/MagneticField; a rotation-measure map needs B (use `frozenflux analyse` for density and X-ray maps)", snapshot.display());
     }
     let (p, meta, _) = read(snapshot)?;
+    if p.n_gas() == 0 {
+        bail!("{}: the snapshot has no gas particles; a rotation-measure map needs magnetised gas", snapshot.display());
+    }
     let u = meta.units;
     let lk = u.length_cm / cgs::KPC;
     let (centre, r200) = match center {
@@ -1043,7 +1276,7 @@ pub fn rm_command(
     let width = match width {
         Some(w) if w > 0.0 && w.is_finite() => w / lk,
         Some(w) => bail!("--width {w}: must be finite and > 0 (physical kpc)"),
-        None if r200 > 0.0 => 4.0 * r200,
+        None if r200 > 0.0 => DEFAULT_WIDTH_R200 * r200,
         None => bail!("--width is needed when --center is given"),
     };
     let g = gas_physics(&p, &u, 0.76, 5.0 / 3.0);

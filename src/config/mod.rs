@@ -16,7 +16,7 @@ mod section;
 mod sph;
 mod timestep;
 
-pub use analysis::AnalysisConfig;
+pub use analysis::{parse_axis_name, AnalysisConfig, BeamShape, MapWidth};
 pub use cosmology::{CosmologyConfig, TransferKind};
 pub use gravity::{GravityConfig, Opening, SofteningKernel, Solver};
 pub use ic::{Axis, IcConfig, IcKind, SeedField};
@@ -186,6 +186,9 @@ impl Config {
                 value: self.cosmology.z_final.to_string(),
                 message: format!("must be below cosmology.z_init = {}", self.cosmology.z_init),
             });
+        }
+        if self.run.cosmological {
+            self.output.check_redshifts(self.cosmology.z_init, self.cosmology.z_final, out);
         }
         if !self.run.cosmological && self.run.t_end <= self.run.t_begin {
             out.push(Problem {

@@ -30,6 +30,54 @@ impl Scaling {
     fn store_factor(&self, a: f64, hub: f64) -> f64 {
         a.powf(-self.a) * hub.powf(-self.h)
     }
+
+    /// The EAGLE/OWLS-style `VarDescription` that pynbody's GADGET-HDF reader parses for units:
+    /// the unit symbols `U_L`, `U_M`, `U_V` (the /Units group's) with their exponents, and the
+    /// CGS unit in brackets last (pynbody drops the last character before reading an exponent).
+    fn var_description(&self, what: &str) -> String {
+        let mut units = String::new();
+        for (sym, e) in ["U_L", "U_M", "U_V"].iter().zip(self.lmv) {
+            if e != 0.0 {
+                units.push_str(&format!(" {sym}^{e}"));
+            }
+        }
+        let cgs = match self.lmv {
+            [0.0, 0.0, 0.0] => "[dimensionless]".to_string(),
+            [l, m, v] => format!("[cm^{} g^{m} s^{}]", l + v, -v),
+        };
+        format!("{what}; physical value = stored x a^{} h^{} x{units} {cgs}", self.a, self.h)
+    }
+}
+
+/// One-line meaning of each dataset, for `VarDescription`.
+fn describe(name: &str) -> &'static str {
+    match name {
+        "Coordinates" => "Comoving position",
+        "SmoothingLength" => "Comoving kernel support radius (2h)",
+        "Velocities" => "Peculiar velocity / sqrt(a)",
+        "Masses" => "Particle mass",
+        "InternalEnergy" => "Specific internal energy",
+        "Density" => "Comoving mass density",
+        "MagneticField" => "Magnetic field in physical Gauss (B a^2 is the comoving field)",
+        "DivergenceOfMagneticField" => "Divergence of the magnetic field in physical Gauss per cm",
+        _ => "Particle identifier",
+    }
+}
+
+/// Write the unit attributes of a dataset: GADGET-4's (`to_cgs`, `a_scaling`, `h_scaling`,
+/// `length_/mass_/velocity_scaling`, read by yt) and EAGLE's (`VarDescription`,
+/// `CGSConversionFactor`, `aexp-scale-exponent`, `h-scale-exponent`, read by pynbody).
+fn set_unit_attrs(ds: &mut hdf5_pure::DatasetBuilder, name: &str, s: &Scaling) {
+    ds.set_attr("to_cgs", AttrValue::F64(s.to_cgs));
+    ds.set_attr("a_scaling", AttrValue::F64(s.a));
+    ds.set_attr("h_scaling", AttrValue::F64(s.h));
+    ds.set_attr("length_scaling", AttrValue::F64(s.lmv[0]));
+    ds.set_attr("mass_scaling", AttrValue::F64(s.lmv[1]));
+    ds.set_attr("velocity_scaling", AttrValue::F64(s.lmv[2]));
+    ds.set_attr("VarDescription", AttrValue::String(s.var_description(describe(name))));
+    ds.set_attr("CGSConversionFactor", AttrValue::F64(s.to_cgs));
+    ds.set_attr("aexp-scale-exponent", AttrValue::F64(s.a));
+    ds.set_attr("h-scale-exponent", AttrValue::F64(s.h));
 }
 
 fn scalings(u: &UnitSystem) -> HashMap<&'static str, Scaling> {
@@ -128,12 +176,7 @@ pub fn encode(p: &Particles, meta: &SnapshotMeta) -> Result<Vec<u8>, String> {
             if three {
                 ds.with_shape(&[n, 3]);
             }
-            ds.set_attr("to_cgs", AttrValue::F64(s.to_cgs));
-            ds.set_attr("a_scaling", AttrValue::F64(s.a));
-            ds.set_attr("h_scaling", AttrValue::F64(s.h));
-            ds.set_attr("length_scaling", AttrValue::F64(s.lmv[0]));
-            ds.set_attr("mass_scaling", AttrValue::F64(s.lmv[1]));
-            ds.set_attr("velocity_scaling", AttrValue::F64(s.lmv[2]));
+            set_unit_attrs(ds, name, &s);
         };
         let f = |name: &str| sc[name].store_factor(a, hub);
         put(&mut g, "Coordinates", vec3(&p.pos[r.clone()], f("Coordinates")), true);
@@ -142,10 +185,7 @@ pub fn encode(p: &Particles, meta: &SnapshotMeta) -> Result<Vec<u8>, String> {
         {
             let ds = g.create_dataset("ParticleIDs");
             ds.with_u64_data(&p.id[r.clone()]);
-            for attr in ["a_scaling", "h_scaling", "length_scaling", "mass_scaling", "velocity_scaling"] {
-                ds.set_attr(attr, AttrValue::F64(0.0));
-            }
-            ds.set_attr("to_cgs", AttrValue::F64(1.0));
+            set_unit_attrs(ds, "ParticleIDs", &sc["ParticleIDs"]);
         }
         if kind == Kind::Gas {
             let gas = &p.gas;

@@ -2,7 +2,8 @@
 //! registered through plotters' ab_glyph backend — no system fonts are used).
 //!
 //! [`map_png`] draws an image map with a colour bar, mask contours, circles and arrows;
-//! [`line_png`] draws lines/points on linear or log axes; [`hist2d_png`] a log–log density plot.
+//! [`line_png`] draws lines/points on linear or log axes with the legend beside the plot;
+//! [`hist2d_png`] a log–log density plot.
 
 use plotters::prelude::*;
 use plotters::style::FontStyle;
@@ -210,13 +211,10 @@ pub fn map_png(path: &Path, m: &MapImage) -> PResult {
                 for a in list {
                     let (x, y, dx, dy) = (a[0], a[1], a[2], a[3]);
                     let tip = (x + dx, y + dy);
-                    let (hx, hy) = (-0.3 * dx, -0.3 * dy);
-                    chart
-                        .draw_series(std::iter::once(PathElement::new(
-                            vec![(x, y), tip, (tip.0 + hx - 0.15 * dy, tip.1 + hy + 0.15 * dx)],
-                            col.stroke_width(1),
-                        )))
-                        .map_err(err)?;
+                    let head = |s: f64| (tip.0 - 0.35 * dx + s * 0.2 * dy, tip.1 - 0.35 * dy - s * 0.2 * dx);
+                    let shaft = PathElement::new(vec![(x, y), tip], col.stroke_width(2));
+                    let barbs = PathElement::new(vec![head(1.0), tip, head(-1.0)], col.stroke_width(2));
+                    chart.draw_series([shaft, barbs]).map_err(err)?;
                 }
             }
             Overlay::Line(pts, col) => {
@@ -316,25 +314,74 @@ fn range_of(v: impl Iterator<Item = f64>, log: bool) -> (f64, f64) {
     }
 }
 
-/// Draw a line plot to PNG (log axes show log10 of the values).
+/// Tick label of a log10 axis at `v` (log10 of the value): decades as "10^k" when the axis
+/// spans more than a decade and a half (other ticks unlabelled), else the value itself.
+fn log_tick(v: f64, span: f64) -> String {
+    if span > 1.5 {
+        if (v - v.round()).abs() < 1e-6 {
+            format!("10^{}", v.round() as i64)
+        } else {
+            String::new()
+        }
+    } else {
+        format!("{:.3}", 10f64.powf(v)).trim_end_matches('0').trim_end_matches('.').to_string()
+    }
+}
+
+/// Width of the legend panel right of a line plot [pixels].
+const LEGEND_WIDTH: u32 = 230;
+
+/// Draw the legend of `series` into its own panel (never over the data).
+fn legend_panel<DB: DrawingBackend>(area: &DrawingArea<DB, plotters::coord::Shift>, series: &[Series]) -> PResult {
+    let mut y = 50;
+    for s in series.iter().filter(|s| !s.label.is_empty()) {
+        let c = s.color;
+        match s.style {
+            Style::Line => area.draw(&PathElement::new(vec![(8, y), (34, y)], c.stroke_width(2))).map_err(err)?,
+            Style::Dashed => {
+                for x0 in [8, 20, 32] {
+                    area.draw(&PathElement::new(vec![(x0, y), (x0 + 7, y)], c.stroke_width(2))).map_err(err)?;
+                }
+            }
+            Style::Points => area.draw(&Cross::new((21, y), 4, c.stroke_width(2))).map_err(err)?,
+        }
+        let label: String = s.label.chars().take(30).collect();
+        area.draw(&Text::new(label, (42, y - 7), (FONT, 13))).map_err(err)?;
+        y += 22;
+    }
+    Ok(())
+}
+
+/// Draw a line plot to PNG. Log axes are labelled with the values (decades), and the legend
+/// sits in a panel right of the plot so it cannot cover data.
 pub fn line_png(path: &Path, p: &LinePlot) -> PResult {
     register_font();
     let tx = |x: f64| if p.logx { x.log10() } else { x };
     let ty = |y: f64| if p.logy { y.log10() } else { y };
     let (x0, x1) = range_of(p.series.iter().flat_map(|s| s.points.iter().map(|q| q.0)), p.logx);
     let (y0, y1) = range_of(p.series.iter().flat_map(|s| s.points.iter().map(|q| q.1)), p.logy);
-    let root = BitMapBackend::new(path, (760, 560)).into_drawing_area();
+    let root = BitMapBackend::new(path, (760 + LEGEND_WIDTH, 560)).into_drawing_area();
     root.fill(&WHITE).map_err(err)?;
-    let xl = if p.logx { format!("log10 {}", p.xlabel) } else { p.xlabel.clone() };
-    let yl = if p.logy { format!("log10 {}", p.ylabel) } else { p.ylabel.clone() };
-    let mut chart = ChartBuilder::on(&root)
+    let (main, side) = root.split_horizontally(760);
+    let mut chart = ChartBuilder::on(&main)
         .caption(&p.title, (FONT, 18))
         .margin(12)
         .x_label_area_size(45)
-        .y_label_area_size(60)
+        .y_label_area_size(70)
         .build_cartesian_2d(tx(x0)..tx(x1), ty(y0)..ty(y1))
         .map_err(err)?;
-    chart.configure_mesh().x_desc(xl).y_desc(yl).label_style((FONT, 13)).draw().map_err(err)?;
+    let (sx, sy) = (tx(x1) - tx(x0), ty(y1) - ty(y0));
+    let fx = |v: &f64| if p.logx { log_tick(*v, sx) } else { format!("{v}") };
+    let fy = |v: &f64| if p.logy { log_tick(*v, sy) } else { format!("{v}") };
+    let mut mesh = chart.configure_mesh();
+    mesh.x_desc(p.xlabel.as_str()).y_desc(p.ylabel.as_str()).label_style((FONT, 13));
+    if p.logx {
+        mesh.x_label_formatter(&fx);
+    }
+    if p.logy {
+        mesh.y_label_formatter(&fy);
+    }
+    mesh.draw().map_err(err)?;
     for s in &p.series {
         let pts: Vec<(f64, f64)> = s
             .points
@@ -343,21 +390,13 @@ pub fn line_png(path: &Path, p: &LinePlot) -> PResult {
             .map(|q| (tx(q.0), ty(q.1)))
             .collect();
         let col = s.color;
-        let anno = match s.style {
+        match s.style {
             Style::Line => chart.draw_series(LineSeries::new(pts, col.stroke_width(2))).map_err(err)?,
             Style::Dashed => chart.draw_series(DashedLineSeries::new(pts, 8, 5, col.stroke_width(2))).map_err(err)?,
             Style::Points => chart.draw_series(pts.into_iter().map(|q| Cross::new(q, 3, col))).map_err(err)?,
         };
-        anno.label(s.label.as_str())
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], col.stroke_width(2)));
     }
-    chart
-        .configure_series_labels()
-        .label_font((FONT, 13))
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .draw()
-        .map_err(err)?;
+    legend_panel(&side, &p.series)?;
     root.present().map_err(err)
 }
 

@@ -49,6 +49,132 @@ pub const NAMES: &[&str] = &[
     "orszag-tang",
 ];
 
+/// What `frozenflux problem NAME --help` says about one problem.
+#[derive(Debug, Clone, Copy)]
+pub struct ProblemHelp {
+    /// Registered name.
+    pub name: &'static str,
+    /// What is set up (geometry, initial state, units).
+    pub setup: &'static str,
+    /// What `--n` means, and its default.
+    pub n: &'static str,
+    /// What `--t-end` means, and its default.
+    pub t_end: &'static str,
+    /// The reference solution and the error measures in `summary.json`.
+    pub reference: &'static str,
+}
+
+/// Per-problem help, one entry per name in [`NAMES`] (a test checks both lists agree).
+pub const HELP: &[ProblemHelp] = &[
+    ProblemHelp {
+        name: "sod",
+        setup: "Sod (1978) shock tube, 1D: x in [0, 1], interface at 0.5, (rho, p) = (1, 1) | (0.125, 0.1), \
+                gamma = 1.4, equal-mass particles, fixed particles beyond both ends. `--set run.dim=3`: the same \
+                tube in a periodic 3D box holding the tube and its mirror image.",
+        n: "particles in the dense half x < 0.5 (default 400; 3D: 100)",
+        t_end: "end time in the tube's units (default 0.2)",
+        reference: "the exact Riemann solution; L1 = mean |q - q_exact| of rho, v, p, u over 0.05 < x < 0.95",
+    },
+    ProblemHelp {
+        name: "sedov",
+        setup: "Sedov-Taylor blast wave, 3D: E = 1 injected at the centre of a cold uniform medium (rho = 1, \
+                gamma = 5/3), periodic unit box, cubic lattice.",
+        n: "particles per side of the lattice (default 24, i.e. 24^3)",
+        t_end: "end time (default 0.1)",
+        reference: "the self-similar Sedov solution: shock radius (outer half maximum of the binned density) and \
+                    L1 of the radial density profile",
+    },
+    ProblemHelp {
+        name: "gresho",
+        setup: "Gresho-Chan (1990) vortex, 2D: a steady pressure-supported vortex (rho = 1, gamma = 5/3) in a \
+                periodic unit square, square lattice.",
+        n: "particles per side (default 50, i.e. 50^2)",
+        t_end: "end time (default 1)",
+        reference: "the initial state, exact at all times: L1 = mean |v_phi - v_phi(r)| for r < 0.5",
+    },
+    ProblemHelp {
+        name: "kelvin-helmholtz",
+        setup: "Kelvin-Helmholtz instability, 2D: a rho = 2 stripe at v_x = -0.5 between rho = 1 layers at \
+                v_x = +0.5, P = 2.5, gamma = 5/3, periodic unit square, seeded mode sin(4 pi x).",
+        n: "particles per side (default 64, i.e. 64^2, masses proportional to rho)",
+        t_end: "end time (default 0.5)",
+        reference: "linear theory of a sharp interface, growth rate k dv sqrt(rho1 rho2)/(rho1 + rho2) = 5.92, \
+                    against the rate fitted to the seeded mode's amplitude over t in [0.1, 0.35]",
+    },
+    ProblemHelp {
+        name: "plummer",
+        setup: "A collisionless Plummer sphere (G = M = a = 1) in equilibrium, gravity only, global leapfrog step \
+                timestep.max_dt (default 0.01), solver from [gravity].",
+        n: "number of particles (default 10000)",
+        t_end: "end time in N-body units (default 15, about 10 half-mass dynamical times)",
+        reference: "equilibrium: the 10/25/50/75/90% Lagrangian radii stay at their initial values (largest \
+                    relative deviation reported) and the total energy is conserved",
+    },
+    ProblemHelp {
+        name: "evrard",
+        setup: "Evrard (1988) adiabatic collapse of a cold gas sphere, M = R = G = 1, rho ~ 1/r, u = 0.05, \
+                gamma = 5/3, SPH + self-gravity with GADGET-2's gassphere settings (all overridable with --set).",
+        n: "approximate number of particles (default 1472, GADGET-2's gassphere)",
+        t_end: "end time (default 3; maximum compression near t = 0.8)",
+        reference: "energy conservation over the whole run, and the time, potential and thermal energy at maximum \
+                    compression against GADGET-2's published values",
+    },
+    ProblemHelp {
+        name: "brio-wu",
+        setup: "Brio & Wu (1988) MHD shock tube, 1.5D: gamma = 2, B_x = 0.75, (rho, p, B_y) = (1, 1, 1) | \
+                (0.125, 0.1, -1), Lorentz force eq. (9) plus artificial resistivity (the paper's own scheme: \
+                --set mhd.resistivity=false).",
+        n: "particles in the dense half (default 400 = Brio & Wu's 400 cells)",
+        t_end: "end time (default 0.1)",
+        reference: "finite-volume HLLD solution at min(10^4, 25 n) cells: L1 of rho, v_x, v_y, B_y, p over \
+                    0.05 < x < 0.95, wave positions, the oscillation behind the slow shock, energy conservation",
+    },
+    ProblemHelp {
+        name: "ryu-jones-2a",
+        setup: "Ryu & Jones (1995) test 2a, 1.5D MHD Riemann problem with all seven waves, gamma = 5/3, \
+                interface at 0.5; particles fill [-1, 1.5] so the walls stay outside the measured region.",
+        n: "particles in [0, 0.5] (dense side rho = 1.08; default 400)",
+        t_end: "end time (default 0.2)",
+        reference: "finite-volume HLLD solution, norms as for brio-wu",
+    },
+    ProblemHelp {
+        name: "field-loop",
+        setup: "Gardiner & Stone (2005) field-loop advection, 2D: a weak loop (A0 = 1e-3, R = 0.3, beta = 2e6) \
+                carried by v = (2, 1) through a periodic [0, 2] x [0, 1] box, Wendland C2 kernel; problem keys \
+                --set field_loop.curl=analytic|sph and --set field_loop.lattice=hexagonal|square.",
+        n: "particles per unit length (default 32)",
+        t_end: "end time (default 2; the loop is back at its start at t = 1 and t = 2)",
+        reference: "the initial loop translated by v t: magnetic-energy decay E_B(t)/E_B(0), the loop's |B| \
+                    profile, and h |div B| / |B|",
+    },
+    ProblemHelp {
+        name: "orszag-tang",
+        setup: "Orszag & Tang (1979) vortex, 2D periodic unit square, gamma = 5/3, the Athena set-up; tensor \
+                force with the Borve correction, no artificial resistivity.",
+        n: "particles per side (default 64, i.e. 64^2)",
+        t_end: "end time (default 0.5)",
+        reference: "2D finite-volume GLM-HLLD solution at 4n cells per side (64 to 256), run in the same call: \
+                    L1 of rho and p along the cuts y = 0.3125 and 0.4277 and over the map, energy change, \
+                    h |div B| / |B|",
+    },
+];
+
+/// The help of problem `name`, if it is registered.
+pub fn help(name: &str) -> Option<&'static ProblemHelp> {
+    HELP.iter().find(|h| h.name == name)
+}
+
+impl ProblemHelp {
+    /// The text `frozenflux problem NAME --help` prints above the generic options.
+    pub fn text(&self) -> String {
+        format!(
+            "frozenflux problem {}\n\n{}\n\n  --n N       {}\n  --t-end T   {}\n\nReference solution: {}.\n\
+             Writes final.csv, energies.csv, summary.json (with the error norms) and PNG figures into --out.\n",
+            self.name, self.setup, self.n, self.t_end, self.reference
+        )
+    }
+}
+
 /// Run problem `name`; unknown names give an error listing the known ones.
 pub fn run_problem(name: &str, args: &ProblemArgs) -> anyhow::Result<output::Summary> {
     match name {
@@ -86,4 +212,16 @@ pub fn evolve_and_write(
     output::write_final_csv(out, integ.particles(), &integ.pressure(), b_scale)?;
     output::write_energies(out, &rows)?;
     Ok(rows)
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn every_problem_has_its_help() {
+        let helped: Vec<_> = super::HELP.iter().map(|h| h.name).collect();
+        assert_eq!(helped, super::NAMES);
+        for h in super::HELP {
+            assert!(h.text().contains(h.name) && h.text().contains("--t-end"));
+        }
+    }
 }

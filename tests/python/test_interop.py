@@ -168,3 +168,37 @@ def test_foreign_gadget_hdf5_without_units_or_density(tmp_path):
     rows = (out / "halos.csv").read_text().splitlines()
     x = float(rows[1].split(",")[1])
     assert abs(x - 2000 * 0.5 / hub) < 30, rows[:2]
+
+
+def test_pynbody_reads_kpc_msun_kms(tmp_path):
+    """pynbody takes its units from our per-dataset attributes (VarDescription, CGSConversionFactor,
+    aexp-/h-scale-exponent): physical kpc, Msun and km/s must come out as GADGET-2's IC file says,
+    with no "Unable to infer units" warning."""
+    pynbody = pytest.importorskip("pynbody")
+    import warnings
+
+    ref = read_gadget1(ICS / "lcdm_gas_littleendian.dat")
+    snap = convert(tmp_path, "lcdm_gas")
+    a, hub, ng = ref["time"], 0.7, 32768
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        s = pynbody.load(str(snap))
+        pos = np.asarray(s.gas["pos"].in_units("kpc"))
+        vel = np.asarray(s.dm["vel"].in_units("km s**-1"))
+        mass = np.asarray(s.dm["mass"].in_units("Msol"))
+        rho = np.asarray(s.gas["rho"].in_units("g cm**-3"))
+    unit_warnings = [str(w.message) for w in caught if "nit" in str(w.message)]
+    assert not unit_warnings, unit_warnings
+    # GADGET ICs: comoving kpc/h, v_pec/sqrt(a), 1e10 Msun/h
+    np.testing.assert_allclose(pos, ref["pos"][:ng] * a / hub, rtol=1e-6)
+    np.testing.assert_allclose(vel, ref["vel"][ng:] * np.sqrt(a), rtol=1e-5, atol=1e-6)
+    # our M_sun is IAU 2015's nominal GM/G = 1.98841e33 g, pynbody's 1.98842e33 g (5e-6 apart)
+    np.testing.assert_allclose(mass, ref["masstab"][1] * 1e10 / hub, rtol=1e-5)
+    with h5py.File(snap, "r") as f:
+        m_unit = f["Units"].attrs["UnitMass_in_g"]
+    grams = np.asarray(s.dm["mass"].in_units("g"))
+    np.testing.assert_allclose(grams, ref["masstab"][1] / hub * m_unit, rtol=1e-6)
+    with h5py.File(snap, "r") as f:
+        d = f["PartType0/Density"]
+        expect = d[:] * d.attrs["to_cgs"] * a ** d.attrs["a_scaling"] * hub ** d.attrs["h_scaling"]
+    np.testing.assert_allclose(rho, expect, rtol=1e-6)
