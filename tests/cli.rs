@@ -232,18 +232,25 @@ fn cleaning_in_a_comoving_periodic_run_is_refused() {
     );
 }
 
-/// A magnetised β-model cluster (gas only, 12,167 particles) written as a snapshot.
-fn toy_snapshot(path: &std::path::Path, meta: &frozenflux::io::SnapshotMeta) {
+/// A magnetised β-model cluster (gas only, 7,208 particles) written as a snapshot; with
+/// `dm_factor > 0` a dark-matter particle of `dm_factor` times the gas mass sits beside each gas one.
+fn toy_snapshot(path: &std::path::Path, meta: &frozenflux::io::SnapshotMeta, dm_factor: f64) {
     use analysis_support::*;
     let rmax = 360.0;
-    let p = lattice(
-        [-rmax; 3],
-        [rmax; 3],
-        30.0,
-        1.2,
-        beta_model(2e-2, 100.0, 2.0 / 3.0, rmax),
-        random_field(b_code(2.0), 60.0, 300.0, 20, 7),
-    );
+    let rho = beta_model(2e-2, 100.0, 2.0 / 3.0, rmax);
+    let mut p = lattice([-rmax; 3], [rmax; 3], 30.0, 1.2, rho, random_field(b_code(2.0), 60.0, 300.0, 20, 7));
+    if dm_factor > 0.0 {
+        for i in 0..p.n_gas() {
+            let (x, m) = (p.pos[i], p.mass[i]);
+            p.push(
+                frozenflux::particles::Kind::DarkMatter,
+                100_000 + i as u64,
+                dm_factor * m,
+                [x[0] + 15.0, x[1], x[2]],
+                [0.0; 3],
+            );
+        }
+    }
     frozenflux::io::write_snapshot(path, &p, meta).unwrap();
 }
 
@@ -275,13 +282,20 @@ fn analyse(snap: &std::path::Path, out: &std::path::Path, flags: &[&str]) -> std
 fn analyse_flags_frame_the_maps() {
     let dir = tempfile::tempdir().unwrap();
     let snap = dir.path().join("toy.hdf5");
-    toy_snapshot(&snap, &eds_meta(0.0));
+    toy_snapshot(&snap, &eds_meta(0.0), 5.0);
     // default framing: 1.2 R200 of the main halo
     let o = analyse(&snap, &dir.path().join("a"), &[]);
     assert!(o.status.success(), "{}", stderr(&o));
     let s = json(&dir.path().join("a/summary.json"));
     let r200 = s["r200_kpc"].as_f64().unwrap();
     assert!((s["map_width_kpc"].as_f64().unwrap() - 1.2 * r200).abs() < 1e-9 * r200, "{s}");
+    // a gas-only object has no virial R200: one Abell radius (1.5/h Mpc = 3 Mpc for h = 0.5)
+    let gas_only = dir.path().join("gas.hdf5");
+    toy_snapshot(&gas_only, &eds_meta(0.0), 0.0);
+    let o = analyse(&gas_only, &dir.path().join("g"), &["--axes", "z"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let s = json(&dir.path().join("g/summary.json"));
+    assert_eq!(s["map_width_kpc"].as_f64().unwrap(), 3000.0, "{}", s["map_width_rule"]);
     // explicit width, centre, one axis, top-hat beam
     let o = analyse(
         &snap,
@@ -310,7 +324,7 @@ fn analyse_flags_frame_the_maps() {
 fn analyse_refuses_bad_options_by_key_value_and_range() {
     let dir = tempfile::tempdir().unwrap();
     let snap = dir.path().join("toy.hdf5");
-    toy_snapshot(&snap, &eds_meta(0.0));
+    toy_snapshot(&snap, &eds_meta(0.0), 0.0);
     for (flags, want) in [
         (vec!["--pixels", "2"], "analysis.pixels = 2: must be in [8, 16384]"),
         (vec!["--width", "3 parsec"], "analysis.map_width = \"3 parsec\""),
@@ -333,7 +347,7 @@ fn analyse_refuses_bad_options_by_key_value_and_range() {
 fn analyse_as_z0_rereads_a_z1_output_the_papers_way() {
     let dir = tempfile::tempdir().unwrap();
     let snap = dir.path().join("z1.hdf5");
-    toy_snapshot(&snap, &eds_meta(1.0));
+    toy_snapshot(&snap, &eds_meta(1.0), 5.0);
     let plain = analyse(&snap, &dir.path().join("plain"), &[]);
     assert!(plain.status.success(), "{}", stderr(&plain));
     let o = analyse(&snap, &dir.path().join("z0"), &["--as-z0"]);
@@ -362,7 +376,7 @@ fn analyse_as_z0_rereads_a_z1_output_the_papers_way() {
     assert!(f(eb, "l_ic_0p1_2p4kev_erg_s") < f(ea, "l_ic_0p1_2p4kev_erg_s"));
     // a non-cosmological snapshot has no redshift to re-read
     let flat = dir.path().join("flat.hdf5");
-    toy_snapshot(&flat, &frozenflux::io::SnapshotMeta { hubble: 0.5, ..Default::default() });
+    toy_snapshot(&flat, &frozenflux::io::SnapshotMeta { hubble: 0.5, ..Default::default() }, 0.0);
     let o = analyse(&flat, &dir.path().join("flat"), &["--as-z0"]);
     assert!(!o.status.success() && stderr(&o).contains("not cosmological"), "{}", stderr(&o));
 }

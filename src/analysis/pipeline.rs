@@ -777,6 +777,8 @@ struct Frame {
 
 /// The map frame from the options: an explicit centre or the chosen halo's (else the densest
 /// gas particle), an explicit width or the framing rule (R200 of that halo, Abell radii, kpc).
+/// Without a halo containing dark matter, an R200 rule falls back to one Abell radius (the
+/// paper's ~3 Mpc at H0 = 50).
 fn map_frame(p: &Particles, hal: &[Halo], c: &Ctx) -> Result<Frame> {
     let (o, lk) = (c.opts, c.lk);
     let halo = hal.get(o.halo);
@@ -801,14 +803,15 @@ fn map_frame(p: &Particles, hal: &[Halo], c: &Ctx) -> Result<Frame> {
             p.pos[k]
         }
     };
-    let r200 = halo.map_or(0.0, |h| h.r200);
+    // R200 frames an object with dark matter; a gas-only one (a toy cluster) has no virial R200
+    let r200 = if p.count(Kind::DarkMatter) > 0 { halo.map_or(0.0, |h| h.r200) } else { 0.0 };
     let abell = |f: f64| (f * c.abell_kpc / lk, format!("{f} Abell radii ({:.0} kpc each)", c.abell_kpc));
     let (width, rule) = match (o.width, o.framing) {
         (Some(w), _) | (None, MapWidth::Kpc(w)) => (w / lk, format!("{w} kpc")),
         (None, MapWidth::R200(f)) if r200 > 0.0 => (f * r200, format!("{f} R200 ({:.0} kpc)", r200 * lk)),
-        (None, MapWidth::R200(f)) => {
-            log::warn!("{}: no halo, so no R200 to frame the maps; using {f} Abell radii", c.name);
-            abell(f)
+        (None, MapWidth::R200(_)) => {
+            log::warn!("{}: no halo with dark matter, so no R200 to frame the maps; using one Abell radius", c.name);
+            abell(1.0)
         }
         (None, MapWidth::Abell(f)) => abell(f),
     };
@@ -1306,4 +1309,44 @@ pub fn rm_command(
     Ok(
         json!({"fits": out.display().to_string(), "png": png.display().to_string(), "rms_rm_in_xray_90": maps::rms_in(&rm, &mask), "max_abs_rm": rm.data.iter().map(|v| v.abs()).fold(0.0, f64::max)}),
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn as_z0_in_lcdm_keeps_the_physical_box_and_flatness() {
+        // ΛCDM 0.3/0.7, h = 0.7, z = 1: E² = 0.3·8 + 0.7 = 3.1
+        let meta = SnapshotMeta {
+            cosmological: true,
+            time: 0.5,
+            redshift: 1.0,
+            hubble: 0.7,
+            omega_m: 0.3,
+            omega_lambda: 0.7,
+            box_size: 50_000.0,
+            ..Default::default()
+        };
+        let (m, info) = as_z0(&meta).unwrap();
+        assert!((m.hubble - 0.7 * 3.1f64.sqrt()).abs() < 1e-12);
+        assert!((m.omega_m - 2.4 / 3.1).abs() < 1e-12 && (m.omega_lambda - 0.7 / 3.1).abs() < 1e-12);
+        assert!((box_physical(&m) - box_physical(&meta)).abs() < 1e-9 * box_physical(&meta));
+        assert!((rho_crit(&m) / rho_crit(&meta) - 1.0).abs() < 1e-12, "ρ_crit(z) = 3H(z)²/8πG is kept");
+        // ΛCDM growth is suppressed relative to EdS: D(z=1)/D(0) ≈ 0.61 (Carroll, Press & Turner 1992 fit: 0.609)
+        let d = info["normalisation_factor_D_z_over_D_0"].as_f64().unwrap();
+        assert!((d - 0.61).abs() < 0.01, "{d}");
+        assert!(info["sigma8_read"].is_null(), "no parameter file, no σ8");
+        assert!(as_z0(&SnapshotMeta { redshift: 0.0, time: 1.0, ..meta.clone() }).is_err());
+    }
+
+    #[test]
+    fn default_options_are_the_default_analysis_section() {
+        let from_cfg = AnalyseOptions::from_config(&crate::config::Config::default()).unwrap();
+        let d = AnalyseOptions::default();
+        assert_eq!(
+            (from_cfg.pixels, from_cfg.n_beams, from_cfg.framing, from_cfg.axes.clone(), from_cfg.axis, from_cfg.beam),
+            (d.pixels, d.n_beams, d.framing, d.axes, d.axis, d.beam)
+        );
+    }
 }
