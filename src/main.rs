@@ -164,7 +164,8 @@ fn threads_from_sets(sets: &[String]) -> Result<usize> {
 /// `frozenflux problem [NAME] --help`.
 fn problem_help(name: Option<&str>) -> Result<()> {
     let mut cmd = <Cli as clap::CommandFactory>::command();
-    let generic = cmd.find_subcommand_mut("problem").expect("problem subcommand").render_long_help();
+    let sub = cmd.find_subcommand_mut("problem").expect("problem subcommand");
+    let generic = sub.clone().bin_name("frozenflux problem").render_long_help();
     match name {
         None => println!("{generic}\nProblems: {}\n", frozenflux::problems::NAMES.join(", ")),
         Some(n) => match frozenflux::problems::help(n) {

@@ -315,6 +315,14 @@ fn labels(map: &Map, unit: &str) -> (String, String) {
     (format!("{} [{unit}]", axis_name(u)), format!("{} [{unit}]", axis_name(v)))
 }
 
+/// Title of an RM map with the key to its contours (printed under the map).
+fn rm_title(head: &str, abell_kpc: f64) -> String {
+    format!(
+        "{head}\ngrey: projected gas density at 3, 10, 30% of its peak; green: half the central density;\n\
+         black: 90% of the X-ray luminosity; dotted circle: Abell radius ({abell_kpc:.0} kpc)"
+    )
+}
+
 /// RM map PNG (Fig. 4): diverging colours, density contours, half-central-density contour, 90%
 /// X-ray contour, Abell-radius circle.
 #[allow(clippy::too_many_arguments)]
@@ -865,7 +873,7 @@ fn axis_maps(g: &GasPhysics, geom: MapGeometry, c: &Ctx, has_b: bool, primary: b
     if has_b {
         let rm = maps::rotation_measure(g, &geom);
         write_fits(&dir.join(format!("rm_{an}.fits")), &rm, z, "rad/m^2", "rotation measure", lk)?;
-        let title = format!("{name}: RM along {an}");
+        let title = rm_title(&format!("{name}: RM along {an}"), c.abell_kpc);
         rm_png(
             &dir.join(format!("rm_{an}.png")),
             &rm,
@@ -1169,17 +1177,22 @@ fn bslice_png(g: &GasPhysics, geom: &MapGeometry, mask: &[bool], c: &Ctx) -> Res
     if !positive(hi) {
         return Ok(());
     }
+    let lo = sl.data.iter().cloned().filter(|v| *v > 0.0).fold(hi, f64::min);
     plot::map_png(
         &c.dir.join(format!("fig3_bslice_{an}.png")),
         &MapImage {
             data: &sl.data,
             n: sl.geom.pixels,
             extent: extent(&sl, lk, 1000.0),
-            title: format!("{}: |B| slice, field direction, 90% X-ray contour", c.name),
+            title: format!(
+                "{}: |B| slice through the map centre\narrows: direction of the field in the slice plane (where \
+                 |B_plane| > 1% of its maximum); red: 90% of the slice's X-ray luminosity",
+                c.name
+            ),
             labels: labels(&sl, "Mpc"),
             bar_label: "|B| [uG]".into(),
             cmap: Colormap::Grey,
-            scale: Scale::Log((hi * 1e-3).max(1e-300), hi),
+            scale: Scale::Log(lo.max(hi * 1e-3).min(0.5 * hi), hi),
             overlays: vec![
                 Overlay::Contour(mask.to_vec(), RGBColor(255, 60, 60)),
                 Overlay::Arrows(arrows, RGBColor(40, 110, 255)),
@@ -1304,7 +1317,7 @@ pub fn rm_command(
         Some(&mask),
         lk,
         Some(halos::abell_radius_kpc(meta.hubble)),
-        &format!("RM along {}", axis_name(axis)),
+        &rm_title(&format!("RM along {}", axis_name(axis)), halos::abell_radius_kpc(meta.hubble)),
     )?;
     Ok(
         json!({"fits": out.display().to_string(), "png": png.display().to_string(), "rms_rm_in_xray_90": maps::rms_in(&rm, &mask), "max_abs_rm": rm.data.iter().map(|v| v.abs()).fold(0.0, f64::max)}),

@@ -115,7 +115,7 @@ pub struct MapImage<'a> {
     pub n: usize,
     /// Axis range (lo, hi) of u and v, already in the unit to show.
     pub extent: ((f64, f64), (f64, f64)),
-    /// Title.
+    /// Title; lines after the first are a key printed under the map (what the contours mean).
     pub title: String,
     /// Axis labels.
     pub labels: (String, String),
@@ -132,12 +132,20 @@ pub struct MapImage<'a> {
 /// Draw a map with a colour bar to a PNG.
 pub fn map_png(path: &Path, m: &MapImage) -> PResult {
     register_font();
-    let root = BitMapBackend::new(path, (760, 640)).into_drawing_area();
-    root.fill(&WHITE).map_err(err)?;
+    // the title's first line is the caption, further lines a key printed under the map
+    let mut title_lines = m.title.lines();
+    let caption = title_lines.next().unwrap_or("").to_string();
+    let key: Vec<&str> = title_lines.collect();
+    let full = BitMapBackend::new(path, (760, 640 + 20 * key.len() as u32)).into_drawing_area();
+    full.fill(&WHITE).map_err(err)?;
+    let (root, key_area) = full.split_vertically(640);
+    for (k, line) in key.iter().enumerate() {
+        key_area.draw(&Text::new(line.to_string(), (12, 2 + 20 * k as i32), (FONT, 13))).map_err(err)?;
+    }
     let (main, bar) = root.split_horizontally(640);
     let ((u0, u1), (v0, v1)) = m.extent;
     let mut chart = ChartBuilder::on(&main)
-        .caption(&m.title, (FONT, 18))
+        .caption(&caption, (FONT, 18))
         .margin(10)
         .x_label_area_size(40)
         .y_label_area_size(55)
@@ -252,7 +260,7 @@ pub fn map_png(path: &Path, m: &MapImage) -> PResult {
         Rectangle::new([(0.0, a), (1.0, b)], m.cmap.color(t).filled())
     }))
     .map_err(err)?;
-    root.present().map_err(err)
+    full.present().map_err(err)
 }
 
 /// Line style of a series.

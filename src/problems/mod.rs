@@ -73,7 +73,7 @@ pub const HELP: &[ProblemHelp] = &[
                 tube in a periodic 3D box holding the tube and its mirror image.",
         n: "particles in the dense half x < 0.5 (default 400; 3D: 100)",
         t_end: "end time in the tube's units (default 0.2)",
-        reference: "the exact Riemann solution; L1 = mean |q - q_exact| of rho, v, p, u over 0.05 < x < 0.95",
+        reference: "the exact Riemann solution; L1 = mean |q - q_exact| of rho, v_x, p over 0.05 < x < 0.95",
     },
     ProblemHelp {
         name: "sedov",
