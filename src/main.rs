@@ -300,7 +300,8 @@ fn dispatch(cmd: Cmd, quiet: bool) -> Result<()> {
             let params_text = cfg.to_commented_toml();
             set_threads(cfg.run.threads);
             let opts = frozenflux::run::RunOptions { out: out.clone(), restart, quiet, base_dir, params_text };
-            let report = frozenflux::run::run(&cfg, &opts)?;
+            let file = params.as_ref().map_or("<defaults>".to_string(), |p| p.display().to_string());
+            let report = frozenflux::run::run(&cfg, &opts).with_context(|| file)?;
             println!(
                 "run finished: {} steps, {} snapshots in {}, {:.1} s wall",
                 report.steps,
@@ -312,7 +313,7 @@ fn dispatch(cmd: Cmd, quiet: bool) -> Result<()> {
         }
         Cmd::Ic { params, out, sets } => {
             let cfg = Config::load(Some(&params), &sets)?;
-            let (p, info) = frozenflux::ic::generate(&cfg)?;
+            let (p, info) = frozenflux::ic::generate(&cfg).with_context(|| format!("{}", params.display()))?;
             for line in info.lines() {
                 println!("{line}");
             }
