@@ -288,7 +288,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunReport> {
     if periodic && box_size <= 0.0 {
         bail!("a periodic box needs its side: set gravity.box_size (comoving, code length units)");
     }
-    crate::gravity::assign_softening(&mut particles, &cfg.gravity);
+    crate::gravity::assign_softening_for_run(&mut particles, cfg);
     let a_start = |t: f64| cosmo.as_ref().map(|c| c.a_of_time(t, &units)).unwrap_or(1.0);
     let new_solver = || crate::gravity::solver_for_box(&cfg.gravity, units.g, box_size).map_err(anyhow::Error::msg);
     let (t_start_run, t_end) = match &cosmo {
@@ -368,12 +368,13 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunReport> {
         if cosmo.is_some() {
             // The halo catalogue of every cosmological snapshot (DESIGN.md), physical kpc and M☉.
             let halos = crate::analysis::pipeline::snapshot_halos(&p, &meta, cfg.analysis.fof_linking_length);
-            let csv = crate::analysis::halos::halos_csv(
-                &halos,
-                units.length_cm / crate::units::cgs::KPC,
-                units.mass_g / crate::units::cgs::M_SUN,
-            );
+            let msun = units.mass_g / crate::units::cgs::M_SUN;
+            let csv = crate::analysis::halos::halos_csv(&halos, units.length_cm / crate::units::cgs::KPC, msun);
             io::atomic_write(&out.join(format!("halos_{k:03}.csv")), csv.as_bytes())?;
+            let limit = cfg.analysis.max_boundary_frac;
+            if let Some(w) = crate::analysis::halos::contamination_warning(&halos, limit, msun) {
+                log::warn!("halos_{k:03}.csv (z = {:.3}): {w}", 1.0 / scale_factor(t) - 1.0);
+            }
         }
         if cfg.analysis.on_the_fly {
             let opts = crate::analysis::pipeline::AnalyseOptions::from_config(cfg);

@@ -234,12 +234,15 @@ pub struct Halo {
     pub n_particles: usize,
     /// Members of the FOF group it was found from.
     pub fof_members: usize,
+    /// Fraction of the particle mass inside R200 carried by boundary (low-resolution) particles.
+    pub boundary_frac: f64,
 }
 
 /// The most massive FOF groups (up to `max_halos`) with SO R200/M200 at `200 ρ_crit`, sorted by
 /// M200 (most massive first). Groups whose centre lies inside the R200 of a more massive halo are
 /// dropped (substructure). FOF links the first `n_fof` particles (the high-resolution ones); the
-/// centres and SO masses use all particles. When FOF finds no group, the shrinking-sphere centre
+/// centres and SO masses use all particles, and the particles from `n_fof` on count as boundary
+/// mass in [`Halo::boundary_frac`]. When FOF finds no group, the shrinking-sphere centre
 /// of all FOF particles is the single candidate. `link` is absolute; `rho_crit` in code units.
 #[allow(clippy::too_many_arguments)]
 pub fn find_halos(
@@ -264,7 +267,8 @@ pub fn find_halos(
     for (_, g) in cand.into_iter().take(2 * max_halos + 2) {
         let centre = shrinking_sphere(pos, mass, g, 50);
         if let Some((r200, m200, n)) = so_radius(pos, mass, centre, 200.0 * rho_crit) {
-            halos.push(Halo { id: 0, centre, r200, m200, n_particles: n, fof_members: g.len() });
+            let boundary_frac = boundary_fraction(pos, mass, n_fof, centre, r200);
+            halos.push(Halo { id: 0, centre, r200, m200, n_particles: n, fof_members: g.len(), boundary_frac });
         }
     }
     halos.sort_by(|a, b| b.m200.total_cmp(&a.m200));
@@ -284,20 +288,58 @@ pub fn find_halos(
     kept
 }
 
-/// The `halos.csv` text: `id,x_kpc,y_kpc,z_kpc,r200_kpc,m200_msun,n_particles` (physical kpc and
-/// M☉, no h), most massive first; `length_kpc`/`mass_msun` convert one code unit.
+/// Fraction of the particle mass within `r` of `centre` carried by the particles with index
+/// ≥ `n_high_res` (the boundary particles, stored after gas and dark matter); 0 for an empty sphere.
+pub fn boundary_fraction(pos: &[[f64; 3]], mass: &[f64], n_high_res: usize, centre: [f64; 3], r: f64) -> f64 {
+    let (mut all, mut bnd) = (0.0, 0.0);
+    for (i, (p, &m)) in pos.iter().zip(mass).enumerate() {
+        if dist2(sep(p, &centre, None)) < r * r {
+            all += m;
+            if i >= n_high_res {
+                bnd += m;
+            }
+        }
+    }
+    if all > 0.0 {
+        bnd / all
+    } else {
+        0.0
+    }
+}
+
+/// The warning `run` and `analyse` log when the main halo (the first of `halos`) holds more than
+/// `max_frac` of its M200 in boundary particles: the zoom region did not contain the object's
+/// Lagrangian volume, and its properties are set by the heavy boundary particles.
+pub fn contamination_warning(halos: &[Halo], max_frac: f64, mass_msun: f64) -> Option<String> {
+    let h = halos.first()?;
+    (h.boundary_frac > max_frac).then(|| {
+        format!(
+            "main halo contaminated: {:.1}% of its M200 = {:.3e} Msun is boundary mass (allowed: \
+             analysis.max_boundary_frac = {max_frac}); the high-resolution region did not hold its Lagrangian volume",
+            100.0 * h.boundary_frac,
+            h.m200 * mass_msun
+        )
+    })
+}
+
+/// Header of `halos.csv` (DESIGN.md contract; new columns are appended at the end).
+pub const HALOS_CSV_HEADER: &str = "id,x_kpc,y_kpc,z_kpc,r200_kpc,m200_msun,n_particles,m200_boundary_frac";
+
+/// The `halos.csv` text: [`HALOS_CSV_HEADER`] (physical kpc and M☉, no h), most massive first;
+/// `length_kpc`/`mass_msun` convert one code unit.
 pub fn halos_csv(halos: &[Halo], length_kpc: f64, mass_msun: f64) -> String {
-    let mut s = String::from("id,x_kpc,y_kpc,z_kpc,r200_kpc,m200_msun,n_particles\n");
+    let mut s = format!("{HALOS_CSV_HEADER}\n");
     for h in halos {
         s.push_str(&format!(
-            "{},{:.6},{:.6},{:.6},{:.6},{:.6e},{}\n",
+            "{},{:.6},{:.6},{:.6},{:.6},{:.6e},{},{:.6e}\n",
             h.id,
             h.centre[0] * length_kpc,
             h.centre[1] * length_kpc,
             h.centre[2] * length_kpc,
             h.r200 * length_kpc,
             h.m200 * mass_msun,
-            h.n_particles
+            h.n_particles,
+            h.boundary_frac
         ));
     }
     s

@@ -63,6 +63,8 @@ pub struct AnalyseOptions {
     pub electrons: Electrons,
     /// Random seed for beams.
     pub seed: u64,
+    /// Warn when the main halo's M200 holds more than this fraction of boundary mass.
+    pub max_boundary_frac: f64,
 }
 
 impl Default for AnalyseOptions {
@@ -80,6 +82,7 @@ impl Default for AnalyseOptions {
             per_bin: 15,
             electrons: Electrons::default(),
             seed: 1999,
+            max_boundary_frac: crate::config::AnalysisConfig::default().max_boundary_frac,
         }
     }
 }
@@ -97,6 +100,7 @@ impl AnalyseOptions {
             per_bin: c.profile_bin_size,
             electrons: Electrons { fraction: c.relativistic_fraction, ..Electrons::default() },
             seed: cfg.run.seed,
+            max_boundary_frac: c.max_boundary_frac,
             ..Self::default()
         }
     }
@@ -382,7 +386,7 @@ pub fn analyse(snapshots: &[PathBuf], out: &Path, opts: &AnalyseOptions) -> Resu
     };
     let mut per_snap = Vec::new();
     let mut results: Vec<SnapResult> = Vec::new();
-    let mut all_halos = String::from("id,x_kpc,y_kpc,z_kpc,r200_kpc,m200_msun,n_particles,snapshot\n");
+    let mut all_halos = format!("{},snapshot\n", halos::HALOS_CSV_HEADER);
     let mut first: Option<(Particles, f64, f64)> = None;
     let mut last: Option<(Particles, f64, f64)> = None;
     for path in snapshots {
@@ -667,6 +671,10 @@ pub fn analyse_snapshot(
     let hal = snapshot_halos(p, meta, opts.fof_b);
     let hcsv = halos::halos_csv(&hal, lk, msun);
     write(&dir.join("halos.csv"), hcsv.as_bytes())?;
+    let contamination = halos::contamination_warning(&hal, opts.max_boundary_frac, msun);
+    if let Some(w) = &contamination {
+        log::warn!("{name}: {w}");
+    }
     let g = gas_physics(p, &u, opts.hydrogen_fraction, opts.gamma);
     let (centre, r200) = match hal.first() {
         Some(h) => (h.centre, h.r200),
@@ -762,7 +770,8 @@ pub fn analyse_snapshot(
         "n_gas": p.n_gas(),
         "halos": hal.iter().map(|h| json!({
             "id": h.id, "centre_kpc": [h.centre[0]*lk, h.centre[1]*lk, h.centre[2]*lk],
-            "r200_kpc": h.r200*lk, "m200_msun": h.m200*msun, "n_particles": h.n_particles})).collect::<Vec<_>>(),
+            "r200_kpc": h.r200*lk, "m200_msun": h.m200*msun, "n_particles": h.n_particles,
+            "m200_boundary_frac": h.boundary_frac})).collect::<Vec<_>>(),
         "map_centre_kpc": [centre[0]*lk, centre[1]*lk, centre[2]*lk],
         "map_width_kpc": width * lk,
         "abell_radius_kpc": abell_kpc,
@@ -774,6 +783,8 @@ pub fn analyse_snapshot(
         s["m200_msun"] = json!(h.m200 * msun);
         s["r200_kpc"] = json!(h.r200 * lk);
         s["centre_kpc"] = json!([h.centre[0] * lk, h.centre[1] * lk, h.centre[2] * lk]);
+        s["m200_boundary_frac"] = json!(h.boundary_frac);
+        s["contamination_warning"] = json!(contamination);
     }
     // mean n_e, B (volume weighted) for eq. (15) inside the radius r_X of the circle with the
     // area of the 90% X-ray region (z axis); path length L = 2 r_X

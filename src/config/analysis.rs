@@ -20,5 +20,7 @@ crate::section! {
         relativistic_fraction: f64 = 1e-4, above(0.0);
         /// Measurements per radial bin of |RM| profiles (paper: 15).
         profile_bin_size: usize = 15, range(1, 100_000);
+        /// Largest fraction of the main halo's M200 in boundary particles before `run`/`analyse` warn (zoom cleanliness).
+        max_boundary_frac: f64 = 0.01, range(0.0, 1.0);
     }
 }

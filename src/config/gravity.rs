@@ -27,6 +27,19 @@ pub enum Opening {
     Geometric,
 }
 
+/// Softening of the boundary particles (type 2) of a zoom.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum BoundarySoftening {
+    /// "mass-scaled" for generated zoom / demo ICs, "fixed" for everything else (e.g. GADGET disks).
+    Auto,
+    /// `softening_boundary` for every boundary particle.
+    Fixed,
+    /// ε = softening_dm × (m / m_dm)^(1/3), m_dm the lightest dark-matter mass (GADGET-4's
+    /// INDIVIDUAL_GRAVITY_SOFTENING): each shell at the high-resolution "density" m/ε³.
+    MassScaled,
+}
+
 crate::section! {
     /// Self-gravity.
     pub struct GravityConfig("gravity") {
@@ -48,6 +61,8 @@ crate::section! {
         softening_boundary: f64 = 30.0, at_least(0.0);
         /// Scale ε ∝ m^(1/3): each particle gets its type's ε × (m / lightest mass of that type)^(1/3).
         softening_mass_scaling: bool = false;
+        /// Boundary softening: "auto" (mass-scaled for zoom/demo ICs), "mass-scaled" (softening_dm × (m/m_dm)^(1/3)) or "fixed".
+        boundary_softening: BoundarySoftening = BoundarySoftening::Auto;
         /// Tree: most particles in a leaf node.
         leaf_size: usize = 8, range(1, 256);
         /// TreePM: side of the periodic box, comoving, code length units (kpc, not kpc/h); 0 = from the IC file.

@@ -28,6 +28,17 @@ pub enum SeedField {
     Chaotic,
 }
 
+/// How the resimulation chooses the zoom site in the parent box.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ResimSelect {
+    /// A peak predicted (spherical collapse, excursion set) to form a halo in the target mass
+    /// range by z_final, with its Lagrangian sphere inside the high-resolution region.
+    Mass,
+    /// The highest peak of the field smoothed with a Gaussian of `resim_smoothing_mpc`.
+    HighestPeak,
+}
+
 /// A coordinate axis.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -76,12 +87,20 @@ crate::section! {
         box_mpc: f64 = 0.0, at_least(0.0);
         /// Lagrangian perturbation order: 1 (Zel'dovich) or 2 (2LPT).
         lpt_order: usize = 1, range(1, 2);
-        /// Resimulation: centre the zoom sphere on the highest peak of the smoothed linear field of the parent box.
+        /// Resimulation: centre the zoom sphere on a site of the parent box chosen by ic.resim_select (false: the box centre).
         resim: bool = true;
-        /// FFT cells per side of the low-resolution parent grid searched for the peak (same large-scale modes).
-        resim_parent_grid: usize = 32, range(8, 1024);
-        /// Gaussian smoothing radius of the peak search, comoving Mpc (0 = half the high-resolution radius).
+        /// Site: "mass" (a peak predicted to collapse into a halo of target_mass_min..max_msun by z_final) or "highest-peak".
+        resim_select: ResimSelect = ResimSelect::Mass;
+        /// FFT cells per side of the low-resolution parent grid searched for the site (same large-scale modes).
+        resim_parent_grid: usize = 64, range(8, 1024);
+        /// resim_select = "highest-peak": Gaussian smoothing radius, comoving Mpc (0 = half the high-resolution radius).
         resim_smoothing_mpc: f64 = 0.0, at_least(0.0);
+        /// resim_select = "mass": smallest predicted halo mass in Msun (0 = auto: target_mass_max_msun / 4).
+        target_mass_min_msun: f64 = 0.0, at_least(0.0);
+        /// resim_select = "mass": largest predicted halo mass in Msun (0 = auto: the most the high-resolution region holds).
+        target_mass_max_msun: f64 = 0.0, at_least(0.0);
+        /// Lagrangian radius (3M/4πρ̄)^(1/3) of target_mass_max_msun over the high-resolution radius: at most this (margin).
+        lagrangian_margin: f64 = 0.55, range(0.05, 1.0);
         /// Initial gas temperature in K (0 = CMB-coupled until thermal decoupling, adiabatic after).
         t_init_k: f64 = 0.0, at_least(0.0);
         /// Seed magnetic field: "none", "homogeneous" or "chaotic".

@@ -18,8 +18,8 @@ mod timestep;
 
 pub use analysis::AnalysisConfig;
 pub use cosmology::{CosmologyConfig, TransferKind};
-pub use gravity::{GravityConfig, Opening, SofteningKernel, Solver};
-pub use ic::{Axis, IcConfig, IcKind, SeedField};
+pub use gravity::{BoundarySoftening, GravityConfig, Opening, SofteningKernel, Solver};
+pub use ic::{Axis, IcConfig, IcKind, ResimSelect, SeedField};
 pub use mhd::{ForceForm, MhdConfig, ResistivitySignal, TensileCorrection};
 pub use output::OutputConfig;
 pub use run::{RunConfig, Units};

@@ -28,7 +28,7 @@ pub use kernel::SofteningKernel;
 pub use tree::{ShortRange, TreeGravity, TreeParams};
 pub use treepm::{TreePm, TreePmParams};
 
-use crate::config::{GravityConfig, Opening, Solver};
+use crate::config::{BoundarySoftening, Config, GravityConfig, IcKind, Opening, Solver};
 use crate::particles::{Kind, Particles};
 
 /// A gravity solver: the integrator calls it once per (sub)step for the active particles.
@@ -115,16 +115,45 @@ pub fn type_softening(cfg: &GravityConfig, kind: Kind) -> f64 {
 
 /// Set `p.softening` from `[gravity]`: the per-type ε, times (m / m_min,type)^(1/3) when
 /// `softening_mass_scaling` is on (so heavier particles of a type get proportionally larger ε at
-/// fixed "density" m/ε³, e.g. the nested boundary shells of a zoom run).
+/// fixed "density" m/ε³). With `boundary_softening = "mass-scaled"` the boundary particles get
+/// ε = ε_dm (m / m_dm)^(1/3) relative to the lightest dark-matter particle, as GADGET-4 and MUSIC
+/// zooms do: a heavy boundary particle then scatters high-resolution matter no more than the
+/// dark matter does. "auto" is "fixed" here; [`assign_softening_for_run`] resolves it.
 pub fn assign_softening(p: &mut Particles, cfg: &GravityConfig) {
+    let m_dm = p.mass[p.range(Kind::DarkMatter)].iter().cloned().fold(f64::INFINITY, f64::min);
+    let scaled_boundary = cfg.boundary_softening == BoundarySoftening::MassScaled && m_dm.is_finite();
     for kind in Kind::ALL {
         let r = p.range(kind);
         let eps = type_softening(cfg, kind);
         let m_min = p.mass[r.clone()].iter().cloned().fold(f64::INFINITY, f64::min);
         for i in r {
-            p.softening[i] = if cfg.softening_mass_scaling { eps * (p.mass[i] / m_min).cbrt() } else { eps };
+            p.softening[i] = if kind == Kind::Boundary && scaled_boundary {
+                cfg.softening_dm * (p.mass[i] / m_dm).cbrt()
+            } else if cfg.softening_mass_scaling {
+                eps * (p.mass[i] / m_min).cbrt()
+            } else {
+                eps
+            };
         }
     }
+}
+
+/// The `[gravity]` section with `boundary_softening = "auto"` resolved for the run's ICs:
+/// mass-scaled for generated zooms (`ic.kind` = "zoom" or "demo"), fixed otherwise.
+pub fn resolved_gravity(cfg: &Config) -> GravityConfig {
+    let mut g = cfg.gravity.clone();
+    if g.boundary_softening == BoundarySoftening::Auto {
+        g.boundary_softening = match cfg.ic.kind {
+            IcKind::Zoom | IcKind::Demo => BoundarySoftening::MassScaled,
+            _ => BoundarySoftening::Fixed,
+        };
+    }
+    g
+}
+
+/// [`assign_softening`] with the run's resolved `[gravity]` ([`resolved_gravity`]).
+pub fn assign_softening_for_run(p: &mut Particles, cfg: &Config) {
+    assign_softening(p, &resolved_gravity(cfg));
 }
 
 /// Gravitational potential energy W = ½ Σ m_i Φ_i, with Φ the potential of every particle
@@ -169,6 +198,29 @@ mod tests {
         assign_softening(&mut p, &cfg);
         assert!((p.softening[2] - 0.4).abs() < 1e-12, "(16/2)^(1/3) = 2");
         assert_eq!(p.softening[1], 0.2);
+    }
+
+    #[test]
+    fn boundary_softening_scales_with_mass_relative_to_dark_matter() {
+        let mut p = Particles::new(3);
+        p.push(Kind::Gas, 0, 0.1, [0.0; 3], [0.0; 3]);
+        p.push(Kind::DarkMatter, 1, 2.0, [1.0, 0.0, 0.0], [0.0; 3]);
+        p.push(Kind::Boundary, 2, 54.0, [3.0, 0.0, 0.0], [0.0; 3]);
+        p.push(Kind::Boundary, 3, 2000.0, [4.0, 0.0, 0.0], [0.0; 3]);
+        let mut cfg = Config::default();
+        cfg.gravity.softening_dm = 0.2;
+        cfg.gravity.softening_boundary = 0.5;
+        // The demo (and any zoom) resolves "auto" to mass-scaled: ε = 0.2 (m/2)^(1/3).
+        assign_softening_for_run(&mut p, &cfg);
+        assert!((p.softening[2] - 0.6).abs() < 1e-12 && (p.softening[3] - 2.0).abs() < 1e-12, "{:?}", p.softening);
+        assert_eq!(p.softening[1], 0.2);
+        // ICs from a file keep the per-type value (GADGET's type 2 is a disk there).
+        cfg.ic.kind = IcKind::File;
+        assign_softening_for_run(&mut p, &cfg);
+        assert_eq!(&p.softening[2..], &[0.5, 0.5]);
+        cfg.gravity.boundary_softening = BoundarySoftening::MassScaled;
+        assign_softening_for_run(&mut p, &cfg);
+        assert!((p.softening[3] - 2.0).abs() < 1e-12);
     }
 
     #[test]

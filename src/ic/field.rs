@@ -291,17 +291,26 @@ pub fn sigma2_tophat_of_spectrum(spec: &[C64], grid: &Grid, r: f64) -> f64 {
     s
 }
 
-/// Multiply a half spectrum by exp(−k²R²/2) (Gaussian smoothing of radius R).
-pub fn smooth_gaussian(spec: &mut [C64], grid: &Grid, r: f64) {
+/// Multiply a half spectrum by a real isotropic window `w(|k|)` (a convolution in real space).
+pub fn apply_window(spec: &mut [C64], grid: &Grid, w: impl Fn(f64) -> f64 + Sync) {
     let (n, nhz) = (grid.n, nh(grid.n));
     spec.par_chunks_mut(n * nhz).enumerate().for_each(|(ix, slab)| {
         for iy in 0..n {
             for iz in 0..nhz {
-                let k = norm(grid.k_vec(grid.mode(ix, iy, iz)));
-                slab[iy * nhz + iz] *= (-0.5 * k * k * r * r).exp();
+                slab[iy * nhz + iz] *= w(norm(grid.k_vec(grid.mode(ix, iy, iz))));
             }
         }
     });
+}
+
+/// Multiply a half spectrum by exp(−k²R²/2) (Gaussian smoothing of radius R).
+pub fn smooth_gaussian(spec: &mut [C64], grid: &Grid, r: f64) {
+    apply_window(spec, grid, |k| (-0.5 * k * k * r * r).exp());
+}
+
+/// Multiply a half spectrum by the top-hat window W(kR) (mean over spheres of radius R).
+pub fn smooth_top_hat(spec: &mut [C64], grid: &Grid, r: f64) {
+    apply_window(spec, grid, |k| crate::cosmology::power::top_hat_window(k * r));
 }
 
 /// Spectrum of `g(k)·spec` for a per-mode complex factor `g(k⃗)`.

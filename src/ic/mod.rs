@@ -13,6 +13,7 @@
 pub mod fft;
 pub mod field;
 pub mod seed;
+pub mod site;
 pub mod toy;
 pub mod zoom;
 
@@ -78,6 +79,12 @@ pub struct IcInfo {
     pub box_mpc: Option<f64>,
     /// Height ν = δ/σ of the smoothed peak the sphere is centred on (resimulation).
     pub peak_height_sigma: Option<f64>,
+    /// Halo mass [M☉] the resimulation site is predicted to form by z_final (`resim_select = "mass"`).
+    pub site_mass_msun: Option<f64>,
+    /// Lagrangian radius of that mass, comoving Mpc.
+    pub site_lagrangian_radius_mpc: Option<f64>,
+    /// Requested halo mass range [M☉].
+    pub target_mass_msun: Option<(f64, f64)>,
     /// Initial gas temperature [K].
     pub gas_temperature_k: f64,
     /// Seed-field kind.
@@ -120,6 +127,14 @@ impl IcInfo {
         }
         if let Some(nu) = self.peak_height_sigma {
             v.push(format!("centred on a {nu:.2} sigma peak of the smoothed parent field"));
+        }
+        if let (Some(m), Some(r), Some((lo, hi))) =
+            (self.site_mass_msun, self.site_lagrangian_radius_mpc, self.target_mass_msun)
+        {
+            let frac = self.r_high_comoving_mpc.map_or(String::new(), |rh| format!(" = {:.3} r_high", r / rh));
+            v.push(format!(
+                "zoom site: predicted halo {m:.3e} Msun (target {lo:.3e}..{hi:.3e}), Lagrangian radius {r:.2} Mpc comoving{frac}"
+            ));
         }
         v.push(format!("gas temperature {:.4} K", self.gas_temperature_k));
         v.push(format!(

@@ -17,8 +17,8 @@
 //! paper's way). [`super::peculiar_velocities`] takes the Hubble flow back off.
 
 use super::field::{self, Grid};
-use super::{seed, IcInfo};
-use crate::config::{Config, IcKind};
+use super::{seed, site, IcInfo};
+use crate::config::{Config, IcKind, ResimSelect};
 use crate::cosmology::power::PowerSpectrum;
 use crate::cosmology::Cosmology;
 use crate::particles::{Kind, Particles};
@@ -54,6 +54,9 @@ pub struct ZoomLayout {
     pub box_mpc: f64,
     /// FFT cells per side.
     pub grid: usize,
+    /// Halo mass range [M☉] the resimulation site must form (`resim_select = "mass"`), after
+    /// the automatic defaults; its upper end fits inside `lagrangian_margin` × r_high.
+    pub target_mass: Option<(f64, f64)>,
 }
 
 /// Smallest even number ≥ `x` whose prime factors are 2, 3, 5 (fast FFT sizes).
@@ -169,7 +172,9 @@ pub fn plan(cfg: &Config, cosmo: &Cosmology, warnings: &mut Vec<String>) -> anyh
         growth = (0.5 * (lo + hi)).exp();
         shell_spacing = (0..n_shells).map(|j| spacing * growth.powf((j as f64 + 1.0) / 3.0)).collect();
     }
+    let target_mass = target_mass_range(ic, rho_mean, r_high)?;
     Ok(ZoomLayout {
+        target_mass,
         rho_mean,
         m_dm,
         m_gas,
@@ -182,6 +187,19 @@ pub fn plan(cfg: &Config, cosmo: &Cosmology, warnings: &mut Vec<String>) -> anyh
         box_mpc,
         grid,
     })
+}
+
+/// The target mass range of a `resim_select = "mass"` zoom (auto values filled in), refused
+/// when the high-resolution sphere of radius `r_high` cannot hold its upper end with margin.
+fn target_mass_range(ic: &crate::config::IcConfig, rho_mean: f64, r_high: f64) -> anyhow::Result<Option<(f64, f64)>> {
+    if !ic.resim || ic.resim_select != ResimSelect::Mass {
+        return Ok(None);
+    }
+    let m_fit = site::lagrangian_mass(ic.lagrangian_margin * r_high, rho_mean);
+    let m_max = if ic.target_mass_max_msun > 0.0 { ic.target_mass_max_msun } else { m_fit };
+    let m_min = if ic.target_mass_min_msun > 0.0 { ic.target_mass_min_msun } else { 0.25 * m_max };
+    site::check_target(m_min, m_max, rho_mean, r_high, ic.lagrangian_margin, ic.n_high_res)?;
+    Ok(Some((m_min, m_max)))
 }
 
 /// Cubic lattice points of spacing `s` (offset `off`·s from the origin) with r_in ≤ |q| < r_out.
@@ -219,6 +237,43 @@ pub fn u_neutral(t_k: f64, gamma: f64, units: &UnitSystem) -> f64 {
     cgs::K_B * t_k / ((gamma - 1.0) * mu * cgs::M_P) / units.specific_energy_cgs()
 }
 
+/// The resimulation site on the low-resolution parent grid (same seed and box, so the same
+/// large-scale modes as the zoom's grid): (centre in comoving Mpc, peak height ν, the chosen
+/// [`site::Site`] for `resim_select = "mass"`). Without `ic.resim`: the box centre.
+fn resim_site(
+    cfg: &Config,
+    lay: &ZoomLayout,
+    cosmo: &Cosmology,
+    power: &PowerSpectrum,
+) -> anyhow::Result<([f64; 3], Option<f64>, Option<site::Site>)> {
+    let ic = &cfg.ic;
+    if !ic.resim {
+        return Ok(([0.5 * lay.box_mpc; 3], None, None));
+    }
+    let np = ic.resim_parent_grid.min(lay.grid).max(8);
+    let pg = Grid::new(np, lay.box_mpc);
+    let mut spec = field::gaussian_scalar_spectrum(&pg, cfg.run.seed, |k| power.p(k), 0.0, f64::INFINITY);
+    if let Some((m_min, m_max)) = lay.target_mass {
+        let a_final = 1.0 / (1.0 + cfg.cosmology.z_final);
+        let req = site::SiteRequest {
+            m_min,
+            m_max,
+            rho_mean: lay.rho_mean,
+            delta_c: site::DELTA_COLLAPSE / cosmo.growth(a_final),
+            r_search_max: lay.r_outer.min(0.3 * lay.box_mpc),
+        };
+        let s = site::select_site(&spec, &pg, &req)?;
+        return Ok((s.centre, Some(s.nu), Some(s)));
+    }
+    let rs = if ic.resim_smoothing_mpc > 0.0 { ic.resim_smoothing_mpc } else { 0.5 * lay.r_high };
+    field::smooth_gaussian(&mut spec, &pg, rs);
+    let delta = field::to_real(spec, &pg);
+    let (imax, vmax) = delta.iter().enumerate().fold((0, f64::MIN), |b, (i, &v)| if v > b.1 { (i, v) } else { b });
+    let sig = (delta.iter().map(|v| v * v).sum::<f64>() / delta.len() as f64).sqrt();
+    let (ix, iy, iz) = (imax / (np * np), (imax / np) % np, imax % np);
+    Ok(([ix as f64 * pg.cell(), iy as f64 * pg.cell(), iz as f64 * pg.cell()], Some(vmax / sig), None))
+}
+
 /// Generate the zoom (or demo) initial conditions.
 pub fn generate(cfg: &Config) -> anyhow::Result<(Particles, IcInfo)> {
     let ic = &cfg.ic;
@@ -236,21 +291,7 @@ pub fn generate(cfg: &Config) -> anyhow::Result<(Particles, IcInfo)> {
     let seed = cfg.run.seed;
     let p = |k: f64| power.p(k);
 
-    // Resimulation: locate the highest peak of the smoothed field on the parent grid.
-    let (field_centre, peak_nu) = if ic.resim {
-        let np = ic.resim_parent_grid.min(lay.grid).max(8);
-        let pg = Grid::new(np, lay.box_mpc);
-        let mut spec = field::gaussian_scalar_spectrum(&pg, seed, p, 0.0, f64::INFINITY);
-        let rs = if ic.resim_smoothing_mpc > 0.0 { ic.resim_smoothing_mpc } else { 0.5 * lay.r_high };
-        field::smooth_gaussian(&mut spec, &pg, rs);
-        let delta = field::to_real(spec, &pg);
-        let (imax, vmax) = delta.iter().enumerate().fold((0, f64::MIN), |b, (i, &v)| if v > b.1 { (i, v) } else { b });
-        let sig = (delta.iter().map(|v| v * v).sum::<f64>() / delta.len() as f64).sqrt();
-        let (ix, iy, iz) = (imax / (np * np), (imax / np) % np, imax % np);
-        ([ix as f64 * pg.cell(), iy as f64 * pg.cell(), iz as f64 * pg.cell()], Some(vmax / sig))
-    } else {
-        ([0.5 * lay.box_mpc; 3], None)
-    };
+    let (field_centre, peak_nu, site) = resim_site(cfg, &lay, &cosmo, &power)?;
 
     // High-resolution linear field (z = 0 normalisation) and displacements.
     let spec = field::gaussian_scalar_spectrum(&grid, seed, p, 0.0, f64::INFINITY);
@@ -378,13 +419,7 @@ pub fn generate(cfg: &Config) -> anyhow::Result<(Particles, IcInfo)> {
             id += 1;
         }
     }
-    for (i, k) in parts.kind.iter().enumerate() {
-        parts.softening[i] = match k {
-            Kind::Gas => cfg.gravity.softening_gas,
-            Kind::DarkMatter => cfg.gravity.softening_dm,
-            Kind::Boundary => cfg.gravity.softening_boundary,
-        };
-    }
+    crate::gravity::assign_softening_for_run(&mut parts, cfg);
 
     // Gas thermal state and first guesses of ρ and h.
     let t_gas =
@@ -435,6 +470,9 @@ pub fn generate(cfg: &Config) -> anyhow::Result<(Particles, IcInfo)> {
         grid: Some(lay.grid),
         box_mpc: Some(lay.box_mpc),
         peak_height_sigma: peak_nu,
+        site_mass_msun: site.as_ref().map(|s| s.mass),
+        site_lagrangian_radius_mpc: site.as_ref().map(|s| s.r_lagrangian),
+        target_mass_msun: lay.target_mass,
         gas_temperature_k: t_gas,
         b_kind: format!("{:?}", ic.b_kind).to_lowercase(),
         b_convention: if ic.b_comoving {
