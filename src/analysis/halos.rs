@@ -222,7 +222,7 @@ pub fn e_of_z(z: f64, omega_m: f64, omega_lambda: f64) -> f64 {
 /// One halo of the catalogue (code units of the snapshot).
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct Halo {
-    /// Rank (0 = most massive).
+    /// Rank (0 = most high-resolution mass inside R200; the most massive without boundary particles).
     pub id: usize,
     /// Shrinking-sphere centre.
     pub centre: [f64; 3],
@@ -239,8 +239,12 @@ pub struct Halo {
 }
 
 /// The most massive FOF groups (up to `max_halos`) with SO R200/M200 at `200 ρ_crit`, sorted by
-/// M200 (most massive first). Groups whose centre lies inside the R200 of a more massive halo are
-/// dropped (substructure). FOF links the first `n_fof` particles (the high-resolution ones); the
+/// their high-resolution mass M200 (1 − boundary fraction) — M200 itself when there are no
+/// boundary particles. In a zoom the first halo is thus the object made of the most
+/// high-resolution matter (the zoom's target), not a halo of heavy boundary particles forming
+/// outside the high-resolution region; a target that is itself contaminated still comes first
+/// and carries its fraction. Groups whose centre lies inside the R200 of a halo ranked before
+/// are dropped (substructure). FOF links the first `n_fof` particles (the high-resolution ones); the
 /// centres and SO masses use all particles, and the particles from `n_fof` on count as boundary
 /// mass in [`Halo::boundary_frac`]. When FOF finds no group, the shrinking-sphere centre
 /// of all FOF particles is the single candidate. `link` is absolute; `rho_crit` in code units.
@@ -271,7 +275,8 @@ pub fn find_halos(
             halos.push(Halo { id: 0, centre, r200, m200, n_particles: n, fof_members: g.len(), boundary_frac });
         }
     }
-    halos.sort_by(|a, b| b.m200.total_cmp(&a.m200));
+    let high_res_mass = |h: &Halo| h.m200 * (1.0 - h.boundary_frac);
+    halos.sort_by(|a, b| high_res_mass(b).total_cmp(&high_res_mass(a)));
     let mut kept: Vec<Halo> = Vec::new();
     for h in halos {
         if kept.iter().any(|k| dist2(sep(&k.centre, &h.centre, None)) < k.r200 * k.r200) {
@@ -325,7 +330,8 @@ pub fn contamination_warning(halos: &[Halo], max_frac: f64, mass_msun: f64) -> O
 /// Header of `halos.csv` (DESIGN.md contract; new columns are appended at the end).
 pub const HALOS_CSV_HEADER: &str = "id,x_kpc,y_kpc,z_kpc,r200_kpc,m200_msun,n_particles,m200_boundary_frac";
 
-/// The `halos.csv` text: [`HALOS_CSV_HEADER`] (physical kpc and M☉, no h), most massive first;
+/// The `halos.csv` text: [`HALOS_CSV_HEADER`] (physical kpc and M☉, no h), in the order of
+/// [`find_halos`] (most massive first, by high-resolution mass in a zoom);
 /// `length_kpc`/`mass_msun` convert one code unit.
 pub fn halos_csv(halos: &[Halo], length_kpc: f64, mass_msun: f64) -> String {
     let mut s = format!("{HALOS_CSV_HEADER}\n");

@@ -75,8 +75,8 @@ crate::section! {
         n_boundary: usize = 2048, range(0, 1 << 34);
         /// Dark-matter to gas particle-mass ratio in the high-resolution region (paper: 20).
         dm_gas_mass_ratio: f64 = 20.0, above(0.0);
-        /// High-resolution dark-matter particle mass in Msun (paper: 3.2e11); with n_high_res it fixes the volume.
-        dm_mass_msun: f64 = 3.2e11, above(0.0);
+        /// High-resolution dark-matter particle mass in Msun (paper: 3.2e11; default 8x that, so the demo's 4096 cells hold a clean ~1e15 Msun cluster).
+        dm_mass_msun: f64 = 2.56e12, above(0.0);
         /// Outer radius of the boundary region over the high-resolution radius (paper: ~20 Mpc / ~4.8 Mpc).
         boundary_radius_ratio: f64 = 3.0, range(1.01, 100.0);
         /// Number of boundary shells; particle mass grows geometrically from shell to shell.

@@ -14,15 +14,17 @@
 //!
 //! **Selection.** Sites are the local maxima of δ_L at the Lagrangian radius R_t of the target
 //! mass (the geometric mean of the requested range), refined to sub-cell positions by a
-//! parabola through each axis. A site predicted in the range is dropped when its Lagrangian
-//! sphere overlaps that of a peak predicted above the range (it would be swallowed, or the
-//! bigger object's infall would reach the zoom). Of the rest the one closest in ln M to R_t's
-//! mass is taken. With the range's upper end limited to a Lagrangian radius of
+//! parabola through each axis. A site predicted in the range is kept only when it stays the
+//! dominant object of its high-resolution sphere: no peak predicted at least as massive has a
+//! Lagrangian sphere overlapping the site's (it would be swallowed), or holding more than half
+//! the site's mass of the high-resolution sphere (a bigger neighbour, mostly of heavy boundary
+//! particles, would then hold more high-resolution matter than the target). Of the rest the
+//! one closest in ln M to R_t's mass is taken. With the range's upper end limited to a Lagrangian radius of
 //! `lagrangian_margin` × r_high ([`check_target`]), the chosen object fits by construction; the
 //! margin absorbs the non-sphericity of real Lagrangian regions (measured: docs/validation/ic.md).
 
-use super::field::{self, Grid};
 use super::fft::C64;
+use super::field::{self, Grid};
 use std::f64::consts::PI;
 
 /// Linear overdensity of top-hat spherical collapse at the collapse time (EdS value; within
@@ -52,6 +54,9 @@ pub struct SiteRequest {
     pub delta_c: f64,
     /// Largest smoothing radius searched (a bigger collapse is reported as at least this big).
     pub r_search_max: f64,
+    /// Radius of the high-resolution sphere: no other object at least as massive as the site's
+    /// may have its Lagrangian sphere reach into it.
+    pub r_high: f64,
 }
 
 /// The chosen site.
@@ -74,7 +79,14 @@ pub struct Site {
 /// Refuse a target range the high-resolution sphere of radius `r_high` cannot hold: the
 /// Lagrangian radius of `m_max` must be at most `margin` × r_high. The error names the keys,
 /// the numbers, and the smallest `ic.n_high_res` (for `n_high_res` cells now) that would do.
-pub fn check_target(m_min: f64, m_max: f64, rho_mean: f64, r_high: f64, margin: f64, n_high_res: usize) -> anyhow::Result<()> {
+pub fn check_target(
+    m_min: f64,
+    m_max: f64,
+    rho_mean: f64,
+    r_high: f64,
+    margin: f64,
+    n_high_res: usize,
+) -> anyhow::Result<()> {
     if m_min > m_max {
         anyhow::bail!(
             "ic.target_mass_min_msun = {m_min:.4e} is above ic.target_mass_max_msun = {m_max:.4e}: the mass range is empty"
@@ -152,6 +164,17 @@ pub fn local_maxima(f: &[f64], grid: &Grid, floor: f64) -> Vec<[f64; 3]> {
     out
 }
 
+/// Volume common to two spheres of radii `a`, `b` whose centres are `d` apart.
+pub fn lens_volume(a: f64, b: f64, d: f64) -> f64 {
+    if d >= a + b {
+        0.0
+    } else if d <= (a - b).abs() {
+        4.0 / 3.0 * PI * a.min(b).powi(3)
+    } else {
+        PI * (a + b - d).powi(2) * (d * d + 2.0 * d * (a + b) - 3.0 * (a - b).powi(2)) / (12.0 * d)
+    }
+}
+
 /// Smallest periodic distance between two points of a box of side `l`.
 fn periodic_distance(a: &[f64; 3], b: &[f64; 3], l: f64) -> f64 {
     (0..3).map(|c| (a[c] - b[c] - l * ((a[c] - b[c]) / l).round()).powi(2)).sum::<f64>().sqrt()
@@ -165,54 +188,73 @@ fn search_radii(req: &SiteRequest) -> Vec<f64> {
     (0..n).map(|i| r0 * (r1 / r0).powf(i as f64 / (n - 1) as f64)).collect()
 }
 
+/// The field of `spec` averaged over top-hat spheres of radius `r`, in real space.
+fn smoothed(spec: &[C64], grid: &Grid, r: f64) -> Vec<f64> {
+    let mut s = spec.to_vec();
+    field::smooth_top_hat(&mut s, grid, r);
+    field::to_real(s, grid)
+}
+
+/// The predicted collapse radius ([`collapse_radius`] of the top-hat profile over the radii of
+/// `req`) at each of `points` (grid length units) of the field `spec`.
+pub fn collapse_radii(spec: &[C64], grid: &Grid, req: &SiteRequest, points: &[[f64; 3]]) -> Vec<Option<f64>> {
+    let radii = search_radii(req);
+    let mut profiles = vec![Vec::with_capacity(radii.len()); points.len()];
+    for &r in &radii {
+        let f = smoothed(spec, grid, r);
+        for (prof, x) in profiles.iter_mut().zip(points) {
+            prof.push(field::sample_cic(&f, grid, *x));
+        }
+    }
+    profiles.iter().map(|d| collapse_radius(&radii, d, req.delta_c)).collect()
+}
+
 /// Choose the zoom site in the parent field `spec` (half spectrum at z = 0 normalisation, on
 /// `grid`) for `req`; the error says what the box offers when no site qualifies.
 pub fn select_site(spec: &[C64], grid: &Grid, req: &SiteRequest) -> anyhow::Result<Site> {
     let m_t = (req.m_min * req.m_max).sqrt();
     let r_t = lagrangian_radius(m_t, req.rho_mean);
-    let smoothed = |r: f64| {
-        let mut s = spec.to_vec();
-        field::smooth_top_hat(&mut s, grid, r);
-        field::to_real(s, grid)
-    };
-    let at_t = smoothed(r_t);
+    let at_t = smoothed(spec, grid, r_t);
     let sigma_t = (at_t.iter().map(|v| v * v).sum::<f64>() / at_t.len() as f64).sqrt();
     let peaks = local_maxima(&at_t, grid, 0.0);
-    let radii = search_radii(req);
-    let mut profiles = vec![Vec::with_capacity(radii.len()); peaks.len()];
-    for &r in &radii {
-        let f = smoothed(r);
-        for (prof, x) in profiles.iter_mut().zip(&peaks) {
-            prof.push(field::sample_cic(&f, grid, *x));
-        }
-    }
-    let r_c: Vec<Option<f64>> = profiles.iter().map(|d| collapse_radius(&radii, d, req.delta_c)).collect();
+    let r_c = collapse_radii(spec, grid, req, &peaks);
     let mass = |r: Option<f64>| r.map_or(0.0, |r| lagrangian_mass(r, req.rho_mean));
-    let big: Vec<usize> = (0..peaks.len()).filter(|&i| mass(r_c[i]) > req.m_max).collect();
     let in_range = |i: &usize| (req.m_min..=req.m_max).contains(&mass(r_c[*i]));
-    let admissible: Vec<usize> = (0..peaks.len())
-        .filter(in_range)
-        .filter(|&i| {
-            let ri = r_c[i].unwrap_or(0.0);
-            big.iter().all(|&b| periodic_distance(&peaks[i], &peaks[b], grid.box_size) >= ri + r_c[b].unwrap_or(0.0))
+    // The site must stay the dominant object of its high-resolution sphere. Against every peak
+    // predicted at least as massive (ties by index): their Lagrangian spheres do not overlap (no
+    // merger with, or swallowing by, the bigger object; a sub-peak of a bigger object's patch
+    // fails this and the patch's main peak is judged instead), and the high-resolution mass the
+    // bigger object can take — its Lagrangian sphere's overlap with the high-resolution sphere —
+    // is at most half the site's, so the site keeps the most high-resolution mass.
+    let ranks_above = |j: usize, i: usize| (mass(r_c[j]), j) > (mass(r_c[i]), i);
+    let dominant = |i: &usize| {
+        let ri = r_c[*i].unwrap_or(0.0);
+        (0..peaks.len()).filter(|&j| ranks_above(j, *i)).all(|j| {
+            let (d, rj) = (periodic_distance(&peaks[*i], &peaks[j], grid.box_size), r_c[j].unwrap_or(0.0));
+            d >= ri + rj && req.rho_mean * lens_volume(rj, req.r_high, d) <= 0.5 * mass(r_c[*i])
         })
-        .collect();
+    };
+    let admissible: Vec<usize> = (0..peaks.len()).filter(in_range).filter(dominant).collect();
     let best = admissible.iter().copied().min_by(|&a, &b| {
         let d = |i: usize| (mass(r_c[i]) / m_t).ln().abs();
         d(a).total_cmp(&d(b))
     });
     let Some(i) = best else {
         let n_range = (0..peaks.len()).filter(in_range).count();
+        let n_big = (0..peaks.len()).filter(|&i| mass(r_c[i]) > req.m_max).count();
         anyhow::bail!(
             "no zoom site: of {} peaks of the parent field (box {:.1} comoving Mpc, run.seed) {} are predicted to collapse into \
-             {:.3e}..{:.3e} Msun by cosmology.z_final and all of them overlap a bigger collapse ({} peaks above the range); \
-             allowed: a wider ic.target_mass_min_msun..ic.target_mass_max_msun, another run.seed, or a larger ic.box_mpc",
+             {:.3e}..{:.3e} Msun by cosmology.z_final and each has an object at least as massive whose Lagrangian sphere \
+             overlaps its own or takes more than half its mass from its high-resolution sphere of {:.2} Mpc ({} peaks \
+             above the range); allowed: a wider \
+             ic.target_mass_min_msun..ic.target_mass_max_msun, another run.seed, or a larger ic.box_mpc",
             peaks.len(),
             grid.box_size,
             n_range,
             req.m_min,
             req.m_max,
-            big.len()
+            req.r_high,
+            n_big
         );
     };
     let m = mass(r_c[i]);
@@ -240,6 +282,17 @@ mod tests {
         assert!((rc - (4f64.ln() + t * 2f64.ln()).exp()).abs() < 1e-12, "{rc}");
         assert_eq!(collapse_radius(&r, &[1.0, 1.0, 1.0, 1.0], 1.686), None);
         assert_eq!(collapse_radius(&r, &[5.0, 5.0, 5.0, 5.0], 1.686), Some(8.0));
+    }
+
+    #[test]
+    fn lens_volume_limits() {
+        let v = |r: f64| 4.0 / 3.0 * PI * r * r * r;
+        assert_eq!(lens_volume(1.0, 2.0, 3.0), 0.0);
+        assert!((lens_volume(1.0, 3.0, 1.5) - v(1.0)).abs() < 1e-12);
+        // two unit spheres one radius apart: 5π/12
+        assert!((lens_volume(1.0, 1.0, 1.0) - 5.0 * PI / 12.0).abs() < 1e-12);
+        // continuous at internal tangency d = b − a
+        assert!((lens_volume(1.0, 3.0, 2.0 - 1e-9) - v(1.0)).abs() < 1e-6);
     }
 
     #[test]

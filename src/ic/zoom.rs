@@ -261,6 +261,7 @@ fn resim_site(
             rho_mean: lay.rho_mean,
             delta_c: site::DELTA_COLLAPSE / cosmo.growth(a_final),
             r_search_max: lay.r_outer.min(0.3 * lay.box_mpc),
+            r_high: lay.r_high,
         };
         let s = site::select_site(&spec, &pg, &req)?;
         return Ok((s.centre, Some(s.nu), Some(s)));
