@@ -7,10 +7,19 @@ use frozenflux::particles::Kind;
 use frozenflux::units::UnitSystem;
 
 fn small(extra: &[&str]) -> Config {
-    let mut sets: Vec<String> = ["ic.kind=\"zoom\"", "ic.n_high_res=1500", "ic.n_boundary=800", "ic.n_shells=2"]
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
+    // The paper's particle mass; the site is the highest smoothed peak (these tests are about the
+    // lattice, masses and velocities; the mass-targeted site is tested in tests/zoom_clean.rs).
+    let mut sets: Vec<String> = [
+        "ic.kind=\"zoom\"",
+        "ic.n_high_res=1500",
+        "ic.n_boundary=800",
+        "ic.n_shells=2",
+        "ic.dm_mass_msun=3.2e11",
+        "ic.resim_select=\"highest-peak\"",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
     sets.extend(extra.iter().map(|s| s.to_string()));
     Config::from_str_with("", "test", &sets).unwrap()
 }
