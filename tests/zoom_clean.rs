@@ -120,32 +120,48 @@ fn chosen_site_fits_inside_the_high_resolution_sphere_and_the_highest_peak_does_
     let m = info.site_mass_msun.unwrap();
     let r_l = info.site_lagrangian_radius_mpc.unwrap();
     let r_high = info.r_high_comoving_mpc.unwrap();
-    assert!(m >= lo && m <= hi, "predicted {m:e} outside {lo:e}..{hi:e}");
+    assert!((lo..=hi).contains(&m), "predicted {m:e} outside {lo:e}..{hi:e}");
     assert!(r_l <= cfg.ic.lagrangian_margin * r_high, "R_L {r_l} vs r_high {r_high}");
     assert!((site::lagrangian_radius(m, 2.775e11 * 0.25) - r_l).abs() < 1e-9 * r_l);
-    // The highest Gaussian-smoothed peak of the same parent field, through the same collapse estimate.
-    let cosmo = frozenflux::cosmology::Cosmology::from_config(&cfg.cosmology).unwrap();
-    let lay = zoom::plan(&cfg, &cosmo, &mut Vec::new()).unwrap();
-    let power = frozenflux::cosmology::power::PowerSpectrum::from_config(&cfg.cosmology).unwrap();
-    let pg = Grid::new(cfg.ic.resim_parent_grid.min(lay.grid), lay.box_mpc);
-    let spec = field::gaussian_scalar_spectrum(&pg, cfg.run.seed, |k| power.p(k), 0.0, f64::INFINITY);
+    // Today's contaminated demo geometry (the paper's particle mass in 4096 cells, r_high = 16.8
+    // Mpc) with the old highest-peak site: its predicted collapse radius exceeds r_high (its
+    // z = 0 halo was more than half boundary mass, R_L ~ 21 Mpc measured).
+    let old = Config::from_str_with(
+        "",
+        "test",
+        &["ic.dm_mass_msun=3.2e11".into(), "ic.resim_select=\"highest-peak\"".into()],
+    )
+    .unwrap();
+    let cosmo = frozenflux::cosmology::Cosmology::from_config(&old.cosmology).unwrap();
+    let lay = zoom::plan(&old, &cosmo, &mut Vec::new()).unwrap();
+    let power = frozenflux::cosmology::power::PowerSpectrum::from_config(&old.cosmology).unwrap();
+    let pg = Grid::new(old.ic.resim_parent_grid.min(lay.grid), lay.box_mpc);
+    let spec = field::gaussian_scalar_spectrum(&pg, old.run.seed, |k| power.p(k), 0.0, f64::INFINITY);
     let mut g = spec.clone();
     field::smooth_gaussian(&mut g, &pg, 0.5 * lay.r_high);
     let real = field::to_real(g, &pg);
     let imax = (0..real.len()).max_by(|&a, &b| real[a].total_cmp(&real[b])).unwrap();
     let n = pg.n;
     let x = [imax / (n * n), (imax / n) % n, imax % n].map(|i| i as f64 * pg.cell());
+    let m_fit = site::lagrangian_mass(old.ic.lagrangian_margin * lay.r_high, lay.rho_mean);
     let req = SiteRequest {
-        m_min: lo,
-        m_max: hi,
+        m_min: 0.25 * m_fit,
+        m_max: m_fit,
         rho_mean: lay.rho_mean,
         delta_c: site::DELTA_COLLAPSE,
         r_search_max: lay.r_outer,
         r_high: lay.r_high,
     };
     let r_peak = site::collapse_radii(&spec, &pg, &req, &[x])[0].unwrap_or(0.0);
-    println!("demo: chosen R_L {r_l:.2} Mpc, highest peak R_L {r_peak:.2} Mpc, r_high {r_high:.2} Mpc");
-    assert!(r_peak > r_high, "the highest peak collapses beyond the high-resolution sphere: {r_peak} vs {r_high}");
+    println!(
+        "demo: chosen R_L {r_l:.2} of r_high {r_high:.2} Mpc; old highest peak R_L {r_peak:.2} of r_high {:.2}",
+        lay.r_high
+    );
+    assert!(
+        r_peak > lay.r_high,
+        "the highest peak collapses beyond the high-resolution sphere: {r_peak} vs {}",
+        lay.r_high
+    );
 }
 
 #[test]
@@ -240,7 +256,7 @@ fn boundary_fraction_of_halos_with_known_boundary_content() {
     let m_a = na as f64 + 120.0;
     let expect_a = 120.0 / m_a;
     assert!((h[0].boundary_frac - expect_a).abs() < 1e-12, "A: {} vs {expect_a}", h[0].boundary_frac);
-    assert!(h[0].r200 > 2.0 && h[0].r200 < 40.0 && h[1].r200 > 1.5 && h[1].r200 < 40.0);
+    assert!((2.0..40.0).contains(&h[0].r200) && (1.5..40.0).contains(&h[1].r200));
     assert_eq!(h[1].boundary_frac, 0.0);
     // The catalogue column (appended last) and the warning.
     let csv = halos::halos_csv(&h, 1.0, 1.0);
