@@ -122,7 +122,8 @@ fn chosen_site_fits_inside_the_high_resolution_sphere_and_the_highest_peak_does_
     let r_high = info.r_high_comoving_mpc.unwrap();
     assert!((lo..=hi).contains(&m), "predicted {m:e} outside {lo:e}..{hi:e}");
     assert!(r_l <= cfg.ic.lagrangian_margin * r_high, "R_L {r_l} vs r_high {r_high}");
-    assert!((site::lagrangian_radius(m, 2.775e11 * 0.25) - r_l).abs() < 1e-9 * r_l);
+    // ρ̄ = 2.775e11 hubble² Msun/Mpc³ is rounded to 4 digits here: agreement to 1e-3.
+    assert!((site::lagrangian_radius(m, 2.775e11 * 0.25) - r_l).abs() < 1e-3 * r_l);
     // Today's contaminated demo geometry (the paper's particle mass in 4096 cells, r_high = 16.8
     // Mpc) with the old highest-peak site: its predicted collapse radius exceeds r_high (its
     // z = 0 halo was more than half boundary mass, R_L ~ 21 Mpc measured).
@@ -174,10 +175,10 @@ fn a_region_too_small_for_the_requested_halo_is_refused_with_numbers() {
     let cfg = Config::from_str_with("", "zoom.toml", &sets).unwrap();
     let err = ic::generate(&cfg).unwrap_err().to_string();
     println!("{err}");
-    // The paper's particle mass in the demo's 4096 cells: R_L(1e15) = 15.1 Mpc > 0.55 × 16.8 Mpc.
+    // The paper's particle mass in the demo's 4096 cells: R_L(1e15) = 15.10 Mpc > 0.55 × 16.79 Mpc.
     // The message names key, value, the radii and what is allowed.
     assert!(err.contains("ic.target_mass_max_msun = 1.0000e15"), "{err}");
-    assert!(err.contains("15.09 comoving Mpc") && err.contains("ic.lagrangian_margin"), "{err}");
+    assert!(err.contains("15.10 comoving Mpc") && err.contains("ic.lagrangian_margin"), "{err}");
     assert!(err.contains("allowed: target_mass_max_msun <=") && err.contains("ic.n_high_res >="), "{err}");
     // The n_high_res it names is enough.
     let n_need: usize = err
@@ -192,6 +193,7 @@ fn a_region_too_small_for_the_requested_halo_is_refused_with_numbers() {
     let cosmo = frozenflux::cosmology::Cosmology::from_config(&cfg.cosmology).unwrap();
     let mut ok = cfg.clone();
     ok.ic.n_high_res = n_need;
+    ok.ic.n_boundary = 0; // the boundary-count limits are separate checks
     assert!(zoom::plan(&ok, &cosmo, &mut Vec::new()).is_ok());
     let mut bad = cfg.clone();
     bad.ic.target_mass_min_msun = 2e15;
