@@ -120,6 +120,8 @@ crate::section! {
         map_width: String = "1.2 r200".to_string(), width_ok;
         /// Re-read a snapshot at z > 0 as z = 0 (paper §3): H(z) becomes H0, Ω(z) the Ω today, normalisation × D(z)/D(0).
         as_z0: bool = false;
+        /// Largest fraction of the main halo's M200 in boundary particles before `run`/`analyse` warn (zoom cleanliness).
+        max_boundary_frac: f64 = 0.01, range(0.0, 1.0);
     }
 }
 
