@@ -33,8 +33,8 @@
 //! for a node of one softening and correct to first order in ε²/r² for mixed nodes.
 
 use super::kernel::{
-    multipole_accel_pot, short_range_force_factor, short_range_potential_factor, short_range_radial_derivatives,
-    softened_radial_derivatives, SofteningKernel,
+    multipole_accel_pot, short_range_factors, short_range_radial_derivatives_sq, softened_radial_derivatives_sq, SofteningKernel,
+    SPLINE_H_OVER_EPS,
 };
 use super::GravitySolver;
 use crate::config::Opening;
@@ -124,10 +124,43 @@ struct Node {
     eps_max: f64,
     eps_mean: f64,
     eps2_mean: f64,
+    /// Bounding box of the node's particles (low, high corner).
+    lo: [f64; 3],
+    hi: [f64; 3],
+    /// Opening quantities precomputed from the moments (see [`Node::finish`]).
+    open: NodeOpening,
     next: u32,
     first: u32,
     count: u32,
     leaf: bool,
+}
+
+/// Per-node constants of the opening tests, so that a walk spends no square root, division or
+/// repeated product on them: the target-independent part of the softening radius, the 20%-enlarged
+/// half side of GADGET-2's safeguard, l² (geometric) and M l² (relative criterion).
+#[derive(Debug, Clone, Copy, Default)]
+struct NodeOpening {
+    /// rmax + 2.8 · ½ ε_max (the node's share of `rmax + 2.8 ε_pair,max`).
+    rlim: f64,
+    /// 0.6 l.
+    half_box: f64,
+    /// l².
+    l2: f64,
+    /// M l².
+    ml2: f64,
+}
+
+impl Node {
+    /// Derived opening constants from the moments and the side `len`.
+    fn finish(&mut self) {
+        let l = self.len;
+        self.open = NodeOpening {
+            rlim: self.rmax + SPLINE_H_OVER_EPS * 0.5 * self.eps_max,
+            half_box: 0.6 * l,
+            l2: l * l,
+            ml2: self.mass * l * l,
+        };
+    }
 }
 
 /// An octree over a particle set, particles stored in Morton order.
@@ -252,89 +285,102 @@ impl Octree {
         self.nodes[me].next = self.nodes.len() as u32;
     }
 
-    /// Moments bottom-up: in pre-order every child comes after its parent.
+    /// Moments bottom-up: in pre-order every child comes after its parent. Allocation-free (a
+    /// refresh runs between rebuilds, possibly for a handful of active particles).
     fn compute_moments(&mut self, in_cubes: bool) {
-        // bounding box of each node's particles
-        let mut bbox = vec![([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]); self.nodes.len()];
         for n in (0..self.nodes.len()).rev() {
-            let nd = &self.nodes[n];
-            let (mut m, mut mx, mut me, mut me2, mut emax) = (0.0, [0.0; 3], 0.0, 0.0, 0.0f64);
-            if nd.leaf {
-                let r = nd.first as usize..(nd.first + nd.count) as usize;
-                for j in r.clone() {
-                    let w = self.mass[j];
-                    m += w;
-                    for c in 0..3 {
-                        mx[c] += w * self.pos[j][c];
-                    }
-                    me += w * self.eps[j];
-                    me2 += w * self.eps[j] * self.eps[j];
-                    emax = emax.max(self.eps[j]);
-                    for c in 0..3 {
-                        bbox[n].0[c] = bbox[n].0[c].min(self.pos[j][c]);
-                        bbox[n].1[c] = bbox[n].1[c].max(self.pos[j][c]);
-                    }
-                }
-                let com = [mx[0] / m, mx[1] / m, mx[2] / m];
-                let (mut iq, mut rmax) = ([0.0; 6], 0.0f64);
-                for j in r {
-                    let w = self.mass[j];
-                    let s = [self.pos[j][0] - com[0], self.pos[j][1] - com[1], self.pos[j][2] - com[2]];
-                    add_outer(&mut iq, w, &s);
-                    rmax = rmax.max((s[0] * s[0] + s[1] * s[1] + s[2] * s[2]).sqrt());
-                }
-                let nd = &mut self.nodes[n];
-                (nd.mass, nd.com, nd.iq, nd.rmax) = (m, com, iq, rmax);
-                (nd.eps_max, nd.eps_mean, nd.eps2_mean) = (emax, me / m, me2 / m);
-                nd.len = box_side(&bbox[n]).max(2.0 * nd.half);
-                continue;
-            }
-            let children = self.children(n);
-            for &c in &children {
-                let ch = &self.nodes[c];
-                m += ch.mass;
-                for k in 0..3 {
-                    mx[k] += ch.mass * ch.com[k];
-                }
-                me += ch.mass * ch.eps_mean;
-                me2 += ch.mass * ch.eps2_mean;
-                emax = emax.max(ch.eps_max);
-                for k in 0..3 {
-                    bbox[n].0[k] = bbox[n].0[k].min(bbox[c].0[k]);
-                    bbox[n].1[k] = bbox[n].1[k].max(bbox[c].1[k]);
-                }
-            }
-            let com = [mx[0] / m, mx[1] / m, mx[2] / m];
-            let (mut iq, mut rmax) = ([0.0; 6], 0.0f64);
-            for &c in &children {
-                let ch = &self.nodes[c];
-                let d = [ch.com[0] - com[0], ch.com[1] - com[1], ch.com[2] - com[2]];
-                for k in 0..6 {
-                    iq[k] += ch.iq[k];
-                }
-                add_outer(&mut iq, ch.mass, &d);
-                rmax = rmax.max((d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt() + ch.rmax);
+            if self.nodes[n].leaf {
+                self.leaf_moments(n);
+            } else {
+                self.internal_moments(n, in_cubes);
             }
             let nd = &mut self.nodes[n];
-            if in_cubes {
-                // The node's cube also bounds it: distance from com to the farthest corner.
-                let corner: f64 = (0..3).map(|k| ((com[k] - nd.center[k]).abs() + nd.half).powi(2)).sum::<f64>().sqrt();
-                rmax = rmax.min(corner);
-            }
-            (nd.mass, nd.com, nd.iq, nd.rmax) = (m, com, iq, rmax);
-            (nd.eps_max, nd.eps_mean, nd.eps2_mean) = (emax, me / m, me2 / m);
-            nd.len = box_side(&bbox[n]).max(2.0 * nd.half);
+            nd.len = box_side(&(nd.lo, nd.hi)).max(2.0 * nd.half);
+            nd.finish();
         }
     }
 
-    fn children(&self, n: usize) -> Vec<usize> {
-        let mut out = Vec::with_capacity(8);
+    /// Moments and bounding box of leaf `n` from its particles.
+    fn leaf_moments(&mut self, n: usize) {
+        let nd = &self.nodes[n];
+        let r = nd.first as usize..(nd.first + nd.count) as usize;
+        let (mut m, mut mx, mut me, mut me2, mut emax) = (0.0, [0.0; 3], 0.0, 0.0, 0.0f64);
+        let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+        for j in r.clone() {
+            let (w, x, e) = (self.mass[j], self.pos[j], self.eps[j]);
+            m += w;
+            for c in 0..3 {
+                mx[c] += w * x[c];
+                lo[c] = lo[c].min(x[c]);
+                hi[c] = hi[c].max(x[c]);
+            }
+            me += w * e;
+            me2 += w * e * e;
+            emax = emax.max(e);
+        }
+        let com = [mx[0] / m, mx[1] / m, mx[2] / m];
+        let (mut iq, mut rmax) = ([0.0; 6], 0.0f64);
+        for j in r {
+            let s = [self.pos[j][0] - com[0], self.pos[j][1] - com[1], self.pos[j][2] - com[2]];
+            add_outer(&mut iq, self.mass[j], &s);
+            rmax = rmax.max((s[0] * s[0] + s[1] * s[1] + s[2] * s[2]).sqrt());
+        }
+        let nd = &mut self.nodes[n];
+        (nd.mass, nd.com, nd.iq, nd.rmax, nd.lo, nd.hi) = (m, com, iq, rmax, lo, hi);
+        (nd.eps_max, nd.eps_mean, nd.eps2_mean) = (emax, me / m, me2 / m);
+    }
+
+    /// Moments and bounding box of internal node `n` from its children's (parallel-axis
+    /// theorem for the second moment; radius bounded by the children's spheres and, right after
+    /// a build, by the node's cube).
+    fn internal_moments(&mut self, n: usize, in_cubes: bool) {
+        let (children, nc) = self.children(n);
+        let children = &children[..nc];
+        let (mut m, mut mx, mut me, mut me2, mut emax) = (0.0, [0.0; 3], 0.0, 0.0, 0.0f64);
+        let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+        for &c in children {
+            let ch = &self.nodes[c as usize];
+            m += ch.mass;
+            for k in 0..3 {
+                mx[k] += ch.mass * ch.com[k];
+                lo[k] = lo[k].min(ch.lo[k]);
+                hi[k] = hi[k].max(ch.hi[k]);
+            }
+            me += ch.mass * ch.eps_mean;
+            me2 += ch.mass * ch.eps2_mean;
+            emax = emax.max(ch.eps_max);
+        }
+        let com = [mx[0] / m, mx[1] / m, mx[2] / m];
+        let (mut iq, mut rmax) = ([0.0; 6], 0.0f64);
+        for &c in children {
+            let ch = &self.nodes[c as usize];
+            let d = [ch.com[0] - com[0], ch.com[1] - com[1], ch.com[2] - com[2]];
+            for k in 0..6 {
+                iq[k] += ch.iq[k];
+            }
+            add_outer(&mut iq, ch.mass, &d);
+            rmax = rmax.max((d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt() + ch.rmax);
+        }
+        let nd = &mut self.nodes[n];
+        if in_cubes {
+            // The node's cube also bounds it: distance from com to the farthest corner.
+            let corner: f64 = (0..3).map(|k| ((com[k] - nd.center[k]).abs() + nd.half).powi(2)).sum::<f64>().sqrt();
+            rmax = rmax.min(corner);
+        }
+        (nd.mass, nd.com, nd.iq, nd.rmax, nd.lo, nd.hi) = (m, com, iq, rmax, lo, hi);
+        (nd.eps_max, nd.eps_mean, nd.eps2_mean) = (emax, me / m, me2 / m);
+    }
+
+    /// Child node indices of internal node `n` (at most 8) and their number.
+    fn children(&self, n: usize) -> ([u32; 8], usize) {
+        let (mut out, mut k) = ([0u32; 8], 0);
         let mut c = n + 1;
         while c < self.nodes[n].next as usize {
-            out.push(c);
+            out[k] = c as u32;
+            k += 1;
             c = self.nodes[c].next as usize;
         }
-        out
+        (out, k)
     }
 
     /// Number of nodes.
@@ -376,21 +422,20 @@ impl Octree {
     ) -> ([f64; 3], f64, u64) {
         let (mut a, mut pot, mut inter) = ([0.0f64; 3], 0.0f64, 0u64);
         let nn = self.nodes.len();
+        let rsoft_a = SPLINE_H_OVER_EPS * 0.5 * eps_a;
+        let wrap = |v: [f64; 3]| match sr {
+            Some(s) => [wrap_sep(v[0], s.box_size), wrap_sep(v[1], s.box_size), wrap_sep(v[2], s.box_size)],
+            None => v,
+        };
         let mut n = 0;
         while n < nn {
             let nd = &self.nodes[n];
-            let mut d = [x[0] - nd.com[0], x[1] - nd.com[1], x[2] - nd.com[2]];
-            let mut dc = [x[0] - nd.center[0], x[1] - nd.center[1], x[2] - nd.center[2]];
-            if let Some(s) = sr {
-                for c in 0..3 {
-                    d[c] = wrap_sep(d[c], s.box_size);
-                    dc[c] = wrap_sep(dc[c], s.box_size);
-                }
-            }
+            let d = wrap([x[0] - nd.com[0], x[1] - nd.com[1], x[2] - nd.com[2]]);
             let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
             if let Some(s) = sr {
                 // The whole node lies beyond the cut-off.
-                if r2.sqrt() - nd.rmax > s.r_cut {
+                let reach = s.r_cut + nd.rmax;
+                if r2 > reach * reach {
                     n = nd.next as usize;
                     continue;
                 }
@@ -398,18 +443,8 @@ impl Octree {
             // Periodic: a node refreshed after particles wrapped across the box may span it; its
             // expansion about the com is only valid while every member's image is the minimum one.
             let expandable = sr.is_none_or(|s| 2.0 * nd.rmax + s.r_cut < 0.5 * s.box_size);
-            if expandable && accept(nd, &dc, r2, eps_a, kernel, crit) {
-                let e = match kernel {
-                    SofteningKernel::Plummer => {
-                        (0.25 * (eps_a * eps_a + 2.0 * eps_a * nd.eps_mean + nd.eps2_mean)).max(0.0).sqrt()
-                    }
-                    SofteningKernel::Spline => 0.0,
-                };
-                let g = match sr {
-                    None => softened_radial_derivatives(r2, e),
-                    Some(s) => short_range_radial_derivatives(r2, e, s.rs),
-                };
-                let (da, dp) = multipole_accel_pot(d, nd.mass, &nd.iq, g);
+            if expandable && accept(nd, x, r2, rsoft_a, crit, &wrap) {
+                let (da, dp) = node_term(nd, d, r2, eps_a, kernel, sr);
                 for c in 0..3 {
                     a[c] += da[c];
                 }
@@ -422,22 +457,9 @@ impl Octree {
                         continue;
                     }
                     let s = &self.pos[j];
-                    let mut dd = [x[0] - s[0], x[1] - s[1], x[2] - s[2]];
-                    if let Some(b) = sr {
-                        for c in 0..3 {
-                            dd[c] = wrap_sep(dd[c], b.box_size);
-                        }
-                    }
+                    let dd = wrap([x[0] - s[0], x[1] - s[1], x[2] - s[2]]);
                     let rr = dd[0] * dd[0] + dd[1] * dd[1] + dd[2] * dd[2];
-                    let (mut ff, mut pp) = kernel.force_and_potential(rr, 0.5 * (eps_a + self.eps[j]));
-                    if let Some(b) = sr {
-                        if rr > b.r_cut * b.r_cut {
-                            continue;
-                        }
-                        let r = rr.sqrt();
-                        ff *= short_range_force_factor(r, b.rs);
-                        pp *= short_range_potential_factor(r, b.rs);
-                    }
+                    let Some((ff, pp)) = pair_term(rr, 0.5 * (eps_a + self.eps[j]), kernel, sr) else { continue };
                     let mf = self.mass[j] * ff;
                     for c in 0..3 {
                         a[c] -= mf * dd[c];
@@ -451,6 +473,47 @@ impl Octree {
             }
         }
         (a, pot, inter)
+    }
+}
+
+/// Multipole term (per unit G) of node `nd` at separation `d` (r² = `r2`) for a target of
+/// softening `eps_a`: Plummer nodes use ε² = ¼(ε_a² + 2 ε_a⟨ε⟩ + ⟨ε²⟩) (module docs), spline
+/// nodes are Newtonian (they lie outside the support).
+#[inline]
+fn node_term(
+    nd: &Node,
+    d: [f64; 3],
+    r2: f64,
+    eps_a: f64,
+    kernel: SofteningKernel,
+    sr: Option<ShortRange>,
+) -> ([f64; 3], f64) {
+    let e2 = match kernel {
+        SofteningKernel::Plummer => (0.25 * (eps_a * eps_a + 2.0 * eps_a * nd.eps_mean + nd.eps2_mean)).max(0.0),
+        SofteningKernel::Spline => 0.0,
+    };
+    let g = match sr {
+        None => softened_radial_derivatives_sq(r2, e2),
+        Some(s) => short_range_radial_derivatives_sq(r2, e2, s.rs),
+    };
+    multipole_accel_pot(d, nd.mass, &nd.iq, g)
+}
+
+/// Force factor and potential (per unit G and source mass) of one particle pair at r² = `rr` with
+/// pair softening `eps`; `None` beyond the TreePM cut-off, which is tested before anything is
+/// evaluated.
+#[inline]
+fn pair_term(rr: f64, eps: f64, kernel: SofteningKernel, sr: Option<ShortRange>) -> Option<(f64, f64)> {
+    match sr {
+        None => Some(kernel.force_and_potential(rr, eps)),
+        Some(b) => {
+            if rr > b.r_cut * b.r_cut {
+                return None;
+            }
+            let (ff, pp) = kernel.force_and_potential(rr, eps);
+            let (sf, sp) = short_range_factors(rr.sqrt(), b.rs);
+            Some((ff * sf, pp * sp))
+        }
     }
 }
 
@@ -477,24 +540,26 @@ enum Crit {
     Relative { k: f64 },
 }
 
-/// May node `nd` be used as a whole for a target at `x` (r² = |x − com|²)?
+/// May node `nd` be used as a whole for a target at `x` (r² = |x − com|², `rsoft_a` the target's
+/// share 2.8 · ½ ε_a of the softening radius, `wrap` the separation's minimum image)? Only
+/// products of precomputed node constants ([`NodeOpening`]): no square root or division.
 #[inline]
-fn accept(nd: &Node, dc: &[f64; 3], r2: f64, eps_a: f64, kernel: SofteningKernel, crit: Crit) -> bool {
+fn accept(nd: &Node, x: [f64; 3], r2: f64, rsoft_a: f64, crit: Crit, wrap: &impl Fn([f64; 3]) -> [f64; 3]) -> bool {
     if nd.count <= 1 {
         return false;
     }
-    let rlim = nd.rmax + kernel.softening_radius(0.5 * (eps_a + nd.eps_max));
+    let o = &nd.open;
+    let rlim = o.rlim + rsoft_a;
     if r2 <= rlim * rlim {
         return false;
     }
-    let l = nd.len;
-    let lim = 0.6 * l;
-    if dc[0].abs() < lim && dc[1].abs() < lim && dc[2].abs() < lim {
+    let dc = wrap([x[0] - nd.center[0], x[1] - nd.center[1], x[2] - nd.center[2]]);
+    if dc[0].abs() < o.half_box && dc[1].abs() < o.half_box && dc[2].abs() < o.half_box {
         return false;
     }
     match crit {
-        Crit::Geometric { theta2 } => l * l < theta2 * r2,
-        Crit::Relative { k } => nd.mass * l * l <= k * r2 * r2,
+        Crit::Geometric { theta2 } => o.l2 < theta2 * r2,
+        Crit::Relative { k } => o.ml2 <= k * r2 * r2,
     }
 }
 
@@ -509,6 +574,19 @@ pub struct TreeGravity {
     tree: Octree,
     built_ids: Vec<u64>,
     evals_since_build: usize,
+    slots: Vec<Slot>,
+}
+
+/// One active particle of a call: its index in the call's arrays (`k`) and in the particle set
+/// (`i`), its tree rank, and its result (per unit G) with the interactions used.
+#[derive(Debug, Clone, Copy, Default)]
+struct Slot {
+    k: usize,
+    i: usize,
+    rank: u32,
+    a: [f64; 3],
+    f: f64,
+    n: u64,
 }
 
 impl TreeGravity {
@@ -522,6 +600,7 @@ impl TreeGravity {
             tree: Octree::default(),
             built_ids: Vec::new(),
             evals_since_build: 0,
+            slots: Vec::new(),
         }
     }
 
@@ -588,41 +667,35 @@ impl GravitySolver for TreeGravity {
         if relative {
             self.align_old(p);
         }
-        let tree = &self.tree;
-        let old = &self.old_acc;
+        let (tree, old) = (&self.tree, &self.old_acc);
         let geo = Crit::Geometric { theta2: prm.theta * prm.theta };
         // Walk the targets in tree (Morton) order: neighbouring walks touch the same nodes, which
-        // keeps them in cache. Each target's sum is independent of this order.
-        let mut perm: Vec<usize> = (0..active.len()).collect();
-        perm.sort_unstable_by_key(|&k| tree.rank[active[k]]);
-        let results: Vec<([f64; 3], f64, u64)> = perm
-            .par_iter()
-            .map(|&k| {
-                let i = active[k];
-                let (x, e) = (p.pos[i], p.softening[i]);
-                let mut n = 0u64;
-                if relative {
-                    let mut a_old = old[i];
-                    if a_old <= 0.0 {
-                        let (a0, _, n0) = tree.walk(x, e, i, prm.kernel, geo, prm.short_range);
-                        n += n0;
-                        a_old = prm.g * (a0[0] * a0[0] + a0[1] * a0[1] + a0[2] * a0[2]).sqrt();
-                    }
-                    if a_old > 0.0 {
-                        let crit = Crit::Relative { k: prm.err_tol_force_acc * a_old / prm.g };
-                        let (a1, f1, n1) = tree.walk(x, e, i, prm.kernel, crit, prm.short_range);
-                        return (a1, f1, n + n1);
-                    }
-                }
-                let (a0, f0, n0) = tree.walk(x, e, i, prm.kernel, geo, prm.short_range);
-                (a0, f0, n + n0)
-            })
-            .collect();
+        // keeps them in cache. Each target's sum is independent of this order. The slots are
+        // kept between calls (no allocation once they have grown to the largest active set).
+        self.slots.clear();
+        self.slots.extend(active.iter().enumerate().map(|(k, &i)| Slot { k, i, rank: tree.rank[i], ..Slot::default() }));
+        self.slots.sort_unstable_by_key(|s| s.rank);
+        self.slots.par_iter_mut().for_each(|s| {
+            let (x, e) = (p.pos[s.i], p.softening[s.i]);
+            let walk = |crit| tree.walk(x, e, s.i, prm.kernel, crit, prm.short_range);
+            let mut a_old = if relative { old[s.i] } else { 0.0 };
+            let (mut a, mut f, mut n) = ([0.0; 3], 0.0, 0);
+            if !relative || a_old <= 0.0 {
+                (a, f, n) = walk(geo);
+                a_old = prm.g * (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
+            }
+            if relative && a_old > 0.0 {
+                let n0 = n;
+                (a, f, n) = walk(Crit::Relative { k: prm.err_tol_force_acc * a_old / prm.g });
+                n += n0;
+            }
+            (s.a, s.f, s.n) = (a, f, n);
+        });
         let mut inter = 0;
-        for (&k, (a, f, n)) in perm.iter().zip(results) {
-            acc[k] = [prm.g * a[0], prm.g * a[1], prm.g * a[2]];
-            pot[k] = prm.g * f;
-            inter += n;
+        for s in &self.slots {
+            acc[s.k] = [prm.g * s.a[0], prm.g * s.a[1], prm.g * s.a[2]];
+            pot[s.k] = prm.g * s.f;
+            inter += s.n;
         }
         if relative {
             for (k, &i) in active.iter().enumerate() {

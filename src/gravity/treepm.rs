@@ -113,14 +113,15 @@ impl GravitySolver for TreePm {
         let g = self.params.tree.g;
         let m_tot: f64 = p.mass.iter().sum();
         let background = 4.0 * std::f64::consts::PI * g * m_tot / (l * l * l) * rs * rs;
-        let long: Vec<([f64; 3], f64)> = active.par_iter().map(|&i| self.pm.interpolate(p.pos[i])).collect();
         let self_short = g / (rs * std::f64::consts::PI.sqrt());
-        for (k, (a, f)) in long.into_iter().enumerate() {
+        let pm = &self.pm;
+        active.par_iter().zip(acc.par_iter_mut()).zip(pot.par_iter_mut()).for_each(|((&i, a), f)| {
+            let (al, fl) = pm.interpolate(p.pos[i]);
             for c in 0..3 {
-                acc[k][c] += a[c];
+                a[c] += al[c];
             }
-            pot[k] += f + background + self_short * p.mass[active[k]];
-        }
+            *f += fl + background + self_short * p.mass[i];
+        });
         self.tree.set_old_acc(active, acc);
     }
 
