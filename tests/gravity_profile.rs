@@ -9,7 +9,7 @@
 //!     target/release/deps/gravity_profile-HASH profile --ignored --exact --test-threads=1
 //! ```
 //! Workloads (`GRAVITY_PROFILE`): `tree-all`, `tree-inner`, `tree-sparse`, `treepm-all`,
-//! `treepm-inner` (see [`workload`]). Errors: `cargo test --release --test gravity_profile
+//! `treepm-inner` (see [`workload`]); `GRAVITY_GROUP_SIZE` overrides the walk group size. Errors: `cargo test --release --test gravity_profile
 //! error_table -- --ignored --nocapture`. The default (non-ignored) test runs every workload
 //! once at a small size as a smoke test of the same code path.
 //!
@@ -66,16 +66,18 @@ fn innermost(p: &Particles, centre: [f64; 3], frac: f64, box_size: Option<f64>) 
 ///   `all` as above, `inner`: 10 calls with the 1% closest to the first clump centre.
 fn workload(name: &str, n: usize) -> Workload {
     let cfg = GravityConfig::default();
+    let mut tree_params = TreeParams::from_config(&cfg, 1.0);
+    if let Ok(g) = std::env::var("GRAVITY_GROUP_SIZE") {
+        tree_params.group_size = g.parse().unwrap_or_else(|_| panic!("GRAVITY_GROUP_SIZE = {g}: want a count"));
+    }
     let (tree, shape) = name.split_once('-').unwrap_or_else(|| panic!("workload {name}: want tree-* or treepm-*"));
     let (particles, solver, periodic): (Particles, Box<dyn GravitySolver>, bool) = match tree {
-        "tree" => (
-            plummer_sphere(n, 1.0, 0.01 * (1e4 / n as f64).cbrt(), 1),
-            Box::new(TreeGravity::new(TreeParams::from_config(&cfg, 1.0))),
-            false,
-        ),
+        "tree" => {
+            (plummer_sphere(n, 1.0, 0.01 * (1e4 / n as f64).cbrt(), 1), Box::new(TreeGravity::new(tree_params)), false)
+        }
         "treepm" => {
             let params = TreePmParams {
-                tree: TreeParams::from_config(&cfg, 1.0),
+                tree: tree_params,
                 box_size: 1.0,
                 pm_grid: 64,
                 asmth: cfg.asmth,
@@ -133,7 +135,8 @@ fn profile() {
 /// Sorted relative errors |a − a_ref| / |a_ref|.
 fn rel_errors(a: &[[f64; 3]], r: &[[f64; 3]]) -> Vec<f64> {
     let norm = |v: [f64; 3]| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
-    let mut e: Vec<f64> = a.iter().zip(r).map(|(x, y)| norm([x[0] - y[0], x[1] - y[1], x[2] - y[2]]) / norm(*y)).collect();
+    let mut e: Vec<f64> =
+        a.iter().zip(r).map(|(x, y)| norm([x[0] - y[0], x[1] - y[1], x[2] - y[2]]) / norm(*y)).collect();
     e.sort_by(f64::total_cmp);
     e
 }

@@ -32,15 +32,15 @@
 //! potential is used with ε² = ¼(ε_a² + 2 ε_a⟨ε⟩ + ⟨ε²⟩), which is the pair softening of eq. (2)
 //! for a node of one softening and correct to first order in ε²/r² for mixed nodes.
 
-use super::kernel::{
-    multipole_accel_pot, short_range_factors, short_range_radial_derivatives_sq, softened_radial_derivatives_sq, SofteningKernel,
-    SPLINE_H_OVER_EPS,
-};
+use super::kernel::{SofteningKernel, SPLINE_H_OVER_EPS};
 use super::GravitySolver;
 use crate::config::Opening;
 use crate::particles::Particles;
 use rayon::prelude::*;
 use std::collections::HashMap;
+use walk::{with_lists, GroupBox, Sum, Target};
+
+mod walk;
 
 /// Hard limit of the tree depth (the root has depth 0).
 pub const MAX_DEPTH: usize = 128;
@@ -66,7 +66,13 @@ pub struct TreeParams {
     /// N; in between only the moments are refreshed from the drifted positions (GADGET-2's
     /// TreeDomainUpdateFrequency). 0 = rebuild at every call.
     pub rebuild_fraction: f64,
+    /// Most particles in a walk group: active particles in one tree node of at most this many
+    /// particles share one interaction list ([`walk`]); 1 = one walk per particle.
+    pub group_size: usize,
 }
+
+/// Default [`TreeParams::group_size`] (see docs/performance/gravity.md for the measurement).
+pub const DEFAULT_GROUP_SIZE: usize = 16;
 
 /// The tree's periodic short-range mode of TreePM: separations are minimum images in a cube of
 /// side `box_size` (particles in `[0, box_size)`), every pair and node term is multiplied by the
@@ -105,6 +111,7 @@ impl TreeParams {
             leaf_size: 8,
             short_range: None,
             rebuild_fraction: 0.1,
+            group_size: DEFAULT_GROUP_SIZE,
         }
     }
 }
@@ -383,6 +390,23 @@ impl Octree {
         (out, k)
     }
 
+    /// End ranks (exclusive, ascending) of the walk groups: the largest nodes holding at most
+    /// `group_size` particles (a leaf if it holds more), which partition the particle order.
+    fn group_ends(&self, group_size: usize) -> Vec<u32> {
+        let mut ends = Vec::new();
+        let mut n = 0;
+        while n < self.nodes.len() {
+            let nd = &self.nodes[n];
+            if nd.leaf || nd.count as usize <= group_size {
+                ends.push(nd.first + nd.count);
+                n = nd.next as usize;
+            } else {
+                n += 1;
+            }
+        }
+        ends
+    }
+
     /// Number of nodes.
     pub fn n_nodes(&self) -> usize {
         self.nodes.len()
@@ -406,114 +430,6 @@ impl Octree {
     /// Total mass, centre of mass and second moment Σ m s s (xx, yy, zz, xy, xz, yz) of the root.
     pub fn root_moments(&self) -> Option<(f64, [f64; 3], [f64; 6])> {
         self.nodes.first().map(|r| (r.mass, r.com, r.iq))
-    }
-
-    /// Acceleration and potential (per unit G) at `x` of a target with softening `eps_a` that is
-    /// particle `self_idx` (excluded), and the number of interactions used.
-    #[allow(clippy::too_many_arguments)]
-    fn walk(
-        &self,
-        x: [f64; 3],
-        eps_a: f64,
-        self_idx: usize,
-        kernel: SofteningKernel,
-        crit: Crit,
-        sr: Option<ShortRange>,
-    ) -> ([f64; 3], f64, u64) {
-        let (mut a, mut pot, mut inter) = ([0.0f64; 3], 0.0f64, 0u64);
-        let nn = self.nodes.len();
-        let rsoft_a = SPLINE_H_OVER_EPS * 0.5 * eps_a;
-        let wrap = |v: [f64; 3]| match sr {
-            Some(s) => [wrap_sep(v[0], s.box_size), wrap_sep(v[1], s.box_size), wrap_sep(v[2], s.box_size)],
-            None => v,
-        };
-        let mut n = 0;
-        while n < nn {
-            let nd = &self.nodes[n];
-            let d = wrap([x[0] - nd.com[0], x[1] - nd.com[1], x[2] - nd.com[2]]);
-            let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-            if let Some(s) = sr {
-                // The whole node lies beyond the cut-off.
-                let reach = s.r_cut + nd.rmax;
-                if r2 > reach * reach {
-                    n = nd.next as usize;
-                    continue;
-                }
-            }
-            // Periodic: a node refreshed after particles wrapped across the box may span it; its
-            // expansion about the com is only valid while every member's image is the minimum one.
-            let expandable = sr.is_none_or(|s| 2.0 * nd.rmax + s.r_cut < 0.5 * s.box_size);
-            if expandable && accept(nd, x, r2, rsoft_a, crit, &wrap) {
-                let (da, dp) = node_term(nd, d, r2, eps_a, kernel, sr);
-                for c in 0..3 {
-                    a[c] += da[c];
-                }
-                pot += dp;
-                inter += 1;
-                n = nd.next as usize;
-            } else if nd.leaf {
-                for j in nd.first as usize..(nd.first + nd.count) as usize {
-                    if self.order[j] == self_idx {
-                        continue;
-                    }
-                    let s = &self.pos[j];
-                    let dd = wrap([x[0] - s[0], x[1] - s[1], x[2] - s[2]]);
-                    let rr = dd[0] * dd[0] + dd[1] * dd[1] + dd[2] * dd[2];
-                    let Some((ff, pp)) = pair_term(rr, 0.5 * (eps_a + self.eps[j]), kernel, sr) else { continue };
-                    let mf = self.mass[j] * ff;
-                    for c in 0..3 {
-                        a[c] -= mf * dd[c];
-                    }
-                    pot += self.mass[j] * pp;
-                    inter += 1;
-                }
-                n = nd.next as usize;
-            } else {
-                n += 1;
-            }
-        }
-        (a, pot, inter)
-    }
-}
-
-/// Multipole term (per unit G) of node `nd` at separation `d` (r² = `r2`) for a target of
-/// softening `eps_a`: Plummer nodes use ε² = ¼(ε_a² + 2 ε_a⟨ε⟩ + ⟨ε²⟩) (module docs), spline
-/// nodes are Newtonian (they lie outside the support).
-#[inline]
-fn node_term(
-    nd: &Node,
-    d: [f64; 3],
-    r2: f64,
-    eps_a: f64,
-    kernel: SofteningKernel,
-    sr: Option<ShortRange>,
-) -> ([f64; 3], f64) {
-    let e2 = match kernel {
-        SofteningKernel::Plummer => (0.25 * (eps_a * eps_a + 2.0 * eps_a * nd.eps_mean + nd.eps2_mean)).max(0.0),
-        SofteningKernel::Spline => 0.0,
-    };
-    let g = match sr {
-        None => softened_radial_derivatives_sq(r2, e2),
-        Some(s) => short_range_radial_derivatives_sq(r2, e2, s.rs),
-    };
-    multipole_accel_pot(d, nd.mass, &nd.iq, g)
-}
-
-/// Force factor and potential (per unit G and source mass) of one particle pair at r² = `rr` with
-/// pair softening `eps`; `None` beyond the TreePM cut-off, which is tested before anything is
-/// evaluated.
-#[inline]
-fn pair_term(rr: f64, eps: f64, kernel: SofteningKernel, sr: Option<ShortRange>) -> Option<(f64, f64)> {
-    match sr {
-        None => Some(kernel.force_and_potential(rr, eps)),
-        Some(b) => {
-            if rr > b.r_cut * b.r_cut {
-                return None;
-            }
-            let (ff, pp) = kernel.force_and_potential(rr, eps);
-            let (sf, sp) = short_range_factors(rr.sqrt(), b.rs);
-            Some((ff * sf, pp * sp))
-        }
     }
 }
 
@@ -540,27 +456,42 @@ enum Crit {
     Relative { k: f64 },
 }
 
-/// May node `nd` be used as a whole for a target at `x` (r² = |x − com|², `rsoft_a` the target's
-/// share 2.8 · ½ ε_a of the softening radius, `wrap` the separation's minimum image)? Only
-/// products of precomputed node constants ([`NodeOpening`]): no square root or division.
-#[inline]
-fn accept(nd: &Node, x: [f64; 3], r2: f64, rsoft_a: f64, crit: Crit, wrap: &impl Fn([f64; 3]) -> [f64; 3]) -> bool {
-    if nd.count <= 1 {
-        return false;
+/// Forces on the targets of one walk group (slots with `a_old` set for the relative criterion):
+/// targets without |a_old| first get a geometric pass, whose result then serves as |a_old|
+/// (and stays their force if it is zero); the relative pass uses the group's smallest |a_old|.
+fn group_forces(tree: &Octree, g: &mut [Slot], prm: &TreeParams) {
+    let relative = prm.opening == Opening::Relative;
+    let geo = Crit::Geometric { theta2: prm.theta * prm.theta };
+    if !relative || g.iter().any(|s| s.a_old <= 0.0) {
+        group_pass(tree, g, |s| !relative || s.a_old <= 0.0, geo, prm);
+        for s in g.iter_mut().filter(|s| s.a_old <= 0.0) {
+            s.a_old = prm.g * (s.a[0] * s.a[0] + s.a[1] * s.a[1] + s.a[2] * s.a[2]).sqrt();
+        }
     }
-    let o = &nd.open;
-    let rlim = o.rlim + rsoft_a;
-    if r2 <= rlim * rlim {
-        return false;
+    if relative {
+        let a_min = g.iter().map(|s| s.a_old).filter(|&a| a > 0.0).fold(f64::INFINITY, f64::min);
+        let crit = Crit::Relative { k: prm.err_tol_force_acc * a_min / prm.g };
+        group_pass(tree, g, |s| s.a_old > 0.0, crit, prm);
     }
-    let dc = wrap([x[0] - nd.center[0], x[1] - nd.center[1], x[2] - nd.center[2]]);
-    if dc[0].abs() < o.half_box && dc[1].abs() < o.half_box && dc[2].abs() < o.half_box {
-        return false;
-    }
-    match crit {
-        Crit::Geometric { theta2 } => o.l2 < theta2 * r2,
-        Crit::Relative { k } => o.ml2 <= k * r2 * r2,
-    }
+}
+
+/// One walk for the selected targets of a group under `crit`: their forces are replaced, the
+/// interactions added.
+fn group_pass(tree: &Octree, g: &mut [Slot], select: impl Fn(&Slot) -> bool, crit: Crit, prm: &TreeParams) {
+    let sr = prm.short_range;
+    let mut chosen = g.iter_mut().filter(|s| select(s));
+    let (Some(first), None) = (chosen.next(), chosen.next()) else {
+        let Some(b) = GroupBox::of(g.iter().filter(|s| select(s)).map(Slot::target), sr) else { return };
+        with_lists(|lists| {
+            tree.interaction_lists(&b, crit, sr, lists);
+            for s in g.iter_mut().filter(|s| select(s)) {
+                s.add(tree.evaluate(s.target(), lists, prm.kernel, sr));
+            }
+        });
+        return;
+    };
+    // A lone target: no list, the walk sums as it goes.
+    first.add(tree.walk_one(first.target(), crit, prm.kernel, sr));
 }
 
 /// The tree solver: builds an [`Octree`] at each call and walks it for the active particles.
@@ -575,18 +506,37 @@ pub struct TreeGravity {
     built_ids: Vec<u64>,
     evals_since_build: usize,
     slots: Vec<Slot>,
+    /// End ranks (exclusive, ascending) of the walk groups' tree nodes.
+    group_ends: Vec<u32>,
 }
 
-/// One active particle of a call: its index in the call's arrays (`k`) and in the particle set
-/// (`i`), its tree rank, and its result (per unit G) with the interactions used.
+/// One active particle of a call: its index in the call's arrays (`k`), its tree rank, group,
+/// position, softening and |a_old|, and its result (per unit G) with the interactions used.
 #[derive(Debug, Clone, Copy, Default)]
 struct Slot {
     k: usize,
-    i: usize,
     rank: u32,
+    /// Walk group (targets of one group are adjacent after the sort by rank).
+    group: u32,
+    target_eps: f64,
+    x: [f64; 3],
+    /// |a_old| used by the relative criterion (0: unknown, a geometric pass comes first).
+    a_old: f64,
     a: [f64; 3],
     f: f64,
     n: u64,
+}
+
+impl Slot {
+    fn target(&self) -> Target {
+        Target { x: self.x, eps: self.target_eps, rank: self.rank }
+    }
+
+    /// Take the result of a pass (replacing an earlier one) and add its interactions.
+    fn add(&mut self, sum: Sum) {
+        (self.a, self.f) = (sum.a, sum.pot);
+        self.n += sum.inter;
+    }
 }
 
 impl TreeGravity {
@@ -601,6 +551,7 @@ impl TreeGravity {
             built_ids: Vec::new(),
             evals_since_build: 0,
             slots: Vec::new(),
+            group_ends: Vec::new(),
         }
     }
 
@@ -656,6 +607,7 @@ impl GravitySolver for TreeGravity {
         let due = self.evals_since_build as f64 >= self.params.rebuild_fraction * n as f64;
         if due || self.built_ids != p.id {
             self.tree = Octree::build(p, self.params.leaf_size);
+            self.group_ends = self.tree.group_ends(self.params.group_size);
             self.built_ids.clone_from(&p.id);
             self.evals_since_build = 0;
         } else {
@@ -668,29 +620,19 @@ impl GravitySolver for TreeGravity {
             self.align_old(p);
         }
         let (tree, old) = (&self.tree, &self.old_acc);
-        let geo = Crit::Geometric { theta2: prm.theta * prm.theta };
-        // Walk the targets in tree (Morton) order: neighbouring walks touch the same nodes, which
-        // keeps them in cache. Each target's sum is independent of this order. The slots are
-        // kept between calls (no allocation once they have grown to the largest active set).
+        // Targets in tree (Morton) order, so that each walk group is a run of adjacent slots.
+        // The slots are kept between calls (no allocation once they have grown).
+        let ends = &self.group_ends;
         self.slots.clear();
-        self.slots.extend(active.iter().enumerate().map(|(k, &i)| Slot { k, i, rank: tree.rank[i], ..Slot::default() }));
+        self.slots.extend(active.iter().enumerate().map(|(k, &i)| {
+            let rank = tree.rank[i];
+            let group = if prm.group_size <= 1 { rank } else { ends.partition_point(|&e| e <= rank) as u32 };
+            let a_old = if relative { old[i] } else { 0.0 };
+            Slot { k, rank, group, target_eps: p.softening[i], x: p.pos[i], a_old, ..Slot::default() }
+        }));
         self.slots.sort_unstable_by_key(|s| s.rank);
-        self.slots.par_iter_mut().for_each(|s| {
-            let (x, e) = (p.pos[s.i], p.softening[s.i]);
-            let walk = |crit| tree.walk(x, e, s.i, prm.kernel, crit, prm.short_range);
-            let mut a_old = if relative { old[s.i] } else { 0.0 };
-            let (mut a, mut f, mut n) = ([0.0; 3], 0.0, 0);
-            if !relative || a_old <= 0.0 {
-                (a, f, n) = walk(geo);
-                a_old = prm.g * (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
-            }
-            if relative && a_old > 0.0 {
-                let n0 = n;
-                (a, f, n) = walk(Crit::Relative { k: prm.err_tol_force_acc * a_old / prm.g });
-                n += n0;
-            }
-            (s.a, s.f, s.n) = (a, f, n);
-        });
+        // Each group is one task with a fixed list order: results do not depend on the threads.
+        self.slots.par_chunk_by_mut(|a, b| a.group == b.group).for_each(|g| group_forces(tree, g, &prm));
         let mut inter = 0;
         for s in &self.slots {
             acc[s.k] = [prm.g * s.a[0], prm.g * s.a[1], prm.g * s.a[2]];
@@ -790,6 +732,45 @@ mod tests {
         let q = |v: &[f64], x: f64| v[(x * (v.len() - 1) as f64) as usize];
         assert!(q(&e, 0.5) < 1e-3 && q(&e, 0.99) < 1e-2, "median {}, 99th {}", q(&e, 0.5), q(&e, 0.99));
         assert!(q(&e, 0.99) < 1.5 * q(&f, 0.99), "refreshed 99th {} vs fresh {}", q(&e, 0.99), q(&f, 0.99));
+    }
+
+    #[test]
+    fn grouped_walks_meet_the_error_targets_for_every_group_size() {
+        // One list per group must be conservative for every member: errors against direct
+        // summation stay at the per-particle walk's level (group size 1) for both criteria, for
+        // all particles active and for a dense active subset (the innermost 5%).
+        let p = plummer_sphere(6000, 1.0, 0.005, 21);
+        let (ad, _) = compute_all(&mut DirectSum::new(1.0, SofteningKernel::Plummer), &p);
+        let r2 = |i: usize| p.pos[i].iter().map(|c| c * c).sum::<f64>();
+        let mut inner: Vec<usize> = (0..p.len()).collect();
+        inner.sort_by(|&a, &b| r2(a).total_cmp(&r2(b)));
+        inner.truncate(300);
+        let q = |v: &[f64], x: f64| v[(x * (v.len() - 1) as f64) as usize];
+        for opening in [Opening::Relative, Opening::Geometric] {
+            // (median, p99) of all particles and of the inner subset, per-particle walks.
+            let mut single = [(0.0, 0.0); 2];
+            for group_size in [1, 8, 32, 128] {
+                let mut t = TreeGravity::new(TreeParams { opening, group_size, ..TreeParams::new(1.0) });
+                compute_all(&mut t, &p);
+                let (at, _) = compute_all(&mut t, &p);
+                let (mut a, mut f) = (vec![[0.0; 3]; inner.len()], vec![0.0; inner.len()]);
+                t.compute(&p, &inner, &mut a, &mut f);
+                let want: Vec<[f64; 3]> = inner.iter().map(|&i| ad[i]).collect();
+                for (set, e) in [rel_errors(&at, &ad), rel_errors(&a, &want)].iter().enumerate() {
+                    let (med, p99) = (q(e, 0.5), q(e, 0.99));
+                    let what =
+                        format!("{opening:?}, group size {group_size}, set {set}: median {med:.2e}, p99 {p99:.2e}");
+                    println!("{what}");
+                    // Absolute targets (the inner particles' small |a| makes their relative
+                    // errors larger: only the tail is bounded there).
+                    assert!(p99 < 1e-2 && (set == 1 || med < 1e-3), "{what}");
+                    if group_size == 1 {
+                        single[set] = (med, p99);
+                    }
+                    assert!(med <= 1.05 * single[set].0 && p99 <= 1.05 * single[set].1, "{what}: vs {:?}", single[set]);
+                }
+            }
+        }
     }
 
     #[test]
