@@ -9,7 +9,7 @@
 //!     target/release/deps/gravity_profile-HASH profile --ignored --exact --test-threads=1
 //! ```
 //! Workloads (`GRAVITY_PROFILE`): `tree-all`, `tree-inner`, `tree-sparse`, `treepm-all`,
-//! `treepm-inner` (see [`workload`]); `GRAVITY_GROUP_SIZE` overrides the walk group size. Errors: `cargo test --release --test gravity_profile
+//! `treepm-inner` (see [`workload`]); `GRAVITY_GROUP_SIZE` overrides the walk group size, `GRAVITY_ALPHA` the relative criterion's α. Errors: `cargo test --release --test gravity_profile
 //! error_table -- --ignored --nocapture`. The default (non-ignored) test runs every workload
 //! once at a small size as a smoke test of the same code path.
 //!
@@ -69,6 +69,9 @@ fn workload(name: &str, n: usize) -> Workload {
     let mut tree_params = TreeParams::from_config(&cfg, 1.0);
     if let Ok(g) = std::env::var("GRAVITY_GROUP_SIZE") {
         tree_params.group_size = g.parse().unwrap_or_else(|_| panic!("GRAVITY_GROUP_SIZE = {g}: want a count"));
+    }
+    if let Ok(a) = std::env::var("GRAVITY_ALPHA") {
+        tree_params.err_tol_force_acc = a.parse().unwrap_or_else(|_| panic!("GRAVITY_ALPHA = {a}: want a number"));
     }
     let (tree, shape) = name.split_once('-').unwrap_or_else(|| panic!("workload {name}: want tree-* or treepm-*"));
     let (particles, solver, periodic): (Particles, Box<dyn GravitySolver>, bool) = match tree {

@@ -27,6 +27,10 @@
 //! call, new particles) get a Barnes–Hut pass with θ first, whose result serves as `a_old` for the
 //! relative pass, as GADGET-2 does at its first step.
 //!
+//! **Grouped walks.** Active particles of one small node (at most `group_size`, default one leaf)
+//! share one walk whose tests hold for the group's bounding box, and one interaction list that
+//! each of them sums (`tree/walk.rs`); a lone active particle walks the criterion above exactly.
+//!
 //! **Softening in nodes.** Spline kernel: accepted nodes lie entirely outside the support, so the
 //! Newtonian expansion is exact to quadrupole order. Plummer: the expansion of the *softened*
 //! potential is used with ε² = ¼(ε_a² + 2 ε_a⟨ε⟩ + ⟨ε²⟩), which is the pair softening of eq. (2)
@@ -67,12 +71,12 @@ pub struct TreeParams {
     /// TreeDomainUpdateFrequency). 0 = rebuild at every call.
     pub rebuild_fraction: f64,
     /// Most particles in a walk group: active particles in one tree node of at most this many
-    /// particles share one interaction list ([`walk`]); 1 = one walk per particle.
+    /// particles share one interaction list (`tree/walk.rs`); 1 = one walk per particle.
     pub group_size: usize,
 }
 
 /// Default [`TreeParams::group_size`] (see docs/performance/gravity.md for the measurement).
-pub const DEFAULT_GROUP_SIZE: usize = 16;
+pub const DEFAULT_GROUP_SIZE: usize = 8;
 
 /// The tree's periodic short-range mode of TreePM: separations are minimum images in a cube of
 /// side `box_size` (particles in `[0, box_size)`), every pair and node term is multiplied by the

@@ -59,7 +59,10 @@ impl TreePm {
         let r_cut = params.rcut * rs;
         assert!(r_cut < 0.25 * params.box_size, "TreePM cut-off {r_cut} must be below a quarter of the box");
         let sr = ShortRange { box_size: params.box_size, rs, r_cut };
-        let tree = TreeGravity::new(TreeParams { short_range: Some(sr), ..params.tree });
+        // One walk per particle: the short-range lists are short and each pair costs an erfc, so
+        // the extra interactions of grouped walks cost more than the walks they save
+        // (docs/performance/gravity.md: +3% instructions at group 8, +11% at 16).
+        let tree = TreeGravity::new(TreeParams { short_range: Some(sr), group_size: 1, ..params.tree });
         let pm = PmMesh::new(params.pm_grid, params.box_size, rs, params.tree.g);
         TreePm { params, tree, pm, solved: false, mesh_solves: 0 }
     }
