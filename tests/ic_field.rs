@@ -235,10 +235,19 @@ fn chaotic_seed_spectrum_follows_alpha_inside_the_band_and_vanishes_outside() {
     }
 }
 
+/// A small zoom at the paper's particle mass, centred on the highest peak (the seed tests are
+/// about the seed, not about the site: the mass-targeted site of the default finds none here).
 fn zoom_cfg(extra: &[&str]) -> Config {
-    let mut sets: Vec<String> = ["ic.kind=\"zoom\"", "ic.n_high_res=2000", "ic.n_boundary=0", "ic.b_kind=\"chaotic\""]
-        .map(String::from)
-        .to_vec();
+    let mut sets: Vec<String> = [
+        "ic.kind=\"zoom\"",
+        "ic.n_high_res=2000",
+        "ic.n_boundary=0",
+        "ic.b_kind=\"chaotic\"",
+        "ic.dm_mass_msun=3.2e11",
+        "ic.resim_select=\"highest-peak\"",
+    ]
+    .map(String::from)
+    .to_vec();
     sets.extend(extra.iter().map(|s| s.to_string()));
     Config::from_str_with("", "seed-test", &sets).unwrap()
 }
@@ -343,7 +352,8 @@ fn the_ic_command_names_the_file_of_a_refused_seed() {
     let f = dir.path().join("unresolved-seed.toml");
     std::fs::write(
         &f,
-        "[ic]\nkind = \"zoom\"\nn_high_res = 2000\nn_boundary = 0\nb_kind = \"chaotic\"\nb_lambda_min_kpc = 100\n",
+        "[ic]\nkind = \"zoom\"\nn_high_res = 2000\nn_boundary = 0\nb_kind = \"chaotic\"\nb_lambda_min_kpc = 100\n\
+         dm_mass_msun = 3.2e11\nresim_select = \"highest-peak\"\n",
     )
     .unwrap();
     let out_file = dir.path().join("ic.hdf5");
