@@ -28,6 +28,9 @@ fn zoom_with(z_init: f64, order: u32, extra: &[&str]) -> (Particles, IcInfo, Con
         "ic.n_high_res=1500".into(),
         "ic.n_boundary=0".into(),
         "ic.b_kind=\"none\"".into(),
+        // the paper's particle mass, highest-peak site: this file tests LPT, not site selection
+        "ic.dm_mass_msun=3.2e11".into(),
+        "ic.resim_select=\"highest-peak\"".into(),
         format!("cosmology.z_init={z_init}"),
         format!("ic.lpt_order={order}"),
     ]
