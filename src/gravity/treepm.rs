@@ -59,10 +59,7 @@ impl TreePm {
         let r_cut = params.rcut * rs;
         assert!(r_cut < 0.25 * params.box_size, "TreePM cut-off {r_cut} must be below a quarter of the box");
         let sr = ShortRange { box_size: params.box_size, rs, r_cut };
-        // One walk per particle: the short-range lists are short and each pair costs an erfc, so
-        // the extra interactions of grouped walks cost more than the walks they save
-        // (docs/performance/gravity.md: +3% instructions at group 8, +11% at 16).
-        let tree = TreeGravity::new(TreeParams { short_range: Some(sr), group_size: 1, ..params.tree });
+        let tree = TreeGravity::new(TreeParams { short_range: Some(sr), ..params.tree });
         let pm = PmMesh::new(params.pm_grid, params.box_size, rs, params.tree.g);
         TreePm { params, tree, pm, solved: false, mesh_solves: 0 }
     }
@@ -116,15 +113,14 @@ impl GravitySolver for TreePm {
         let g = self.params.tree.g;
         let m_tot: f64 = p.mass.iter().sum();
         let background = 4.0 * std::f64::consts::PI * g * m_tot / (l * l * l) * rs * rs;
+        let long: Vec<([f64; 3], f64)> = active.par_iter().map(|&i| self.pm.interpolate(p.pos[i])).collect();
         let self_short = g / (rs * std::f64::consts::PI.sqrt());
-        let pm = &self.pm;
-        active.par_iter().zip(acc.par_iter_mut()).zip(pot.par_iter_mut()).for_each(|((&i, a), f)| {
-            let (al, fl) = pm.interpolate(p.pos[i]);
+        for (k, (a, f)) in long.into_iter().enumerate() {
             for c in 0..3 {
-                a[c] += al[c];
+                acc[k][c] += a[c];
             }
-            *f += fl + background + self_short * p.mass[i];
-        });
+            pot[k] += f + background + self_short * p.mass[active[k]];
+        }
         self.tree.set_old_acc(active, acc);
     }
 
