@@ -111,8 +111,16 @@ fn mhd_with_cleaning_restart_is_bit_identical() {
 
 #[test]
 fn cosmological_zoom_restart_is_bit_identical() {
-    let common =
-        ["ic.n_high_res=300", "ic.n_boundary=300", "ic.b_grid=16", "cosmology.z_final=11", "output.n_snapshots=2"];
+    // a tiny zoom centred on the highest peak: this tests restart, not site selection (the
+    // mass-targeted site finds none at 300 cells)
+    let common = [
+        "ic.n_high_res=300",
+        "ic.n_boundary=300",
+        "ic.b_grid=16",
+        "cosmology.z_final=11",
+        "output.n_snapshots=2",
+        "ic.resim_select=\"highest-peak\"",
+    ];
     stop_and_restart_is_exact(&example("dbl99-chaotic-small.toml"), &common, 5, false);
 }
 

@@ -11,6 +11,8 @@ fn run_demo(out: &Path, threads: usize) {
         .args(["-q", "run", "--out"])
         .arg(out)
         .args(["--set", "ic.n_high_res=400", "--set", "ic.n_boundary=450", "--set", "ic.b_grid=16"])
+        // the highest-peak site: the mass-targeted one finds none at 400 cells
+        .args(["--set", "ic.dm_mass_msun=3.2e11", "--set", "ic.resim_select=\"highest-peak\""])
         .args(["--set", "ic.b_kind=\"chaotic\"", "--set", "cosmology.z_final=7", "--set", "output.n_snapshots=2"])
         .status()
         .unwrap();
