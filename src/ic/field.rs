@@ -77,6 +77,15 @@ impl Grid {
             2.0
         }
     }
+    /// Every half-spectrum mode in storage order as (flat index, integer wave vector, weight in
+    /// the full k sum), the k = 0 mode included.
+    pub fn half_modes(&self) -> impl Iterator<Item = (usize, [i64; 3], f64)> + '_ {
+        let (n, nhz) = (self.n, nh(self.n));
+        (0..n * n * nhz).map(move |j| {
+            let (ix, iy, iz) = (j / (n * nhz), (j / nhz) % n, j % nhz);
+            (j, self.mode(ix, iy, iz), self.weight(iz))
+        })
+    }
 }
 
 fn splitmix(mut x: u64) -> u64 {
@@ -274,19 +283,10 @@ pub fn measure_power(spec: &[C64], grid: &Grid, nbins: usize) -> Vec<PowerBin> {
 
 /// Top-hat variance σ²(R) = Σ_k |f_k|² W²(kR) of a realised half spectrum.
 pub fn sigma2_tophat_of_spectrum(spec: &[C64], grid: &Grid, r: f64) -> f64 {
-    let (n, nhz) = (grid.n, nh(grid.n));
     let mut s = 0.0;
-    for ix in 0..n {
-        for iy in 0..n {
-            for iz in 0..nhz {
-                let m = grid.mode(ix, iy, iz);
-                if m == [0, 0, 0] {
-                    continue;
-                }
-                let w = crate::cosmology::power::top_hat_window(norm(grid.k_vec(m)) * r);
-                s += grid.weight(iz) * spec[(ix * n + iy) * nhz + iz].norm_sqr() * w * w;
-            }
-        }
+    for (j, m, wt) in grid.half_modes().filter(|(_, m, _)| *m != [0, 0, 0]) {
+        let w = crate::cosmology::power::top_hat_window(norm(grid.k_vec(m)) * r);
+        s += wt * spec[j].norm_sqr() * w * w;
     }
     s
 }
@@ -467,23 +467,13 @@ pub struct SpectralStats {
 /// CIC kept fraction and correlation length of a grid field from its realised spectrum.
 pub fn spectral_stats(field: &[Vec<f64>; 3], grid: &Grid) -> SpectralStats {
     let s = [to_spectrum(&field[0], grid), to_spectrum(&field[1], grid), to_spectrum(&field[2], grid)];
-    let (n, nhz) = (grid.n, nh(grid.n));
     let (mut kept, mut over_k, mut all) = (0.0, 0.0, 0.0);
-    for ix in 0..n {
-        for iy in 0..n {
-            for iz in 0..nhz {
-                let m = grid.mode(ix, iy, iz);
-                if m == [0, 0, 0] {
-                    continue;
-                }
-                let j = (ix * n + iy) * nhz + iz;
-                let p = grid.weight(iz) * (s[0][j].norm_sqr() + s[1][j].norm_sqr() + s[2][j].norm_sqr());
-                let k = grid.k_vec(m);
-                kept += p * cic_transfer(k, grid.cell());
-                over_k += p / norm(k);
-                all += p;
-            }
-        }
+    for (j, m, w) in grid.half_modes().filter(|(_, m, _)| *m != [0, 0, 0]) {
+        let p = w * (s[0][j].norm_sqr() + s[1][j].norm_sqr() + s[2][j].norm_sqr());
+        let k = grid.k_vec(m);
+        kept += p * cic_transfer(k, grid.cell());
+        over_k += p / norm(k);
+        all += p;
     }
     if all > 0.0 {
         SpectralStats { cic_kept: kept / all, corr_length: 0.5 * PI * over_k / all }
@@ -495,17 +485,8 @@ pub fn spectral_stats(field: &[Vec<f64>; 3], grid: &Grid) -> SpectralStats {
 /// Number of grid modes (both members of each ±k pair) the generators fill for the band
 /// [k_min, k_max]: k ≠ 0, no Nyquist component.
 pub fn band_modes(grid: &Grid, k_min: f64, k_max: f64) -> usize {
-    let (n, nhz) = (grid.n, nh(grid.n));
-    let mut count = 0.0;
-    for ix in 0..n {
-        for iy in 0..n {
-            for iz in 0..nhz {
-                if allowed(grid, grid.mode(ix, iy, iz), k_min, k_max).is_some() {
-                    count += grid.weight(iz);
-                }
-            }
-        }
-    }
+    let count: f64 =
+        grid.half_modes().filter(|(_, m, _)| allowed(grid, *m, k_min, k_max).is_some()).map(|(_, _, w)| w).sum();
     count as usize
 }
 
