@@ -544,11 +544,27 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunReport> {
     report.wall_s = began.elapsed().as_secs_f64();
     progress.finish(&format!("{} steps, {} snapshots", report.steps, report.snapshots.len()));
     log::info!("{} steps, {} particle force evaluations", integ.steps(), integ.force_evaluations());
+    if cfg.analysis.after_run && cosmo.is_some() && integ.particles().n_gas() > 0 {
+        analyse_run(cfg, out, outputs.len())?;
+    }
     report.energies = energies
         .iter()
         .map(|r| EnergyRow { t: r[0], kinetic: r[1], thermal: r[2], potential: r[3], magnetic: r[4] })
         .collect();
     Ok(report)
+}
+
+/// `analysis.after_run`: every snapshot of the run (also those of a run before a restart),
+/// analysed together into OUT/analysis/.
+fn analyse_run(cfg: &Config, out: &Path, n_outputs: usize) -> Result<()> {
+    let snaps: Vec<PathBuf> = (0..n_outputs).map(|k| snapshot_name(out, k)).filter(|p| p.exists()).collect();
+    let dir = out.join("analysis");
+    log::info!("analysing {} snapshots into {} (analysis.after_run = false skips this)", snaps.len(), dir.display());
+    let t0 = Instant::now();
+    let opts = crate::analysis::pipeline::AnalyseOptions::from_config(cfg)?;
+    crate::analysis::pipeline::analyse(&snaps, &dir, &opts)?;
+    log::info!("wrote {} in {:.1} s", dir.join("summary.json").display(), t0.elapsed().as_secs_f64());
+    Ok(())
 }
 
 /// Gas with u = 0 in a periodic-box IC file (GADGET-2's convention) gets the temperature

@@ -5,7 +5,8 @@
 //! - the energy ledger of the isolated sphere closes: K + U + W + E_B stays within 1% of |W| at
 //!   the start (Newtonian energy of an isolated system; the total itself is a near-cancellation
 //!   of K and W, ~2% of |W|, so it is not the scale; measured 0.1%);
-//! - the main halo at z = 0 is clean: at most 1% of its M200 in boundary particles.
+//! - the main halo at z = 0 is clean: at most 1% of its M200 in boundary particles;
+//! - the run analyses its own snapshots at the end (`analysis.after_run`), as the demo does.
 //!
 //! Flux freezing itself is tested against analytic answers in `tests/flux_freezing.rs`; at this
 //! resolution every gas particle is compressed at some time, so no "never compressed" gas
@@ -68,4 +69,13 @@ fn reduced_zoom_runs_to_z0_clean_with_a_closed_energy_ledger() {
     let m200 = csv_column(&halos, "m200_msun");
     println!("main halo M200 = {:.3e} Msun, boundary fraction {:.2e}; energy drift {worst:.2e}", m200[0], frac[0]);
     assert!(frac[0] <= 0.01, "main halo contaminated: {} of M200 in boundary particles", frac[0]);
+
+    // analysis.after_run: the run analysed its own snapshots (what the demo shows its user)
+    let an = dir.path().join("analysis");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(an.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["snapshots"].as_array().map(|a| a.len()), Some(4), "every snapshot analysed");
+    for f in ["fig2_growth.png", "snap_003/rm_z.png", "snap_003/fig3_bslice_z.png"] {
+        assert!(an.join(f).exists(), "analysis/{f} missing");
+    }
 }

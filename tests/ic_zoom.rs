@@ -155,7 +155,7 @@ fn bad_input_names_key_value_and_range() {
 fn demo_is_small_and_fast() {
     let cfg = Config::default();
     assert_eq!(cfg.ic.kind, IcKind::Demo);
-    assert_eq!(cfg.ic.b_kind, SeedField::Homogeneous);
+    assert_eq!(cfg.ic.b_kind, SeedField::Chaotic);
     let t0 = std::time::Instant::now();
     let (p, info) = ic::generate(&cfg).unwrap();
     let dt = t0.elapsed().as_secs_f64();

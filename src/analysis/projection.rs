@@ -141,17 +141,42 @@ fn subgrid(d: f64, h: f64) -> (f64, usize) {
     (d / nsub as f64, nsub)
 }
 
-/// Footprint weights of one particle: column-kernel samples summed per pixel of its bounding box
-/// (`scratch`, row-major, width returned) and their total. Returns (first pixel i, first pixel j,
-/// box width, total weight).
+/// Footprint weights of one particle on an `n`×`n` map: column-kernel samples summed per pixel of
+/// its bounding box (`scratch`, row-major, width returned) and their total. Returns (first pixel
+/// i, first pixel j, box width, total weight).
+///
+/// A footprint that reaches beyond the map is sampled only where it overlaps the map (a void
+/// particle's 2h can span hundreds of map widths: sampling all of it cost O((h/d)²) per
+/// particle), and its total is then the analytic one, Σ f ≈ h²/s² (the column kernel integrates
+/// to 1 over the plane; s ≤ h/4 by [`subgrid`], where the midpoint sum agrees to well below 1%).
+/// A footprint inside the map keeps the exact discrete total, so the projected mass is conserved.
 #[allow(clippy::too_many_arguments)]
-fn footprint(u: f64, v: f64, h: f64, u0: f64, v0: f64, d: f64, scratch: &mut Vec<f64>) -> (i64, i64, usize, f64) {
+fn footprint(
+    u: f64,
+    v: f64,
+    h: f64,
+    u0: f64,
+    v0: f64,
+    d: f64,
+    n: usize,
+    scratch: &mut Vec<f64>,
+) -> (i64, i64, usize, f64) {
     let (s, nsub) = subgrid(d, h);
     let ns = nsub as i64;
     let inv_h2 = 1.0 / (h * h);
     let r2max = 4.0 * h * h;
     let (klo, khi) = (((u - 2.0 * h - u0) / s).floor() as i64, ((u + 2.0 * h - u0) / s).floor() as i64);
     let (llo, lhi) = (((v - 2.0 * h - v0) / s).floor() as i64, ((v + 2.0 * h - v0) / s).floor() as i64);
+    let last = (n as i64) * ns - 1;
+    let clipped = klo < 0 || llo < 0 || khi > last || lhi > last;
+    let (klo, khi, llo, lhi) = if clipped {
+        if khi < 0 || lhi < 0 || klo > last || llo > last {
+            return (0, 0, 0, 0.0);
+        }
+        (klo.max(0), khi.min(last), llo.max(0), lhi.min(last))
+    } else {
+        (klo, khi, llo, lhi)
+    };
     let (pi0, pj0) = (klo.div_euclid(ns), llo.div_euclid(ns));
     let w = (khi.div_euclid(ns) - pi0 + 1) as usize;
     let hgt = (lhi.div_euclid(ns) - pj0 + 1) as usize;
@@ -187,6 +212,9 @@ fn footprint(u: f64, v: f64, h: f64, u0: f64, v0: f64, d: f64, scratch: &mut Vec
             }
         }
     }
+    if clipped && norm > 0.0 {
+        norm = h * h / (s * s);
+    }
     (pi0, pj0, w, norm)
 }
 
@@ -215,7 +243,7 @@ pub fn project(geom: &MapGeometry, pos: &[[f64; 3]], h: &[f64], q: &[f64]) -> Ma
             let mut scratch = Vec::new();
             for &j in chunk {
                 let (u, v) = (pos[j][ua], pos[j][va]);
-                let (pi0, pj0, w, norm) = footprint(u, v, h[j], u0, v0, d, &mut scratch);
+                let (pi0, pj0, w, norm) = footprint(u, v, h[j], u0, v0, d, n, &mut scratch);
                 if norm <= 0.0 {
                     // too small to hit a sample: all of it into its pixel
                     let (pi, pj) = (((u - u0) / d).floor(), ((v - v0) / d).floor());
@@ -306,6 +334,31 @@ mod tests {
             let m = project(&g, &pos, &[h], &[3.0]);
             let tot = m.integral();
             assert!((tot - 3.0).abs() < 1e-12, "h={h} npix={npix}: {tot}");
+        }
+    }
+
+    /// A particle far bigger than the map (or straddling its edge) is sampled only on the map,
+    /// with the analytic total: its pixels must match those of a map wide enough to hold its
+    /// whole footprint (where the exact discrete total is used), pixel for pixel.
+    #[test]
+    fn clipped_footprint_matches_the_unclipped_one() {
+        let pos = [[0.37, -0.21, 0.0]];
+        for h in [0.3_f64, 2.0, 10.0] {
+            let small = MapGeometry::new(2, [0.0; 3], 1.0, 32);
+            // 2·2h + 1 rounded up to an odd multiple of the small map: pixel grids coincide
+            let k = ((4.0 * h + 1.0).ceil() as usize) | 1;
+            let big = MapGeometry::new(2, [0.0; 3], k as f64, 32 * k);
+            let ms = project(&small, &pos, &[h], &[1.0]);
+            let mb = project(&big, &pos, &[h], &[1.0]);
+            let off = 32 * (k - 1) / 2;
+            let mut worst: f64 = 0.0;
+            for j in 0..32 {
+                for i in 0..32 {
+                    let (a, b) = (ms.at(i, j), mb.at(i + off, j + off));
+                    worst = worst.max((a - b).abs() / b.abs().max(1e-300));
+                }
+            }
+            assert!(worst < 2e-3, "h = {h}: worst relative pixel difference {worst:e}");
         }
     }
 

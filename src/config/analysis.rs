@@ -90,8 +90,11 @@ fn width_ok(s: &str) -> Result<(), String> {
 crate::section! {
     /// Analysis and synthetic observations.
     pub struct AnalysisConfig("analysis") {
-        /// Run the analysis on every snapshot during `run`.
+        /// Run the analysis on every snapshot during `run` (each into OUT/analysis_NNN/).
         on_the_fly: bool = false;
+        /// When a cosmological run with gas reaches its end, analyse all its snapshots together
+        /// into OUT/analysis/ (Fig. 2 from z_init to z_final, Fig. 5 over z, slices, RM maps).
+        after_run: bool = true;
         /// Hydrogen mass fraction X of the fully ionised gas.
         hydrogen_fraction: f64 = 0.76, range(0.0, 1.0);
         /// Pixels per side of RM and X-ray maps.

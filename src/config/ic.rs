@@ -103,8 +103,8 @@ crate::section! {
         lagrangian_margin: f64 = 0.55, range(0.05, 1.0);
         /// Initial gas temperature in K (0 = CMB-coupled until thermal decoupling, adiabatic after).
         t_init_k: f64 = 0.0, at_least(0.0);
-        /// Seed magnetic field: "none", "homogeneous" or "chaotic".
-        b_kind: SeedField = SeedField::Homogeneous;
+        /// Seed magnetic field: "none", "homogeneous" or "chaotic" (the demo's; the paper ran both).
+        b_kind: SeedField = SeedField::Chaotic;
         /// Seed magnetic-field rms strength <B²>^½ in Gauss at z_init (comoving B a² unless b_comoving = false; paper: 1e-9).
         b_rms_gauss: f64 = 1e-9, range(0.0, 1.0);
         /// Read b_rms_gauss as a comoving field B a² (true, B_phys = B (1+z)²) or as physical (false).
