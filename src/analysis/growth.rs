@@ -58,6 +58,69 @@ pub fn growth_slope(g: &Growth) -> f64 {
     sxy / sxx
 }
 
+/// Medians of one group of matched particles: ρ/ρ_init, |B|/|B_init| and the excess of the
+/// field over flux freezing in isotropic compression, log10[(B/B_init)/(ρ/ρ_init)^{2/3}] (dex;
+/// 0 = the line of Fig. 2, the paper's core sits ~1 dex above it).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct GroupMedians {
+    /// Particles in the group.
+    pub n: usize,
+    /// Median ρ/ρ_init.
+    pub density_ratio: f64,
+    /// Median |B|/|B_init|.
+    pub field_ratio: f64,
+    /// Median excess over (ρ/ρ_init)^{2/3} [dex].
+    pub excess_dex: f64,
+}
+
+/// Fig. 2 in numbers: the core (the 1% of particles compressed most; the paper's ~10³
+/// amplification), all matched gas, and the gas that ended less dense than it started (where
+/// ideal MHD allows no growth beyond stretching; a large excess there is numerical).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct GrowthSummary {
+    /// The 1% of matched particles with the largest ρ/ρ_init.
+    pub core_top1pct: GroupMedians,
+    /// All matched particles.
+    pub all: GroupMedians,
+    /// Particles with ρ/ρ_init < 1.
+    pub expanded: GroupMedians,
+}
+
+fn median(v: &mut [f64]) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(f64::total_cmp);
+    let m = v.len() / 2;
+    if v.len() % 2 == 1 {
+        v[m]
+    } else {
+        0.5 * (v[m - 1] + v[m])
+    }
+}
+
+fn group(g: &Growth, idx: &[usize]) -> GroupMedians {
+    let mut d: Vec<f64> = idx.iter().map(|&k| g.density_ratio[k]).collect();
+    let mut b: Vec<f64> = idx.iter().map(|&k| g.field_ratio[k]).collect();
+    let mut e: Vec<f64> =
+        idx.iter().map(|&k| (g.field_ratio[k] / g.density_ratio[k].powf(2.0 / 3.0)).log10()).collect();
+    GroupMedians {
+        n: idx.len(),
+        density_ratio: median(&mut d),
+        field_ratio: median(&mut b),
+        excess_dex: median(&mut e),
+    }
+}
+
+/// The medians of [`GrowthSummary`] from matched ratios.
+pub fn growth_summary(g: &Growth) -> GrowthSummary {
+    let mut order: Vec<usize> = (0..g.density_ratio.len()).collect();
+    order.sort_by(|&a, &b| g.density_ratio[b].total_cmp(&g.density_ratio[a]).then(a.cmp(&b)));
+    let n_core = order.len().div_ceil(100);
+    let expanded: Vec<usize> = (0..g.density_ratio.len()).filter(|&k| g.density_ratio[k] < 1.0).collect();
+    GrowthSummary { core_top1pct: group(g, &order[..n_core]), all: group(g, &order), expanded: group(g, &expanded) }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -84,5 +147,27 @@ mod tests {
         let g = field_growth(&a, 1.0, &b, 1.0, 5.0 / 3.0);
         assert_eq!(g.density_ratio.len(), 50);
         assert!((growth_slope(&g) - 2.0 / 3.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn summary_medians_and_excess() {
+        // 200 particles: ρ ratio 10^(k/50) for k = -50..150, B on the 2/3 line except the
+        // expanded ones, which carry 10x too much field (1 dex of excess)
+        let mut g = Growth::default();
+        for k in -50..150 {
+            let d = 10f64.powf(k as f64 / 50.0);
+            let b = d.powf(2.0 / 3.0) * if d < 1.0 { 10.0 } else { 1.0 };
+            g.density_ratio.push(d);
+            g.field_ratio.push(b);
+            g.alfven_over_sound.push(0.0);
+        }
+        let s = growth_summary(&g);
+        assert_eq!(s.core_top1pct.n, 2);
+        let core = 0.5 * (10f64.powf(149.0 / 50.0) + 10f64.powf(148.0 / 50.0));
+        assert!((s.core_top1pct.density_ratio / core - 1.0).abs() < 1e-12);
+        assert!(s.core_top1pct.excess_dex.abs() < 1e-12);
+        assert_eq!(s.expanded.n, 50);
+        assert!((s.expanded.excess_dex - 1.0).abs() < 1e-12);
+        assert!(s.all.excess_dex.abs() < 1e-12, "150 of 200 on the line");
     }
 }

@@ -83,6 +83,8 @@ pub struct AnalyseOptions {
     pub seed: u64,
     /// Warn when the main halo's M200 holds more than this fraction of boundary mass.
     pub max_boundary_frac: f64,
+    /// Grid points per side of the cube 2 R200 on which Table 1's ∇·B is taken.
+    pub divb_grid: usize,
 }
 
 impl Default for AnalyseOptions {
@@ -107,6 +109,7 @@ impl Default for AnalyseOptions {
             electrons: Electrons::default(),
             seed: 1999,
             max_boundary_frac: crate::config::AnalysisConfig::default().max_boundary_frac,
+            divb_grid: crate::config::AnalysisConfig::default().divb_grid,
         }
     }
 }
@@ -149,6 +152,7 @@ impl AnalyseOptions {
             electrons: Electrons { fraction: c.relativistic_fraction, ..Electrons::default() },
             seed: cfg.run.seed,
             max_boundary_frac: c.max_boundary_frac,
+            divb_grid: c.divb_grid,
             ..Self::default()
         })
     }
@@ -755,6 +759,7 @@ pub fn analyse(snapshots: &[PathBuf], out: &Path, opts: &AnalyseOptions) -> Resu
                     "slope_dlnB_dlnrho": slope,
                     "alfven_over_sound_median": stats::percentile(&va, 50.0),
                     "alfven_over_sound_p90": stats::percentile(&va, 90.0),
+                    "medians": growth::growth_summary(&g),
                 });
             }
         }
@@ -1038,6 +1043,9 @@ pub fn analyse_snapshot(
             write(&dir.join("rm_profile.csv"), rm_profile_csv(rm, lk).as_bytes())?;
             beam_statistics(rm, &pm.xray_mask, &c, observed, &mut s, &mut res)?;
             s["divb_h_over_b"] = divb_percentiles(p);
+            if frame.r200 > 0.0 {
+                s["table1_divb"] = json!(super::divb_table::virial_divb(p, &u, centre, frame.r200, opts.divb_grid));
+            }
             bslice_png(&g, &rm.geom, &pm.xray_mask, &c)?;
             s["emission"] = emission_check(&g, centre, r_avg, z, &opts.electrons);
             radio_map(&g, &rm.geom, pm.xray_mask, &c)?;

@@ -95,6 +95,8 @@ crate::section! {
         /// When a cosmological run with gas reaches its end, analyse all its snapshots together
         /// into OUT/analysis/ (Fig. 2 from z_init to z_final, Fig. 5 over z, slices, RM maps).
         after_run: bool = true;
+        /// Grid points per side of the cube of side 2 R200 on which Table 1's |∇·B| is taken (the paper's estimator; its cell is reported).
+        divb_grid: usize = 64, range(8, 512);
         /// Hydrogen mass fraction X of the fully ionised gas.
         hydrogen_fraction: f64 = 0.76, range(0.0, 1.0);
         /// Pixels per side of RM and X-ray maps.
