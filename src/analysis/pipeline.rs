@@ -493,8 +493,8 @@ pub fn analyse(snapshots: &[PathBuf], out: &Path, opts: &AnalyseOptions) -> Resu
     let mut all_halos = format!("{},snapshot\n", halos::HALOS_CSV_HEADER);
     let mut first: Option<(Particles, f64, f64)> = None;
     let mut last: Option<(Particles, f64, f64)> = None;
-    for path in snapshots {
-        let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "snap".into());
+    let names = snapshot_labels(snapshots);
+    for (path, stem) in snapshots.iter().zip(names) {
         let dir = if snapshots.len() == 1 { out.to_path_buf() } else { out.join(&stem) };
         std::fs::create_dir_all(&dir)?;
         let (p, meta_read, has_b) = read(path)?;
@@ -766,6 +766,27 @@ pub fn analyse(snapshots: &[PathBuf], out: &Path, opts: &AnalyseOptions) -> Resu
     }
     write(&out.join("summary.json"), serde_json::to_string_pretty(&summary)?.as_bytes())?;
     Ok(summary)
+}
+
+/// One label per snapshot for its output folder and legends: the file stem, or, when stems
+/// repeat (the same output of two runs, e.g. homogeneous vs chaotic), `parent_stem`, made
+/// unique with an index if that still repeats.
+fn snapshot_labels(snapshots: &[PathBuf]) -> Vec<String> {
+    let stem = |p: &PathBuf| p.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "snap".into());
+    let stems: Vec<String> = snapshots.iter().map(stem).collect();
+    let unique = |v: &[String]| v.iter().collect::<std::collections::HashSet<_>>().len() == v.len();
+    if unique(&stems) {
+        return stems;
+    }
+    let parent = |p: &PathBuf| {
+        let abs = p.canonicalize().unwrap_or_else(|_| p.clone());
+        abs.parent().and_then(|d| d.file_name()).map(|s| s.to_string_lossy().into_owned()).unwrap_or_default()
+    };
+    let long: Vec<String> = snapshots.iter().zip(&stems).map(|(p, s)| format!("{}_{s}", parent(p))).collect();
+    if unique(&long) {
+        return long;
+    }
+    long.iter().enumerate().map(|(k, s)| format!("{k}_{s}")).collect()
 }
 
 /// What every product of one snapshot needs: where to write, names, unit conversions, options.
@@ -1346,6 +1367,17 @@ pub fn rm_command(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn repeated_stems_get_their_run_folder() {
+        let p = |s: &str| PathBuf::from(s);
+        assert_eq!(snapshot_labels(&[p("a/snap_001.hdf5"), p("a/snap_002.hdf5")]), ["snap_001", "snap_002"]);
+        assert_eq!(
+            snapshot_labels(&[p("hom/snap_007.hdf5"), p("cha/snap_007.hdf5")]),
+            ["hom_snap_007", "cha_snap_007"]
+        );
+        assert_eq!(snapshot_labels(&[p("x/s.hdf5"), p("x/s.hdf5")]), ["0_x_s", "1_x_s"]);
+    }
 
     #[test]
     fn as_z0_in_lcdm_keeps_the_physical_box_and_flatness() {

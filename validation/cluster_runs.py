@@ -1,0 +1,197 @@
+#!/usr/bin/env python3
+"""The paper's cluster runs in numbers: read run directories written by `frozenflux run` (with
+their `analysis/` from `analysis.after_run` or `frozenflux analyse`) and write the tables of
+docs/validation/cluster.md as validation/results/cluster_*.json (rendered by stitch_docs.py).
+
+    python3 validation/cluster_runs.py LABEL=RUN_DIR[,LOG] ... [--compare DIR] [--commit C]
+
+LABEL names the run in the tables (e.g. "homogeneous 1x"); LOG is the run's log written under
+`/usr/bin/time -v` (wall, user CPU, peak memory; optional). `--compare DIR` is an `analyse` of the
+homogeneous and chaotic z = 0 snapshots together (its KS test is Fig. 6's). Every number comes
+from the files; nothing is typed in except the paper's values, which are quoted beside them.
+"""
+import csv
+import json
+import re
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "validation" / "results"
+MSUN_PER_1E10 = 1e10
+# the paper's Table 1: 25/50/75 percentiles of |div B| in G/cm, homogeneous seed, one cluster
+PAPER_TABLE1 = {1.7: (1.6e-36, 2.1e-35, 2.9e-34), 0.9: (1.1e-35, 1.4e-34, 2.1e-33), 0.0: (1.2e-34, 1.7e-33, 2.3e-32)}
+
+
+def read_csv(path):
+    with open(path) as f:
+        return list(csv.DictReader(f))
+
+
+def log_stats(log):
+    """(steps, wall s, user s, peak MB) from a run log under /usr/bin/time -v (None if absent)."""
+    if not log or not Path(log).exists():
+        return None, None, None, None
+    text = Path(log).read_text(errors="replace")
+    steps = re.search(r"run finished: (\d+) steps", text)
+    wall = re.search(r"Elapsed \(wall clock\) time \(h:mm:ss or m:ss\): ([\d:.]+)", text)
+    user = re.search(r"User time \(seconds\): ([\d.]+)", text)
+    rss = re.search(r"Maximum resident set size \(kbytes\): (\d+)", text)
+    secs = None
+    if wall:
+        parts = [float(x) for x in wall.group(1).split(":")]
+        secs = sum(p * 60 ** (len(parts) - 1 - k) for k, p in enumerate(parts))
+    return (int(steps.group(1)) if steps else None, secs, float(user.group(1)) if user else None,
+            int(rss.group(1)) / 1024 if rss else None)
+
+
+def energy_drift(run):
+    rows = read_csv(run / "energies.csv")
+    tot = [float(r["total"]) for r in rows]
+    w0 = abs(float(rows[0]["potential"]))
+    return max(abs(e - tot[0]) for e in tot) / w0
+
+
+def summary(run):
+    return json.loads((run / "analysis" / "summary.json").read_text())
+
+
+def snaps_by_z(run):
+    return {round(s["redshift"], 2): s for s in summary(run)["snapshots"]}
+
+
+def table(name, command, columns, rows, notes, commit):
+    data = {"command": command, "columns": columns, "rows": rows, "notes": notes, "commit": commit,
+            "date": __import__("datetime").date.today().isoformat()}
+    (RESULTS / f"{name}.json").write_text(json.dumps(data, indent=2, ensure_ascii=False) + "\n")
+    print(f"wrote {RESULTS / (name + '.json')}")
+
+
+def credentials(runs, command, commit):
+    rows = []
+    for label, run, log in runs:
+        final = sorted(run.glob("halos_*.csv"))[-1]
+        h = read_csv(final)[0]
+        s = summary(run)["snapshots"][0]
+        steps, wall, user, rss = log_stats(log)
+        rows.append([label, s["n_gas"], s["n_dark_matter"], s["n_boundary"], float(h["m200_msun"]),
+                     float(h["r200_kpc"]), int(h["n_particles"]), float(h["m200_boundary_frac"]),
+                     energy_drift(run), steps, wall / 60 if wall else None, user, rss])
+    cols = [{"name": "run", "format": ""}, {"name": "gas", "format": "d"}, {"name": "DM", "format": "d"},
+            {"name": "boundary", "format": "d"}, {"name": "M200 z=0 [M☉]", "format": ".3e"},
+            {"name": "R200 [kpc]", "format": ".0f"}, {"name": "particles in R200", "format": "d"},
+            {"name": "boundary frac of M200", "format": ".3f"}, {"name": "max ΔE/|W0|", "format": ".2e"},
+            {"name": "steps", "format": "d"}, {"name": "wall [min]", "format": ".1f"},
+            {"name": "user CPU [s]", "format": ".0f"}, {"name": "peak RSS [MB]", "format": ".0f"}]
+    table("cluster_runs", command, cols, rows,
+          "The paper's clusters: M200 = 0.8–2.5×10¹⁵ M☉ (section 3). Wall and CPU as measured under "
+          "`/usr/bin/time -v`, one thread per run with two runs side by side on the 2 cores.", commit)
+
+
+def table1(runs, command, commit):
+    rows = []
+    for label, run, _ in runs:
+        by_z = snaps_by_z(run)
+        for z, paper in PAPER_TABLE1.items():
+            s = by_z.get(round(z, 2))
+            t = s.get("table1_divb") if s else None
+            if not t:
+                continue
+            p = t["abs_div_b_g_per_cm"]
+            rows.append([label, z, p[0], p[1], p[2], "/".join(f"{v:.1e}" for v in paper), t["b_rms_gauss"], t["corr_length_kpc"],
+                         t["b_over_l_g_per_cm"], t["median_over_b_over_l"], t["top10_volume_fraction"],
+                         t["grid_cell_kpc"]])
+    cols = [{"name": "run", "format": ""}, {"name": "z", "format": ".1f"},
+            {"name": "|∇·B| 25% [G/cm]", "format": ".2e"}, {"name": "50%", "format": ".2e"},
+            {"name": "75%", "format": ".2e"}, {"name": "paper 25/50/75%", "format": ""},
+            {"name": "B_rms in R200 [G]", "format": ".2e"}, {"name": "l [kpc]", "format": ".0f"},
+            {"name": "B/l [G/cm]", "format": ".2e"}, {"name": "median/(B/l)", "format": ".2e"},
+            {"name": "top-10% volume share", "format": ".3f"}, {"name": "grid cell [kpc]", "format": ".0f"}]
+    table("cluster_table1", command, cols, rows,
+          "Paper (section 4.2, homogeneous seed, one cluster): l ~ 50–70 kpc, B/l ~ 5e-30 G/cm, "
+          "median/(B/l) ~ 1e-3; top-10% volume share ~3%. The grid's cell is not given in the paper; "
+          "ours is 2 R200 / analysis.divb_grid.", commit)
+
+
+def fig2(runs, command, commit):
+    rows = []
+    for label, run, _ in runs:
+        sm = summary(run)
+        g = sm.get("growth")
+        last = sm["snapshots"][-1]
+        if not g:
+            continue
+        m = g["medians"]
+        rows.append([label, m["core_top1pct"]["density_ratio"], m["core_top1pct"]["field_ratio"],
+                     m["core_top1pct"]["excess_dex"], m["all"]["excess_dex"], m["expanded"]["n"] / g["n_matched"],
+                     m["expanded"]["excess_dex"], g["slope_dlnB_dlnrho"], g["alfven_over_sound_median"],
+                     g["alfven_over_sound_p90"], last["rms_b_ug_inside_xray_radius"]])
+    cols = [{"name": "run (z = 15 → 0)", "format": ""}, {"name": "core ρ/ρ0", "format": ".3g"},
+            {"name": "core B/B0", "format": ".3g"}, {"name": "core excess [dex]", "format": "+.2f"},
+            {"name": "all: excess [dex]", "format": "+.2f"}, {"name": "expanded gas: share", "format": ".2f"},
+            {"name": "expanded: excess [dex]", "format": "+.2f"}, {"name": "slope dlnB/dlnρ", "format": ".2f"},
+            {"name": "v_A/c_s median", "format": ".3f"}, {"name": "v_A/c_s p90", "format": ".3f"},
+            {"name": "B_rms in X-ray radius [µG]", "format": ".3f"}]
+    table("cluster_fig2", command, cols, rows,
+          "Core = the 1% of gas compressed most (comoving ρ a³, B a², matched by id from z = 15). Paper "
+          "(Fig. 2): core amplification ~10³, ~1 dex above the (ρ/ρ0)^{2/3} line; v_A/c_s ≲ 0.1; "
+          "core field ~10⁻⁶ G. Excess = median log10[(B/B0)/(ρ/ρ0)^{2/3}]; ideal MHD allows the gas "
+          "that ended less dense no growth beyond shear stretching.", commit)
+
+
+def rm_table(runs, compare, command, commit):
+    rows = []
+    for label, run, _ in runs:
+        for z, s in sorted(snaps_by_z(run).items(), reverse=True):
+            if z > 1.8 or "beams" not in s:
+                continue
+            prim = [a for a in s["axes"] if a["axis"] == s["primary_axis"]][0]
+            f = s["excursion_fractions_mean_3_axes"]
+            ks = s.get("ks_vs_observed", {})
+            rows.append([label, z, s["m200_msun"], prim["rms_rm_in_xray_90"], s["beams"]["median"],
+                         s["beams"]["p75"], f[2], f[4], s["rms_b_ug_inside_xray_radius"],
+                         s["eq15"]["coherence_length_kpc"],
+                         ks.get("p_30_beams_100_draws", {}).get("median")])
+    cols = [{"name": "run", "format": ""}, {"name": "z", "format": ".2f"}, {"name": "M200 [M☉]", "format": ".2e"},
+            {"name": "rms RM in 90% X-ray [rad/m²]", "format": ".3g"}, {"name": "beam |RM| median", "format": ".3g"},
+            {"name": "beam |RM| p75", "format": ".3g"}, {"name": "F(|RM|>10)", "format": ".3f"},
+            {"name": "F(|RM|>100)", "format": ".3f"}, {"name": "B_rms in X-ray radius [µG]", "format": ".3f"},
+            {"name": "RM coherence length [kpc]", "format": ".0f"}, {"name": "KS p vs Clarke (30 beams)", "format": ".2g"}]
+    notes = ("F = excursion-set area fraction of the 90% X-ray region, mean of three axes (Fig. 5). "
+             "KS p: 30 beams with the observed radial distribution inside one Abell radius vs the "
+             "Clarke et al. (2001) sample, median of 100 draws (Fig. 8; paper: the 10⁻⁹ G runs agree).")
+    if compare:
+        ks = json.loads((Path(compare) / "summary.json").read_text()).get("ks_between_snapshots", [])
+        for k in ks:
+            notes += f" Fig. 6, beams of {k['a']} vs {k['b']}: KS D = {k['D']:.3f}, p = {k['p']:.3g}."
+    table("cluster_rm", command, cols, rows, notes, commit)
+
+
+def main():
+    args = sys.argv[1:]
+    compare = None
+    commit = ""
+    if "--compare" in args:
+        i = args.index("--compare")
+        compare = args[i + 1]
+        del args[i:i + 2]
+    if "--commit" in args:
+        i = args.index("--commit")
+        commit = args[i + 1]
+        del args[i:i + 2]
+    runs = []
+    for a in args:
+        label, rest = a.split("=", 1)
+        parts = rest.split(",")
+        runs.append((label, Path(parts[0]), parts[1] if len(parts) > 1 else None))
+    if not runs:
+        raise SystemExit(__doc__)
+    command = "python3 validation/cluster_runs.py " + " ".join(sys.argv[1:])
+    credentials(runs, command, commit)
+    table1([r for r in runs if "homogeneous" in r[0]], command, commit)
+    fig2(runs, command, commit)
+    rm_table(runs, compare, command, commit)
+
+
+if __name__ == "__main__":
+    main()
