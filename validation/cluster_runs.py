@@ -148,13 +148,11 @@ def rm_table(runs, compare, command, commit):
             prim = [a for a in s["axes"] if a["axis"] == s["primary_axis"]][0]
             f = s["excursion_fractions_mean_3_axes"]
             ks = s.get("ks_vs_observed", {})
-            rows.append([label, z, s["m200_msun"], prim["rms_rm_in_xray_90"], s["beams"]["median"],
-                         s["beams"]["p75"], f[2], f[4], s["rms_b_ug_inside_xray_radius"],
+            rows.append([label, z, s["m200_msun"], prim["rms_rm_in_xray_90"], s["beams"]["rms"], f[2], f[4], s["rms_b_ug_inside_xray_radius"],
                          s["eq15"]["coherence_length_kpc"],
                          ks.get("p_30_beams_100_draws", {}).get("median")])
     cols = [{"name": "run", "format": ""}, {"name": "z", "format": ".2f"}, {"name": "M200 [M☉]", "format": ".2e"},
-            {"name": "rms RM in 90% X-ray [rad/m²]", "format": ".3g"}, {"name": "beam |RM| median", "format": ".3g"},
-            {"name": "beam |RM| p75", "format": ".3g"}, {"name": "F(|RM|>10)", "format": ".3f"},
+            {"name": "rms RM in 90% X-ray [rad/m²]", "format": ".3g"}, {"name": "beam RM rms [rad/m²]", "format": ".3g"}, {"name": "F(|RM|>10)", "format": ".3f"},
             {"name": "F(|RM|>100)", "format": ".3f"}, {"name": "B_rms in X-ray radius [µG]", "format": ".3f"},
             {"name": "RM coherence length [kpc]", "format": ".0f"}, {"name": "KS p vs Clarke (30 beams)", "format": ".2g"}]
     notes = ("F = excursion-set area fraction of the 90% X-ray region, mean of three axes (Fig. 5). "

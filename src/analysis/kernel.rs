@@ -7,17 +7,10 @@
 
 use std::sync::OnceLock;
 
-/// Dimensionless 3D cubic spline `w(q)` (so that `W = w(r/h)/h³` integrates to 1).
+/// Dimensionless 3D cubic spline `w(q)` (so that `W = w(r/h)/h³` integrates to 1): the SPH
+/// loops' own kernel ([`crate::kernel::Kernel`]), at h = 1.
 pub fn w3(q: f64) -> f64 {
-    let c = 1.0 / std::f64::consts::PI;
-    if q < 1.0 {
-        c * (1.0 - 1.5 * q * q + 0.75 * q * q * q)
-    } else if q < 2.0 {
-        let t = 2.0 - q;
-        0.25 * c * t * t * t
-    } else {
-        0.0
-    }
+    crate::kernel::Kernel::new(crate::config::KernelKind::CubicSpline, 3).w(q, 1.0)
 }
 
 /// Number of table intervals in q² ∈ [0, 4].

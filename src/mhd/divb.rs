@@ -14,7 +14,8 @@
 //! same definition would be 10% by construction, so it must be a particle (mass) decile.
 
 use super::pair::{dot, Vec3};
-use super::spline::w;
+use crate::config::KernelKind;
+use crate::kernel::Kernel;
 use crate::particles::Particles;
 use rustfft::{num_complex::Complex, FftPlanner};
 use serde::Serialize;
@@ -72,6 +73,7 @@ impl Grid {
 pub fn extrapolate_field(p: &Particles, grid: &Grid) -> Vec<Vec3> {
     let mut out = vec![[0.0; 3]; grid.len()];
     let dim = p.dim.clamp(1, 3);
+    let kern = Kernel::new(KernelKind::CubicSpline, dim);
     let g = &p.gas;
     for b in 0..p.n_gas() {
         let h = g.h[b];
@@ -109,7 +111,7 @@ pub fn extrapolate_field(p: &Particles, grid: &Grid) -> Vec<Vec3> {
                     for d in 0..dim {
                         d2 += (r[d] - x[d]).powi(2);
                     }
-                    let wk = w(d2.sqrt(), h, dim);
+                    let wk = kern.w(d2.sqrt(), h);
                     if wk > 0.0 {
                         let o = &mut out[grid.index(i, j, k)];
                         for (oc, bc) in o.iter_mut().zip(g.b[b]) {

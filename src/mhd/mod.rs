@@ -25,7 +25,6 @@
 
 pub mod divb;
 pub mod pair;
-pub mod spline;
 
 use crate::config::{ForceForm, MhdConfig, ResistivitySignal, TensileCorrection};
 use crate::sph::pair::{PairGeometry, Side};

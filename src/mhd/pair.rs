@@ -252,7 +252,19 @@ pub fn transverse_viscosity(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::mhd::spline::{grad_w, w};
+    use crate::config::KernelKind;
+    use crate::kernel::Kernel;
+
+    /// The paper's B2 spline in 3D (the SPH loops' own kernel).
+    fn w(r: f64, h: f64, _dim: usize) -> f64 {
+        Kernel::new(KernelKind::CubicSpline, 3).w(r, h)
+    }
+
+    /// ∇_a W(r_a − r_b, h) of the B2 spline in 3D.
+    fn grad_w(r_vec: Vec3, h: f64, _dim: usize) -> Vec3 {
+        let r = dot(r_vec, r_vec).sqrt();
+        Kernel::new(KernelKind::CubicSpline, 3).grad(r_vec, r, h)
+    }
     use approx::assert_relative_eq;
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
