@@ -382,7 +382,7 @@ fn analyse_as_z0_rereads_a_z1_output_the_papers_way() {
 }
 
 #[test]
-fn analyse_an_nbody_snapshot_gives_its_halo_catalogue() {
+fn analyse_an_nbody_snapshot_gives_its_halo_catalogue_and_dm_map() {
     let dir = tempfile::tempdir().unwrap();
     let snap = dir.path().join("galaxy.hdf5");
     assert!(bin().arg("convert").arg(example("galaxy")).arg(&snap).output().unwrap().status.success());
@@ -394,4 +394,8 @@ fn analyse_an_nbody_snapshot_gives_its_halo_catalogue() {
     assert_eq!(s["n_gas"], 0);
     assert!(s["m200_msun"].as_f64().unwrap() > 0.0 && s["gas_products_skipped"].is_string(), "{s}");
     assert!(!dir.path().join("a/sigma_z.fits").exists());
+    // the collisionless view: a dark-matter surface density map
+    for f in ["a/dm_sigma_z.fits", "a/dm_sigma_z.png"] {
+        assert!(dir.path().join(f).exists(), "{f} missing");
+    }
 }

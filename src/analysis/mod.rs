@@ -5,9 +5,10 @@
 //! (and slices them); [`maps`] builds RM, X-ray, emission-measure and density maps and writes
 //! FITS; [`stats`] has the KS test, excursion sets and beams; [`observe`] reads observed RM
 //! tables and makes radial profiles; [`emission`] the synchrotron / inverse-Compton check;
-//! [`growth`] the B–ρ relation; [`divb_table`] the paper's Table 1 (∇·B on a grid in R200); [`pipeline`] is what `frozenflux analyse` and `frozenflux rm` run.
+//! [`growth`] the B–ρ relation; [`divb_table`] the paper's Table 1 (∇·B on a grid in R200); [`dm`] dark-matter maps; [`pipeline`] is what `frozenflux analyse` and `frozenflux rm` run.
 
 pub mod divb_table;
+pub mod dm;
 pub mod emission;
 pub mod gas;
 pub mod growth;

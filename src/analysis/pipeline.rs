@@ -832,13 +832,17 @@ fn map_frame(p: &Particles, hal: &[Halo], c: &Ctx) -> Result<Frame> {
     let centre = match (o.centre, halo) {
         (Some(x), _) => [x[0] / lk, x[1] / lk, x[2] / lk],
         (None, Some(h)) => h.centre,
-        (None, None) => {
+        (None, None) if p.n_gas() > 0 => {
             log::warn!(
                 "{}: no halo found (no FOF group with an SO radius); maps centred on the densest gas particle",
                 c.name
             );
             let k = (0..p.n_gas()).max_by(|&a, &b| p.gas.rho[a].total_cmp(&p.gas.rho[b])).unwrap_or(0);
             p.pos[k]
+        }
+        (None, None) => {
+            log::warn!("{}: no halo found and no gas; maps centred on the centre of mass", c.name);
+            centre_of_mass(p)
         }
     };
     // R200 frames an object with dark matter; a gas-only one (a toy cluster) has no virial R200
@@ -857,6 +861,37 @@ fn map_frame(p: &Particles, hal: &[Halo], c: &Ctx) -> Result<Frame> {
         bail!("{}: map width {} kpc: must be finite and > 0 (analysis.map_width / --width)", c.name, width * lk);
     }
     Ok(Frame { centre, width, r200, rule })
+}
+
+/// Mass-weighted mean position of all particles.
+fn centre_of_mass(p: &Particles) -> [f64; 3] {
+    let m: f64 = p.mass.iter().sum();
+    let mut c = [0.0; 3];
+    for (x, mi) in p.pos.iter().zip(&p.mass) {
+        for k in 0..3 {
+            c[k] += mi * x[k] / m;
+        }
+    }
+    c
+}
+
+/// Projected dark-matter surface density along the primary axis (FITS + PNG), high-resolution
+/// dark matter only (boundary particles are a tidal stand-in, not the object).
+fn dm_map(p: &Particles, geom: MapGeometry, c: &Ctx) -> Result<()> {
+    let idx: Vec<usize> = p.range(Kind::DarkMatter).collect();
+    if idx.len() < 2 {
+        return Ok(());
+    }
+    let pos: Vec<[f64; 3]> = idx.iter().map(|&i| p.pos[i]).collect();
+    let mass: Vec<f64> = idx.iter().map(|&i| p.mass[i]).collect();
+    let h = super::dm::smoothing_lengths(&pos, super::dm::N_NGB);
+    let m = super::projection::project(&geom, &pos, &h, &mass);
+    let cgs = Map { geom, data: m.data.iter().map(|v| v * c.msun / (c.lk * c.lk)).collect() };
+    let an = axis_name(geom.axis);
+    let unit = "Msun/kpc^2";
+    write_fits(&c.dir.join(format!("dm_sigma_{an}.fits")), &cgs, c.z, unit, "dark-matter surface density", c.lk)?;
+    let title = format!("{}: dark-matter surface density along {an}", c.name);
+    log_png(&c.dir.join(format!("dm_sigma_{an}.png")), &cgs, c.lk, &title, unit, vec![])
 }
 
 /// The maps of one line of sight (and what the snapshot summary and the primary-axis products
@@ -998,18 +1033,19 @@ pub fn analyse_snapshot(
         s["contamination_warning"] = json!(contamination);
     }
     let mut res = SnapResult { name: name.into(), abell_kpc, ..Default::default() };
-    if p.n_gas() == 0 {
-        log::warn!("{name}: no gas particles: halo catalogue only (maps, RM, emission and the slice need gas)");
-        s["gas_products_skipped"] = json!("the snapshot has no gas particles");
-        write(&dir.join("summary.json"), serde_json::to_string_pretty(&s)?.as_bytes())?;
-        return Ok((s, res, hcsv));
-    }
-    let g = gas_physics(p, &u, opts.hydrogen_fraction, opts.gamma);
     let frame = map_frame(p, &hal, &c)?;
     let centre = frame.centre;
     s["map_centre_kpc"] = json!([centre[0] * lk, centre[1] * lk, centre[2] * lk]);
     s["map_width_kpc"] = json!(frame.width * lk);
     s["map_width_rule"] = json!(frame.rule);
+    dm_map(p, MapGeometry::new(opts.axis, centre, frame.width, opts.pixels), &c)?;
+    if p.n_gas() == 0 {
+        log::warn!("{name}: no gas particles: halo catalogue and dark-matter map only (gas maps, RM, emission and the slice need gas)");
+        s["gas_products_skipped"] = json!("the snapshot has no gas particles");
+        write(&dir.join("summary.json"), serde_json::to_string_pretty(&s)?.as_bytes())?;
+        return Ok((s, res, hcsv));
+    }
+    let g = gas_physics(p, &u, opts.hydrogen_fraction, opts.gamma);
     let mut fractions = vec![0.0; opts.thresholds.len()];
     let mut axes = Vec::new();
     let mut primary = None;
