@@ -184,7 +184,8 @@ def main():
         runs.append((label, Path(parts[0]), parts[1] if len(parts) > 1 else None))
     if not runs:
         raise SystemExit(__doc__)
-    command = "python3 validation/cluster_runs.py " + " ".join(sys.argv[1:])
+    shown = args + (["--compare", compare] if compare else [])
+    command = "python3 validation/cluster_runs.py " + __import__("shlex").join(shown)
     credentials(runs, command, commit)
     table1([r for r in runs if "homogeneous" in r[0]], command, commit)
     fig2(runs, command, commit)
