@@ -233,31 +233,32 @@ pub fn map_png(path: &Path, m: &MapImage) -> PResult {
             }
         }
     }
-    // colour bar
+    // colour bar, on the scale's own axis (log10 of the value for a log map, so that every
+    // decade gets its share of the bar and its label)
     let (lo, hi) = m.scale.bounds();
+    let log = matches!(m.scale, Scale::Log(..));
+    let (a0, a1) = if log { (lo.log10(), hi.log10()) } else { (lo, hi) };
     let mut cb = ChartBuilder::on(&bar)
         .margin_top(40)
         .margin_bottom(50)
         .margin_right(5)
-        .y_label_area_size(60)
-        .build_cartesian_2d(0.0..1.0, lo..hi)
+        .y_label_area_size(70)
+        .build_cartesian_2d(0.0..1.0, a0..a1)
         .map_err(err)?;
+    let fy = |v: &f64| if log { log_tick(*v, a1 - a0) } else { linear_tick(*v, a1 - a0) };
     cb.configure_mesh()
         .disable_mesh()
         .disable_x_axis()
         .y_desc(m.bar_label.as_str())
+        .y_label_formatter(&fy)
         .label_style((FONT, 12))
         .draw()
         .map_err(err)?;
     let steps = 200;
     cb.draw_series((0..steps).map(|k| {
-        let a = lo + (hi - lo) * k as f64 / steps as f64;
-        let b = lo + (hi - lo) * (k + 1) as f64 / steps as f64;
-        let t = match m.scale {
-            Scale::Linear(..) => k as f64 / steps as f64,
-            Scale::Log(..) => m.scale.t(a),
-        };
-        Rectangle::new([(0.0, a), (1.0, b)], m.cmap.color(t).filled())
+        let a = a0 + (a1 - a0) * k as f64 / steps as f64;
+        let b = a0 + (a1 - a0) * (k + 1) as f64 / steps as f64;
+        Rectangle::new([(0.0, a), (1.0, b)], m.cmap.color(k as f64 / steps as f64).filled())
     }))
     .map_err(err)?;
     full.present().map_err(err)
@@ -333,6 +334,19 @@ fn log_tick(v: f64, span: f64) -> String {
         }
     } else {
         format!("{:.3}", 10f64.powf(v)).trim_end_matches('0').trim_end_matches('.').to_string()
+    }
+}
+
+/// Tick label of a linear axis spanning `span`: plain for values of ordinary size, scientific
+/// otherwise, and "0" for a tick at zero up to round-off.
+fn linear_tick(v: f64, span: f64) -> String {
+    let a = v.abs();
+    if a <= 1e-9 * span.abs() {
+        "0".to_string()
+    } else if !(1e-2..1e4).contains(&a) {
+        format!("{v:.2e}")
+    } else {
+        format!("{v:.3}").trim_end_matches('0').trim_end_matches('.').to_string()
     }
 }
 
