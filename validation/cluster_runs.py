@@ -165,8 +165,35 @@ def rm_table(runs, compare, command, commit):
     table("cluster_rm", command, cols, rows, notes, commit)
 
 
+def ablations(runs, command, commit):
+    """One row per variant of the same set-up: what each option moves."""
+    rows = []
+    for label, run, log in runs:
+        sm = summary(run)
+        last = sm["snapshots"][-1]
+        m = sm["growth"]["medians"]
+        h = read_csv(sorted(run.glob("halos_*.csv"))[-1])[0]
+        prim = [a for a in last["axes"] if a["axis"] == last["primary_axis"]][0]
+        steps = log_stats(log)[0]
+        rows.append([label, float(h["m200_msun"]), float(h["m200_boundary_frac"]), m["core_top1pct"]["field_ratio"],
+                     m["core_top1pct"]["excess_dex"], m["all"]["excess_dex"], m["expanded"]["excess_dex"],
+                     last["rms_b_ug_inside_xray_radius"], prim["rms_rm_in_xray_90"], energy_drift(run), steps])
+    cols = [{"name": "variant (1/8 resolution, homogeneous)", "format": ""}, {"name": "M200 z=0 [M☉]", "format": ".3e"},
+            {"name": "boundary frac", "format": ".3f"}, {"name": "core B/B0", "format": ".3g"},
+            {"name": "core excess [dex]", "format": "+.2f"}, {"name": "all: excess [dex]", "format": "+.2f"},
+            {"name": "expanded: excess [dex]", "format": "+.2f"}, {"name": "B_rms X-ray [µG]", "format": ".3f"},
+            {"name": "rms RM X-ray [rad/m²]", "format": ".3g"}, {"name": "max ΔE/|W0|", "format": ".2e"},
+            {"name": "steps", "format": "d"}]
+    table("cluster_ablations", command, cols, rows,
+          "Same IC as 'homogeneous 1/8' (the first row), one option changed per row; z = 15 → 0, the paper's outputs.",
+          commit)
+
+
 def main():
     args = sys.argv[1:]
+    only_ablations = "--ablations" in args
+    if only_ablations:
+        args.remove("--ablations")
     compare = None
     commit = ""
     if "--compare" in args:
@@ -179,13 +206,16 @@ def main():
         del args[i:i + 2]
     runs = []
     for a in args:
-        label, rest = a.split("=", 1)
+        label, rest = a.rsplit("=", 1)
         parts = rest.split(",")
         runs.append((label, Path(parts[0]), parts[1] if len(parts) > 1 else None))
     if not runs:
         raise SystemExit(__doc__)
     shown = args + (["--compare", compare] if compare else [])
     command = "python3 validation/cluster_runs.py " + __import__("shlex").join(shown)
+    if only_ablations:
+        ablations(runs, command + " --ablations", commit)
+        return
     credentials(runs, command, commit)
     table1([r for r in runs if "homogeneous" in r[0]], command, commit)
     fig2(runs, command, commit)
