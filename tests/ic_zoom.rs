@@ -1,5 +1,6 @@
 //! Zoom / demo initial conditions (M-8): sizes from masses, counts, Hubble flow, bad input.
 #![allow(clippy::needless_range_loop)]
+mod results;
 use frozenflux::config::{Config, IcKind, SeedField};
 use frozenflux::cosmology::Cosmology;
 use frozenflux::ic::{self, zoom};
@@ -166,26 +167,60 @@ fn demo_is_small_and_fast() {
     }
 }
 
-/// The paper's set-up at full particle numbers (both seed fields); prints what `info` shows.
-/// `cargo test --test ic_zoom paper_scale -- --ignored --nocapture`
+/// The paper's set-up at full particle numbers (both seed fields) and the demo; prints what
+/// `info` shows and writes validation/results/ic_paper_scale.json (docs/validation/ic.md).
+/// `cargo test --release --test ic_zoom paper_scale -- --ignored --nocapture`
 #[test]
 #[ignore]
 fn paper_scale_generation() {
+    use results::col;
+    use serde_json::json;
+    let mut rows = Vec::new();
     for (name, text) in [
-        ("homogeneous", include_str!("../examples/dbl99-homogeneous.toml")),
-        ("chaotic", include_str!("../examples/dbl99-chaotic.toml")),
+        ("examples/dbl99-homogeneous.toml", include_str!("../examples/dbl99-homogeneous.toml")),
+        ("examples/dbl99-chaotic.toml", include_str!("../examples/dbl99-chaotic.toml")),
+        ("demo (defaults)", ""),
     ] {
         let cfg = Config::from_str_with(text, name, &[]).unwrap();
         let t0 = std::time::Instant::now();
         let (p, info) = ic::generate(&cfg).unwrap();
-        println!("== dbl99-{name}: {} particles in {:.2} s", p.len(), t0.elapsed().as_secs_f64());
+        let dt = t0.elapsed().as_secs_f64();
+        println!("== {name}: {} particles in {dt:.2} s", p.len());
         for l in info.lines() {
             println!("  {l}");
         }
-        if let Some(l) = info.seed.interpolation_kept {
-            println!("  seed grid <B^2>/target {:?}, CIC kept {l:.4}", info.seed.grid_mean_sq_over_target);
-        }
+        let (b_lo, b_hi) = info.mass_boundary.unwrap_or((f64::NAN, f64::NAN));
+        rows.push(vec![
+            json!(name),
+            json!(info.n_gas),
+            json!(info.n_dm),
+            json!(info.n_boundary),
+            json!(format!("{b_lo:.1} … {b_hi:.0}")),
+            json!(info.sigma8_measured),
+            json!(info.site_mass_msun),
+            json!(info.site_lagrangian_radius_mpc.zip(info.r_high_comoving_mpc).map(|(r, h)| r / h)),
+            json!(info.seed.interpolation_kept),
+            json!(dt),
+        ]);
     }
+    results::write(
+        "ic_paper_scale",
+        "cargo test --release --test ic_zoom paper_scale -- --ignored --nocapture",
+        &[
+            col("set-up", ""),
+            col("gas", "d"),
+            col("DM", "d"),
+            col("boundary", "d"),
+            col("boundary masses [1e10 M☉]", ""),
+            col("σ8 measured", ".4f"),
+            col("site: predicted M [M☉]", ".3e"),
+            col("R_L / r_high", ".3f"),
+            col("seed ⟨B²⟩ kept by CIC", ".3f"),
+            col("time [s]", ".1f"),
+        ],
+        rows,
+        "Wall time of ic::generate on the (possibly shared) machine, release build.",
+    );
 }
 
 #[test]
