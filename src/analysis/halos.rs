@@ -261,7 +261,7 @@ pub fn find_halos(
     let mut groups = fof(&pos[..n_fof.min(pos.len())], link, box_size, 20);
     if groups.is_empty() && n_fof > 0 {
         // no FOF group (e.g. a lattice of unequal masses): one candidate, all linked particles
-        log::warn!("FOF found no group of 20+ particles; using the shrinking-sphere centre of all particles");
+        log::info!("FOF found no group of 20+ particles; using the shrinking-sphere centre of all particles");
         groups.push((0..n_fof.min(pos.len())).collect());
     }
     let mut halos: Vec<Halo> = Vec::new();

@@ -829,19 +829,21 @@ fn map_frame(p: &Particles, hal: &[Halo], c: &Ctx) -> Result<Frame> {
             hal.len().saturating_sub(1)
         );
     }
+    // before clusters form (z > 2) a snapshot without a halo is expected: said, not warned
+    let note = |msg: String| if c.z > 2.0 { log::info!("{msg}") } else { log::warn!("{msg}") };
     let centre = match (o.centre, halo) {
         (Some(x), _) => [x[0] / lk, x[1] / lk, x[2] / lk],
         (None, Some(h)) => h.centre,
         (None, None) if p.n_gas() > 0 => {
-            log::warn!(
+            note(format!(
                 "{}: no halo found (no FOF group with an SO radius); maps centred on the densest gas particle",
                 c.name
-            );
+            ));
             let k = (0..p.n_gas()).max_by(|&a, &b| p.gas.rho[a].total_cmp(&p.gas.rho[b])).unwrap_or(0);
             p.pos[k]
         }
         (None, None) => {
-            log::warn!("{}: no halo found and no gas; maps centred on the centre of mass", c.name);
+            note(format!("{}: no halo found and no gas; maps centred on the centre of mass", c.name));
             centre_of_mass(p)
         }
     };
@@ -852,7 +854,7 @@ fn map_frame(p: &Particles, hal: &[Halo], c: &Ctx) -> Result<Frame> {
         (Some(w), _) | (None, MapWidth::Kpc(w)) => (w / lk, format!("{w} kpc")),
         (None, MapWidth::R200(f)) if r200 > 0.0 => (f * r200, format!("{f} R200 ({:.0} kpc)", r200 * lk)),
         (None, MapWidth::R200(_)) => {
-            log::warn!("{}: no halo with dark matter, so no R200 to frame the maps; using one Abell radius", c.name);
+            note(format!("{}: no halo with dark matter, so no R200 to frame the maps; using one Abell radius", c.name));
             abell(1.0)
         }
         (None, MapWidth::Abell(f)) => abell(f),
