@@ -1,0 +1,106 @@
+#!/usr/bin/env python3
+"""The benchmark suite of issue 12: the runs docs/PERFORMANCE.md quotes, timed the same way.
+
+    python3 validation/bench.py [--bin target/release/frozenflux] [--threads 1,2] [--quick]
+                                [--only NAME,...] [--json validation/results/bench.json]
+
+Cases: GADGET-2's gassphere and lcdm_gas examples (`run examples/gadget2-*.toml`), Evrard with
+10^5 particles and Sedov with 100^3 = 10^6 (`problem`), and the demo (`run`, its analysis
+switched off so that the simulation is timed). Each case runs under `/usr/bin/time -v` for every
+thread count, in a fresh temporary directory. For each it prints wall, user CPU, steps, force
+evaluations (runs) and peak memory (RSS), and optionally writes them as a results JSON that
+validation/stitch_docs.py renders (the table marker `<!-- results:bench -->`).
+
+Time it alone on the machine: no build, test, helper or second run beside it (docs/PERFORMANCE.md
+says why). `--quick` shrinks every case to seconds, to check the script itself, not to quote.
+"""
+import argparse
+import json
+import re
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def cases(quick):
+    """(name, arguments after the binary, particles) for each benchmark."""
+    ex = ROOT / "examples"
+    q = quick
+    return [
+        ("gassphere", ["run", str(ex / "gadget2-gassphere.toml")] + (["--set", "run.t_end=0.2"] if q else []), 1472),
+        ("lcdm_gas", ["run", str(ex / "gadget2-lcdm_gas.toml")]
+         + (["--set", "cosmology.z_final=9.7", "--set", "output.redshifts=[]"] if q else []), 65536),
+        ("evrard_1e5", ["problem", "evrard", "--n", "2000" if q else "100000", "--t-end", "0.05" if q else "3"],
+         2000 if q else 100000),
+        ("sedov_1e6", ["problem", "sedov", "--n", "16" if q else "100", "--t-end", "0.01" if q else "0.1"],
+         16**3 if q else 100**3),
+        ("demo", ["run", "--set", "analysis.after_run=false"]
+         + (["--set", "ic.n_high_res=512", "--set", "ic.n_boundary=512", "--set", "run.seed=5"] if q else []),
+         1536 if q else 10150),
+    ]
+
+
+def timed(cmd, cwd):
+    """Run `cmd` under /usr/bin/time -v; (wall s, user s, peak MB, steps, force evaluations, stdout+stderr)."""
+    p = subprocess.run(["/usr/bin/time", "-v"] + cmd, cwd=cwd, capture_output=True, text=True)
+    text = p.stdout + p.stderr
+    if p.returncode != 0:
+        raise SystemExit(f"bench: {' '.join(cmd)} failed (exit {p.returncode}):\n{text[-2000:]}")
+
+    def grab(pattern, conv=float):
+        m = re.search(pattern, text)
+        return conv(m.group(1)) if m else None
+
+    wall = grab(r"Elapsed \(wall clock\) time \(h:mm:ss or m:ss\): ([\d:.]+)", str)
+    if wall:
+        parts = [float(x) for x in wall.split(":")]
+        wall = sum(v * 60 ** (len(parts) - 1 - k) for k, v in enumerate(parts))
+    user = grab(r"User time \(seconds\): ([\d.]+)")
+    rss = grab(r"Maximum resident set size \(kbytes\): (\d+)")
+    steps = grab(r"run finished: (\d+) steps", int) or grab(r'"steps": (\d+)', int)
+    forces = grab(r"\d+ steps, (\d+) particle force evaluations", int)
+    return wall, user, rss / 1024 if rss else None, steps, forces
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--bin", default=str(ROOT / "target" / "release" / "frozenflux"))
+    ap.add_argument("--threads", default="1,2")
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--only", default="")
+    ap.add_argument("--json", default="")
+    a = ap.parse_args()
+    if not Path(a.bin).exists():
+        raise SystemExit(f"bench: {a.bin} not found; build it with `cargo build --release`")
+    only = set(filter(None, a.only.split(",")))
+    rows = []
+    print("| case | particles | threads | wall [s] | user CPU [s] | steps | force evaluations | peak RSS [MB] |")
+    print("|---|---|---|---|---|---|---|---|")
+    for name, args, n in cases(a.quick):
+        if only and name not in only:
+            continue
+        for t in [int(x) for x in a.threads.split(",")]:
+            with tempfile.TemporaryDirectory() as d:
+                cmd = [a.bin] + args + ["--out", str(Path(d) / "out"), "--set", f"run.threads={t}"]
+                wall, user, rss, steps, forces = timed(cmd, d)
+            row = [name, n, t, wall, user, steps, forces, rss]
+            rows.append(row)
+            cells = ["–" if v is None else (f"{v:.1f}" if isinstance(v, float) else str(v)) for v in row]
+            print("| " + " | ".join(cells) + " |", flush=True)
+    if a.json:
+        cols = [{"name": "case", "format": ""}, {"name": "particles", "format": "d"}, {"name": "threads", "format": "d"},
+                {"name": "wall [s]", "format": ".1f"}, {"name": "user CPU [s]", "format": ".1f"},
+                {"name": "steps", "format": "d"}, {"name": "force evaluations", "format": "d"},
+                {"name": "peak RSS [MB]", "format": ".0f"}]
+        shown = [x for x in sys.argv[1:] if not x.startswith("--json") and x != a.json]
+        data = {"command": "python3 validation/bench.py " + " ".join(shown), "columns": cols, "rows": rows,
+                "notes": "quick mode: not a benchmark" if a.quick else ""}
+        Path(a.json).write_text(json.dumps(data, indent=2) + "\n")
+        print(f"wrote {a.json}")
+
+
+if __name__ == "__main__":
+    main()
