@@ -47,29 +47,9 @@ fn uniform(n: usize, seed: u64) -> Particles {
     particles((0..n).map(|_| [rng.random::<f64>(), rng.random::<f64>(), rng.random::<f64>()]).collect())
 }
 
-/// Half the particles in 8 Plummer-like clumps (scale 0.02 L, some straddling the box faces),
-/// half uniform: density contrasts ~10⁴ as in an evolved cosmological box.
+/// The clustered periodic box of [`frozenflux::gravity::samples::clustered_box`].
 fn clustered(n: usize, seed: u64) -> Particles {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let centres: Vec<[f64; 3]> =
-        (0..8).map(|k| if k == 0 { [0.01, 0.5, 0.99] } else { [rng.random(), rng.random(), rng.random()] }).collect();
-    let mut pos = Vec::with_capacity(n);
-    while pos.len() < n {
-        if pos.len() % 2 == 0 {
-            let c = centres[pos.len() / 2 % 8];
-            let r = 0.02 / (rng.random_range(1e-6f64..1.0).powf(-2.0 / 3.0) - 1.0).sqrt();
-            if r > 0.2 {
-                continue;
-            }
-            let (u, phi): (f64, f64) = (rng.random_range(-1.0..1.0), rng.random_range(0.0..std::f64::consts::TAU));
-            let s = (1.0 - u * u).sqrt();
-            let d = [r * s * phi.cos(), r * s * phi.sin(), r * u];
-            pos.push(std::array::from_fn(|k| (c[k] + d[k]).rem_euclid(L)));
-        } else {
-            pos.push([rng.random(), rng.random(), rng.random()]);
-        }
-    }
-    particles(pos)
+    frozenflux::gravity::samples::clustered_box(n, seed)
 }
 
 fn treepm(pm_grid: usize, opening: Opening) -> TreePm {

@@ -147,7 +147,14 @@ impl SofteningKernel {
 /// u = r²+ε². For ε = 0 these are the Newtonian 1/r, −1/r³, 3/r⁵, −15/r⁷.
 #[inline]
 pub fn softened_radial_derivatives(r2: f64, eps: f64) -> (f64, f64, f64, f64) {
-    let u = r2 + eps * eps;
+    softened_radial_derivatives_sq(r2, eps * eps)
+}
+
+/// [`softened_radial_derivatives`] for a given ε² (the tree forms ε² of a node directly, which
+/// saves a square root per node interaction).
+#[inline]
+pub fn softened_radial_derivatives_sq(r2: f64, eps2: f64) -> (f64, f64, f64, f64) {
+    let u = r2 + eps2;
     let inv = 1.0 / u.sqrt();
     let inv2 = inv * inv;
     let g0 = inv;
@@ -184,14 +191,22 @@ pub fn multipole_accel_pot(d: [f64; 3], m: f64, iq: &[f64; 6], g: (f64, f64, f64
 /// force times `erfc(r/2rs) + r/(rs√π) exp(−r²/4rs²)` (GADGET-2, Springel 2005 eq. 21).
 #[inline]
 pub fn short_range_force_factor(r: f64, rs: f64) -> f64 {
-    let x = r / (2.0 * rs);
-    statrs::function::erf::erfc(x) + 2.0 * x * std::f64::consts::FRAC_2_SQRT_PI * 0.5 * (-x * x).exp()
+    short_range_factors(r, rs).0
 }
 
 /// Short-range potential factor `erfc(r/2rs)` (see [`short_range_force_factor`]).
 #[inline]
 pub fn short_range_potential_factor(r: f64, rs: f64) -> f64 {
     statrs::function::erf::erfc(r / (2.0 * rs))
+}
+
+/// Force and potential factors of the short-range split together (one erfc and one exp per pair,
+/// as the tree's particle loop needs both).
+#[inline]
+pub fn short_range_factors(r: f64, rs: f64) -> (f64, f64) {
+    let x = r / (2.0 * rs);
+    let e = statrs::function::erf::erfc(x);
+    (e + x * std::f64::consts::FRAC_2_SQRT_PI * (-x * x).exp(), e)
 }
 
 /// Radial derivative functions `(g0, g1, g2, g3)` (as [`softened_radial_derivatives`]) of the
@@ -202,7 +217,13 @@ pub fn short_range_potential_factor(r: f64, rs: f64) -> f64 {
 /// c = 1/(rs√π), G = exp(−r²/4rs²). Requires r > 0.
 #[inline]
 pub fn short_range_radial_derivatives(r2: f64, eps: f64, rs: f64) -> (f64, f64, f64, f64) {
-    let (p0, p1, p2, p3) = softened_radial_derivatives(r2, eps);
+    short_range_radial_derivatives_sq(r2, eps * eps, rs)
+}
+
+/// [`short_range_radial_derivatives`] for a given ε².
+#[inline]
+pub fn short_range_radial_derivatives_sq(r2: f64, eps2: f64, rs: f64) -> (f64, f64, f64, f64) {
+    let (p0, p1, p2, p3) = softened_radial_derivatives_sq(r2, eps2);
     let r = r2.sqrt();
     let e0 = short_range_potential_factor(r, rs);
     let cg = (-r2 / (4.0 * rs * rs)).exp() / (rs * std::f64::consts::PI.sqrt());

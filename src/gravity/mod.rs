@@ -111,6 +111,7 @@ impl TreeParams {
             leaf_size: cfg.leaf_size,
             short_range: None,
             rebuild_fraction: cfg.tree_rebuild_fraction,
+            group_size: tree::DEFAULT_GROUP_SIZE,
         }
     }
 }

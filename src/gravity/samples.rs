@@ -115,6 +115,37 @@ pub fn recentre(p: &mut Particles) {
     }
 }
 
+/// `n` equal-mass (total 1) dark-matter particles in the periodic unit cube, softening 0: half in
+/// 8 Plummer-like clumps (scale 0.02, radii cut at 0.2, the first clump straddling three box
+/// faces, wrapped into [0, 1)), half uniform — density contrasts ~10⁴ as in an evolved
+/// cosmological box. Used by the TreePM tests and the gravity profile workload.
+pub fn clustered_box(n: usize, seed: u64) -> Particles {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let centres: Vec<[f64; 3]> =
+        (0..8).map(|k| if k == 0 { [0.01, 0.5, 0.99] } else { [rng.random(), rng.random(), rng.random()] }).collect();
+    let mut pos = Vec::with_capacity(n);
+    while pos.len() < n {
+        if pos.len() % 2 == 0 {
+            let c = centres[pos.len() / 2 % 8];
+            let r = 0.02 / (rng.random_range(1e-6f64..1.0).powf(-2.0 / 3.0) - 1.0).sqrt();
+            if r > 0.2 {
+                continue;
+            }
+            let (u, phi): (f64, f64) = (rng.random_range(-1.0..1.0), rng.random_range(0.0..std::f64::consts::TAU));
+            let s = (1.0 - u * u).sqrt();
+            let d = [r * s * phi.cos(), r * s * phi.sin(), r * u];
+            pos.push(std::array::from_fn(|k| (c[k] + d[k]).rem_euclid(1.0)));
+        } else {
+            pos.push([rng.random(), rng.random(), rng.random()]);
+        }
+    }
+    let mut p = Particles::new(3);
+    for (i, x) in pos.into_iter().enumerate() {
+        p.push(Kind::DarkMatter, i as u64, 1.0 / n as f64, x, [0.0; 3]);
+    }
+    p
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

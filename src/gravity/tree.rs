@@ -27,20 +27,24 @@
 //! call, new particles) get a Barnes–Hut pass with θ first, whose result serves as `a_old` for the
 //! relative pass, as GADGET-2 does at its first step.
 //!
+//! **Grouped walks.** Active particles of one small node (at most `group_size`, default one leaf)
+//! share one walk whose tests hold for the group's bounding box, and one interaction list that
+//! each of them sums (`tree/walk.rs`); a lone active particle walks the criterion above exactly.
+//!
 //! **Softening in nodes.** Spline kernel: accepted nodes lie entirely outside the support, so the
 //! Newtonian expansion is exact to quadrupole order. Plummer: the expansion of the *softened*
 //! potential is used with ε² = ¼(ε_a² + 2 ε_a⟨ε⟩ + ⟨ε²⟩), which is the pair softening of eq. (2)
 //! for a node of one softening and correct to first order in ε²/r² for mixed nodes.
 
-use super::kernel::{
-    multipole_accel_pot, short_range_force_factor, short_range_potential_factor, short_range_radial_derivatives,
-    softened_radial_derivatives, SofteningKernel,
-};
+use super::kernel::{SofteningKernel, SPLINE_H_OVER_EPS};
 use super::GravitySolver;
 use crate::config::Opening;
 use crate::particles::Particles;
 use rayon::prelude::*;
 use std::collections::HashMap;
+use walk::{with_lists, GroupBox, Sum, Target};
+
+mod walk;
 
 mod state;
 
@@ -68,7 +72,13 @@ pub struct TreeParams {
     /// N; in between only the moments are refreshed from the drifted positions (GADGET-2's
     /// TreeDomainUpdateFrequency). 0 = rebuild at every call.
     pub rebuild_fraction: f64,
+    /// Most particles in a walk group: active particles in one tree node of at most this many
+    /// particles share one interaction list (`tree/walk.rs`); 1 = one walk per particle.
+    pub group_size: usize,
 }
+
+/// Default [`TreeParams::group_size`] (see docs/performance/gravity.md for the measurement).
+pub const DEFAULT_GROUP_SIZE: usize = 8;
 
 /// The tree's periodic short-range mode of TreePM: separations are minimum images in a cube of
 /// side `box_size` (particles in `[0, box_size)`), every pair and node term is multiplied by the
@@ -107,6 +117,7 @@ impl TreeParams {
             leaf_size: 8,
             short_range: None,
             rebuild_fraction: 0.1,
+            group_size: DEFAULT_GROUP_SIZE,
         }
     }
 }
@@ -126,10 +137,43 @@ struct Node {
     eps_max: f64,
     eps_mean: f64,
     eps2_mean: f64,
+    /// Bounding box of the node's particles (low, high corner).
+    lo: [f64; 3],
+    hi: [f64; 3],
+    /// Opening quantities precomputed from the moments (see [`Node::finish`]).
+    open: NodeOpening,
     next: u32,
     first: u32,
     count: u32,
     leaf: bool,
+}
+
+/// Per-node constants of the opening tests, so that a walk spends no square root, division or
+/// repeated product on them: the target-independent part of the softening radius, the 20%-enlarged
+/// half side of GADGET-2's safeguard, l² (geometric) and M l² (relative criterion).
+#[derive(Debug, Clone, Copy, Default)]
+struct NodeOpening {
+    /// rmax + 2.8 · ½ ε_max (the node's share of `rmax + 2.8 ε_pair,max`).
+    rlim: f64,
+    /// 0.6 l.
+    half_box: f64,
+    /// l².
+    l2: f64,
+    /// M l².
+    ml2: f64,
+}
+
+impl Node {
+    /// Derived opening constants from the moments and the side `len`.
+    fn finish(&mut self) {
+        let l = self.len;
+        self.open = NodeOpening {
+            rlim: self.rmax + SPLINE_H_OVER_EPS * 0.5 * self.eps_max,
+            half_box: 0.6 * l,
+            l2: l * l,
+            ml2: self.mass * l * l,
+        };
+    }
 }
 
 /// An octree over a particle set, particles stored in Morton order.
@@ -254,89 +298,119 @@ impl Octree {
         self.nodes[me].next = self.nodes.len() as u32;
     }
 
-    /// Moments bottom-up: in pre-order every child comes after its parent.
+    /// Moments bottom-up: in pre-order every child comes after its parent. Allocation-free (a
+    /// refresh runs between rebuilds, possibly for a handful of active particles).
     fn compute_moments(&mut self, in_cubes: bool) {
-        // bounding box of each node's particles
-        let mut bbox = vec![([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]); self.nodes.len()];
         for n in (0..self.nodes.len()).rev() {
-            let nd = &self.nodes[n];
-            let (mut m, mut mx, mut me, mut me2, mut emax) = (0.0, [0.0; 3], 0.0, 0.0, 0.0f64);
-            if nd.leaf {
-                let r = nd.first as usize..(nd.first + nd.count) as usize;
-                for j in r.clone() {
-                    let w = self.mass[j];
-                    m += w;
-                    for c in 0..3 {
-                        mx[c] += w * self.pos[j][c];
-                    }
-                    me += w * self.eps[j];
-                    me2 += w * self.eps[j] * self.eps[j];
-                    emax = emax.max(self.eps[j]);
-                    for c in 0..3 {
-                        bbox[n].0[c] = bbox[n].0[c].min(self.pos[j][c]);
-                        bbox[n].1[c] = bbox[n].1[c].max(self.pos[j][c]);
-                    }
-                }
-                let com = [mx[0] / m, mx[1] / m, mx[2] / m];
-                let (mut iq, mut rmax) = ([0.0; 6], 0.0f64);
-                for j in r {
-                    let w = self.mass[j];
-                    let s = [self.pos[j][0] - com[0], self.pos[j][1] - com[1], self.pos[j][2] - com[2]];
-                    add_outer(&mut iq, w, &s);
-                    rmax = rmax.max((s[0] * s[0] + s[1] * s[1] + s[2] * s[2]).sqrt());
-                }
-                let nd = &mut self.nodes[n];
-                (nd.mass, nd.com, nd.iq, nd.rmax) = (m, com, iq, rmax);
-                (nd.eps_max, nd.eps_mean, nd.eps2_mean) = (emax, me / m, me2 / m);
-                nd.len = box_side(&bbox[n]).max(2.0 * nd.half);
-                continue;
-            }
-            let children = self.children(n);
-            for &c in &children {
-                let ch = &self.nodes[c];
-                m += ch.mass;
-                for k in 0..3 {
-                    mx[k] += ch.mass * ch.com[k];
-                }
-                me += ch.mass * ch.eps_mean;
-                me2 += ch.mass * ch.eps2_mean;
-                emax = emax.max(ch.eps_max);
-                for k in 0..3 {
-                    bbox[n].0[k] = bbox[n].0[k].min(bbox[c].0[k]);
-                    bbox[n].1[k] = bbox[n].1[k].max(bbox[c].1[k]);
-                }
-            }
-            let com = [mx[0] / m, mx[1] / m, mx[2] / m];
-            let (mut iq, mut rmax) = ([0.0; 6], 0.0f64);
-            for &c in &children {
-                let ch = &self.nodes[c];
-                let d = [ch.com[0] - com[0], ch.com[1] - com[1], ch.com[2] - com[2]];
-                for k in 0..6 {
-                    iq[k] += ch.iq[k];
-                }
-                add_outer(&mut iq, ch.mass, &d);
-                rmax = rmax.max((d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt() + ch.rmax);
+            if self.nodes[n].leaf {
+                self.leaf_moments(n);
+            } else {
+                self.internal_moments(n, in_cubes);
             }
             let nd = &mut self.nodes[n];
-            if in_cubes {
-                // The node's cube also bounds it: distance from com to the farthest corner.
-                let corner: f64 = (0..3).map(|k| ((com[k] - nd.center[k]).abs() + nd.half).powi(2)).sum::<f64>().sqrt();
-                rmax = rmax.min(corner);
-            }
-            (nd.mass, nd.com, nd.iq, nd.rmax) = (m, com, iq, rmax);
-            (nd.eps_max, nd.eps_mean, nd.eps2_mean) = (emax, me / m, me2 / m);
-            nd.len = box_side(&bbox[n]).max(2.0 * nd.half);
+            nd.len = box_side(&(nd.lo, nd.hi)).max(2.0 * nd.half);
+            nd.finish();
         }
     }
 
-    fn children(&self, n: usize) -> Vec<usize> {
-        let mut out = Vec::with_capacity(8);
+    /// Moments and bounding box of leaf `n` from its particles.
+    fn leaf_moments(&mut self, n: usize) {
+        let nd = &self.nodes[n];
+        let r = nd.first as usize..(nd.first + nd.count) as usize;
+        let (mut m, mut mx, mut me, mut me2, mut emax) = (0.0, [0.0; 3], 0.0, 0.0, 0.0f64);
+        let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+        for j in r.clone() {
+            let (w, x, e) = (self.mass[j], self.pos[j], self.eps[j]);
+            m += w;
+            for c in 0..3 {
+                mx[c] += w * x[c];
+                lo[c] = lo[c].min(x[c]);
+                hi[c] = hi[c].max(x[c]);
+            }
+            me += w * e;
+            me2 += w * e * e;
+            emax = emax.max(e);
+        }
+        let com = [mx[0] / m, mx[1] / m, mx[2] / m];
+        let (mut iq, mut rmax) = ([0.0; 6], 0.0f64);
+        for j in r {
+            let s = [self.pos[j][0] - com[0], self.pos[j][1] - com[1], self.pos[j][2] - com[2]];
+            add_outer(&mut iq, self.mass[j], &s);
+            rmax = rmax.max((s[0] * s[0] + s[1] * s[1] + s[2] * s[2]).sqrt());
+        }
+        let nd = &mut self.nodes[n];
+        (nd.mass, nd.com, nd.iq, nd.rmax, nd.lo, nd.hi) = (m, com, iq, rmax, lo, hi);
+        (nd.eps_max, nd.eps_mean, nd.eps2_mean) = (emax, me / m, me2 / m);
+    }
+
+    /// Moments and bounding box of internal node `n` from its children's (parallel-axis
+    /// theorem for the second moment; radius bounded by the children's spheres and, right after
+    /// a build, by the node's cube).
+    fn internal_moments(&mut self, n: usize, in_cubes: bool) {
+        let (children, nc) = self.children(n);
+        let children = &children[..nc];
+        let (mut m, mut mx, mut me, mut me2, mut emax) = (0.0, [0.0; 3], 0.0, 0.0, 0.0f64);
+        let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+        for &c in children {
+            let ch = &self.nodes[c as usize];
+            m += ch.mass;
+            for k in 0..3 {
+                mx[k] += ch.mass * ch.com[k];
+                lo[k] = lo[k].min(ch.lo[k]);
+                hi[k] = hi[k].max(ch.hi[k]);
+            }
+            me += ch.mass * ch.eps_mean;
+            me2 += ch.mass * ch.eps2_mean;
+            emax = emax.max(ch.eps_max);
+        }
+        let com = [mx[0] / m, mx[1] / m, mx[2] / m];
+        let (mut iq, mut rmax) = ([0.0; 6], 0.0f64);
+        for &c in children {
+            let ch = &self.nodes[c as usize];
+            let d = [ch.com[0] - com[0], ch.com[1] - com[1], ch.com[2] - com[2]];
+            for k in 0..6 {
+                iq[k] += ch.iq[k];
+            }
+            add_outer(&mut iq, ch.mass, &d);
+            rmax = rmax.max((d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt() + ch.rmax);
+        }
+        let nd = &mut self.nodes[n];
+        if in_cubes {
+            // The node's cube also bounds it: distance from com to the farthest corner.
+            let corner: f64 = (0..3).map(|k| ((com[k] - nd.center[k]).abs() + nd.half).powi(2)).sum::<f64>().sqrt();
+            rmax = rmax.min(corner);
+        }
+        (nd.mass, nd.com, nd.iq, nd.rmax, nd.lo, nd.hi) = (m, com, iq, rmax, lo, hi);
+        (nd.eps_max, nd.eps_mean, nd.eps2_mean) = (emax, me / m, me2 / m);
+    }
+
+    /// Child node indices of internal node `n` (at most 8) and their number.
+    fn children(&self, n: usize) -> ([u32; 8], usize) {
+        let (mut out, mut k) = ([0u32; 8], 0);
         let mut c = n + 1;
         while c < self.nodes[n].next as usize {
-            out.push(c);
+            out[k] = c as u32;
+            k += 1;
             c = self.nodes[c].next as usize;
         }
-        out
+        (out, k)
+    }
+
+    /// End ranks (exclusive, ascending) of the walk groups: the largest nodes holding at most
+    /// `group_size` particles (a leaf if it holds more), which partition the particle order.
+    fn group_ends(&self, group_size: usize) -> Vec<u32> {
+        let mut ends = Vec::new();
+        let mut n = 0;
+        while n < self.nodes.len() {
+            let nd = &self.nodes[n];
+            if nd.leaf || nd.count as usize <= group_size {
+                ends.push(nd.first + nd.count);
+                n = nd.next as usize;
+            } else {
+                n += 1;
+            }
+        }
+        ends
     }
 
     /// Number of nodes.
@@ -363,97 +437,6 @@ impl Octree {
     pub fn root_moments(&self) -> Option<(f64, [f64; 3], [f64; 6])> {
         self.nodes.first().map(|r| (r.mass, r.com, r.iq))
     }
-
-    /// Acceleration and potential (per unit G) at `x` of a target with softening `eps_a` that is
-    /// particle `self_idx` (excluded), and the number of interactions used.
-    #[allow(clippy::too_many_arguments)]
-    fn walk(
-        &self,
-        x: [f64; 3],
-        eps_a: f64,
-        self_idx: usize,
-        kernel: SofteningKernel,
-        crit: Crit,
-        sr: Option<ShortRange>,
-    ) -> ([f64; 3], f64, u64) {
-        let (mut a, mut pot, mut inter) = ([0.0f64; 3], 0.0f64, 0u64);
-        let nn = self.nodes.len();
-        let mut n = 0;
-        while n < nn {
-            let nd = &self.nodes[n];
-            let mut d = [x[0] - nd.com[0], x[1] - nd.com[1], x[2] - nd.com[2]];
-            let mut dc = [x[0] - nd.center[0], x[1] - nd.center[1], x[2] - nd.center[2]];
-            if let Some(s) = sr {
-                for c in 0..3 {
-                    d[c] = wrap_sep(d[c], s.box_size);
-                    dc[c] = wrap_sep(dc[c], s.box_size);
-                }
-            }
-            let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-            if let Some(s) = sr {
-                // The whole node lies beyond the cut-off.
-                if r2.sqrt() - nd.rmax > s.r_cut {
-                    n = nd.next as usize;
-                    continue;
-                }
-            }
-            // Periodic: a node refreshed after particles wrapped across the box may span it; its
-            // expansion about the com is only valid while every member's image is the minimum one.
-            let expandable = sr.is_none_or(|s| 2.0 * nd.rmax + s.r_cut < 0.5 * s.box_size);
-            if expandable && accept(nd, &dc, r2, eps_a, kernel, crit) {
-                let e = match kernel {
-                    SofteningKernel::Plummer => {
-                        (0.25 * (eps_a * eps_a + 2.0 * eps_a * nd.eps_mean + nd.eps2_mean)).max(0.0).sqrt()
-                    }
-                    SofteningKernel::Spline => 0.0,
-                };
-                let g = match sr {
-                    None => softened_radial_derivatives(r2, e),
-                    Some(s) => short_range_radial_derivatives(r2, e, s.rs),
-                };
-                let (da, dp) = multipole_accel_pot(d, nd.mass, &nd.iq, g);
-                for c in 0..3 {
-                    a[c] += da[c];
-                }
-                pot += dp;
-                inter += 1;
-                n = nd.next as usize;
-            } else if nd.leaf {
-                for j in nd.first as usize..(nd.first + nd.count) as usize {
-                    if self.order[j] == self_idx {
-                        continue;
-                    }
-                    let s = &self.pos[j];
-                    let mut dd = [x[0] - s[0], x[1] - s[1], x[2] - s[2]];
-                    if let Some(b) = sr {
-                        for c in 0..3 {
-                            dd[c] = wrap_sep(dd[c], b.box_size);
-                        }
-                    }
-                    let rr = dd[0] * dd[0] + dd[1] * dd[1] + dd[2] * dd[2];
-                    let (mut ff, mut pp) = kernel.force_and_potential(rr, 0.5 * (eps_a + self.eps[j]));
-                    if let Some(b) = sr {
-                        if rr > b.r_cut * b.r_cut {
-                            continue;
-                        }
-                        let r = rr.sqrt();
-                        ff *= short_range_force_factor(r, b.rs);
-                        pp *= short_range_potential_factor(r, b.rs);
-                    }
-                    let mf = self.mass[j] * ff;
-                    for c in 0..3 {
-                        a[c] -= mf * dd[c];
-                    }
-                    pot += self.mass[j] * pp;
-                    inter += 1;
-                }
-                n = nd.next as usize;
-            } else {
-                n += 1;
-            }
-        }
-        (a, pot, inter)
-    }
 }
 
 /// Largest side of a bounding box.
@@ -479,25 +462,42 @@ enum Crit {
     Relative { k: f64 },
 }
 
-/// May node `nd` be used as a whole for a target at `x` (r² = |x − com|²)?
-#[inline]
-fn accept(nd: &Node, dc: &[f64; 3], r2: f64, eps_a: f64, kernel: SofteningKernel, crit: Crit) -> bool {
-    if nd.count <= 1 {
-        return false;
+/// Forces on the targets of one walk group (slots with `a_old` set for the relative criterion):
+/// targets without |a_old| first get a geometric pass, whose result then serves as |a_old|
+/// (and stays their force if it is zero); the relative pass uses the group's smallest |a_old|.
+fn group_forces(tree: &Octree, g: &mut [Slot], prm: &TreeParams) {
+    let relative = prm.opening == Opening::Relative;
+    let geo = Crit::Geometric { theta2: prm.theta * prm.theta };
+    if !relative || g.iter().any(|s| s.a_old <= 0.0) {
+        group_pass(tree, g, |s| !relative || s.a_old <= 0.0, geo, prm);
+        for s in g.iter_mut().filter(|s| s.a_old <= 0.0) {
+            s.a_old = prm.g * (s.a[0] * s.a[0] + s.a[1] * s.a[1] + s.a[2] * s.a[2]).sqrt();
+        }
     }
-    let rlim = nd.rmax + kernel.softening_radius(0.5 * (eps_a + nd.eps_max));
-    if r2 <= rlim * rlim {
-        return false;
+    if relative {
+        let a_min = g.iter().map(|s| s.a_old).filter(|&a| a > 0.0).fold(f64::INFINITY, f64::min);
+        let crit = Crit::Relative { k: prm.err_tol_force_acc * a_min / prm.g };
+        group_pass(tree, g, |s| s.a_old > 0.0, crit, prm);
     }
-    let l = nd.len;
-    let lim = 0.6 * l;
-    if dc[0].abs() < lim && dc[1].abs() < lim && dc[2].abs() < lim {
-        return false;
-    }
-    match crit {
-        Crit::Geometric { theta2 } => l * l < theta2 * r2,
-        Crit::Relative { k } => nd.mass * l * l <= k * r2 * r2,
-    }
+}
+
+/// One walk for the selected targets of a group under `crit`: their forces are replaced, the
+/// interactions added.
+fn group_pass(tree: &Octree, g: &mut [Slot], select: impl Fn(&Slot) -> bool, crit: Crit, prm: &TreeParams) {
+    let sr = prm.short_range;
+    let mut chosen = g.iter_mut().filter(|s| select(s));
+    let (Some(first), None) = (chosen.next(), chosen.next()) else {
+        let Some(b) = GroupBox::of(g.iter().filter(|s| select(s)).map(Slot::target), sr) else { return };
+        with_lists(|lists| {
+            tree.interaction_lists(&b, crit, sr, lists);
+            for s in g.iter_mut().filter(|s| select(s)) {
+                s.add(tree.evaluate(s.target(), lists, prm.kernel, sr));
+            }
+        });
+        return;
+    };
+    // A lone target: no list, the walk sums as it goes.
+    first.add(tree.walk_one(first.target(), crit, prm.kernel, sr));
 }
 
 /// The tree solver: builds an [`Octree`] at each call and walks it for the active particles.
@@ -511,6 +511,38 @@ pub struct TreeGravity {
     tree: Octree,
     built_ids: Vec<u64>,
     evals_since_build: usize,
+    slots: Vec<Slot>,
+    /// End ranks (exclusive, ascending) of the walk groups' tree nodes.
+    group_ends: Vec<u32>,
+}
+
+/// One active particle of a call: its index in the call's arrays (`k`), its tree rank, group,
+/// position, softening and |a_old|, and its result (per unit G) with the interactions used.
+#[derive(Debug, Clone, Copy, Default)]
+struct Slot {
+    k: usize,
+    rank: u32,
+    /// Walk group (targets of one group are adjacent after the sort by rank).
+    group: u32,
+    target_eps: f64,
+    x: [f64; 3],
+    /// |a_old| used by the relative criterion (0: unknown, a geometric pass comes first).
+    a_old: f64,
+    a: [f64; 3],
+    f: f64,
+    n: u64,
+}
+
+impl Slot {
+    fn target(&self) -> Target {
+        Target { x: self.x, eps: self.target_eps, rank: self.rank }
+    }
+
+    /// Take the result of a pass (replacing an earlier one) and add its interactions.
+    fn add(&mut self, sum: Sum) {
+        (self.a, self.f) = (sum.a, sum.pot);
+        self.n += sum.inter;
+    }
 }
 
 impl TreeGravity {
@@ -524,6 +556,8 @@ impl TreeGravity {
             tree: Octree::default(),
             built_ids: Vec::new(),
             evals_since_build: 0,
+            slots: Vec::new(),
+            group_ends: Vec::new(),
         }
     }
 
@@ -579,6 +613,7 @@ impl GravitySolver for TreeGravity {
         let due = self.evals_since_build as f64 >= self.params.rebuild_fraction * n as f64;
         if due || self.built_ids != p.id {
             self.tree = Octree::build(p, self.params.leaf_size);
+            self.group_ends = self.tree.group_ends(self.params.group_size);
             self.built_ids.clone_from(&p.id);
             self.evals_since_build = 0;
         } else {
@@ -590,41 +625,25 @@ impl GravitySolver for TreeGravity {
         if relative {
             self.align_old(p);
         }
-        let tree = &self.tree;
-        let old = &self.old_acc;
-        let geo = Crit::Geometric { theta2: prm.theta * prm.theta };
-        // Walk the targets in tree (Morton) order: neighbouring walks touch the same nodes, which
-        // keeps them in cache. Each target's sum is independent of this order.
-        let mut perm: Vec<usize> = (0..active.len()).collect();
-        perm.sort_unstable_by_key(|&k| tree.rank[active[k]]);
-        let results: Vec<([f64; 3], f64, u64)> = perm
-            .par_iter()
-            .map(|&k| {
-                let i = active[k];
-                let (x, e) = (p.pos[i], p.softening[i]);
-                let mut n = 0u64;
-                if relative {
-                    let mut a_old = old[i];
-                    if a_old <= 0.0 {
-                        let (a0, _, n0) = tree.walk(x, e, i, prm.kernel, geo, prm.short_range);
-                        n += n0;
-                        a_old = prm.g * (a0[0] * a0[0] + a0[1] * a0[1] + a0[2] * a0[2]).sqrt();
-                    }
-                    if a_old > 0.0 {
-                        let crit = Crit::Relative { k: prm.err_tol_force_acc * a_old / prm.g };
-                        let (a1, f1, n1) = tree.walk(x, e, i, prm.kernel, crit, prm.short_range);
-                        return (a1, f1, n + n1);
-                    }
-                }
-                let (a0, f0, n0) = tree.walk(x, e, i, prm.kernel, geo, prm.short_range);
-                (a0, f0, n + n0)
-            })
-            .collect();
+        let (tree, old) = (&self.tree, &self.old_acc);
+        // Targets in tree (Morton) order, so that each walk group is a run of adjacent slots.
+        // The slots are kept between calls (no allocation once they have grown).
+        let ends = &self.group_ends;
+        self.slots.clear();
+        self.slots.extend(active.iter().enumerate().map(|(k, &i)| {
+            let rank = tree.rank[i];
+            let group = if prm.group_size <= 1 { rank } else { ends.partition_point(|&e| e <= rank) as u32 };
+            let a_old = if relative { old[i] } else { 0.0 };
+            Slot { k, rank, group, target_eps: p.softening[i], x: p.pos[i], a_old, ..Slot::default() }
+        }));
+        self.slots.sort_unstable_by_key(|s| s.rank);
+        // Each group is one task with a fixed list order: results do not depend on the threads.
+        self.slots.par_chunk_by_mut(|a, b| a.group == b.group).for_each(|g| group_forces(tree, g, &prm));
         let mut inter = 0;
-        for (&k, (a, f, n)) in perm.iter().zip(results) {
-            acc[k] = [prm.g * a[0], prm.g * a[1], prm.g * a[2]];
-            pot[k] = prm.g * f;
-            inter += n;
+        for s in &self.slots {
+            acc[s.k] = [prm.g * s.a[0], prm.g * s.a[1], prm.g * s.a[2]];
+            pot[s.k] = prm.g * s.f;
+            inter += s.n;
         }
         if relative {
             for (k, &i) in active.iter().enumerate() {
@@ -727,6 +746,45 @@ mod tests {
         let q = |v: &[f64], x: f64| v[(x * (v.len() - 1) as f64) as usize];
         assert!(q(&e, 0.5) < 1e-3 && q(&e, 0.99) < 1e-2, "median {}, 99th {}", q(&e, 0.5), q(&e, 0.99));
         assert!(q(&e, 0.99) < 1.5 * q(&f, 0.99), "refreshed 99th {} vs fresh {}", q(&e, 0.99), q(&f, 0.99));
+    }
+
+    #[test]
+    fn grouped_walks_meet_the_error_targets_for_every_group_size() {
+        // One list per group must be conservative for every member: errors against direct
+        // summation stay at the per-particle walk's level (group size 1) for both criteria, for
+        // all particles active and for a dense active subset (the innermost 5%).
+        let p = plummer_sphere(6000, 1.0, 0.005, 21);
+        let (ad, _) = compute_all(&mut DirectSum::new(1.0, SofteningKernel::Plummer), &p);
+        let r2 = |i: usize| p.pos[i].iter().map(|c| c * c).sum::<f64>();
+        let mut inner: Vec<usize> = (0..p.len()).collect();
+        inner.sort_by(|&a, &b| r2(a).total_cmp(&r2(b)));
+        inner.truncate(300);
+        let q = |v: &[f64], x: f64| v[(x * (v.len() - 1) as f64) as usize];
+        for opening in [Opening::Relative, Opening::Geometric] {
+            // (median, p99) of all particles and of the inner subset, per-particle walks.
+            let mut single = [(0.0, 0.0); 2];
+            for group_size in [1, 8, 32, 128] {
+                let mut t = TreeGravity::new(TreeParams { opening, group_size, ..TreeParams::new(1.0) });
+                compute_all(&mut t, &p);
+                let (at, _) = compute_all(&mut t, &p);
+                let (mut a, mut f) = (vec![[0.0; 3]; inner.len()], vec![0.0; inner.len()]);
+                t.compute(&p, &inner, &mut a, &mut f);
+                let want: Vec<[f64; 3]> = inner.iter().map(|&i| ad[i]).collect();
+                for (set, e) in [rel_errors(&at, &ad), rel_errors(&a, &want)].iter().enumerate() {
+                    let (med, p99) = (q(e, 0.5), q(e, 0.99));
+                    let what =
+                        format!("{opening:?}, group size {group_size}, set {set}: median {med:.2e}, p99 {p99:.2e}");
+                    println!("{what}");
+                    // Absolute targets (the inner particles' small |a| makes their relative
+                    // errors larger: only the tail is bounded there).
+                    assert!(p99 < 1e-2 && (set == 1 || med < 1e-3), "{what}");
+                    if group_size == 1 {
+                        single[set] = (med, p99);
+                    }
+                    assert!(med <= 1.05 * single[set].0 && p99 <= 1.05 * single[set].1, "{what}: vs {:?}", single[set]);
+                }
+            }
+        }
     }
 
     #[test]

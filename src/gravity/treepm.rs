@@ -59,7 +59,10 @@ impl TreePm {
         let r_cut = params.rcut * rs;
         assert!(r_cut < 0.25 * params.box_size, "TreePM cut-off {r_cut} must be below a quarter of the box");
         let sr = ShortRange { box_size: params.box_size, rs, r_cut };
-        let tree = TreeGravity::new(TreeParams { short_range: Some(sr), ..params.tree });
+        // One walk per particle: the short-range lists are short and each pair costs an erfc, so
+        // the extra interactions of grouped walks cost more than the walks they save
+        // (docs/performance/gravity.md: +3% instructions at group 8, +11% at 16).
+        let tree = TreeGravity::new(TreeParams { short_range: Some(sr), group_size: 1, ..params.tree });
         let pm = PmMesh::new(params.pm_grid, params.box_size, rs, params.tree.g);
         TreePm { params, tree, pm, solved: false, mesh_solves: 0 }
     }
@@ -113,14 +116,15 @@ impl GravitySolver for TreePm {
         let g = self.params.tree.g;
         let m_tot: f64 = p.mass.iter().sum();
         let background = 4.0 * std::f64::consts::PI * g * m_tot / (l * l * l) * rs * rs;
-        let long: Vec<([f64; 3], f64)> = active.par_iter().map(|&i| self.pm.interpolate(p.pos[i])).collect();
         let self_short = g / (rs * std::f64::consts::PI.sqrt());
-        for (k, (a, f)) in long.into_iter().enumerate() {
+        let pm = &self.pm;
+        active.par_iter().zip(acc.par_iter_mut()).zip(pot.par_iter_mut()).for_each(|((&i, a), f)| {
+            let (al, fl) = pm.interpolate(p.pos[i]);
             for c in 0..3 {
-                acc[k][c] += a[c];
+                a[c] += al[c];
             }
-            pot[k] += f + background + self_short * p.mass[active[k]];
-        }
+            *f += fl + background + self_short * p.mass[i];
+        });
         self.tree.set_old_acc(active, acc);
     }
 

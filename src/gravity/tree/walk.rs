@@ -1,0 +1,357 @@
+//! Grouped tree walks (GADGET-4 / SWIFT style): one interaction list per group of active
+//! particles, evaluated for each member.
+//!
+//! A group is a set of active particles of one tree node (the largest nodes holding at most
+//! `group_size` particles). The walk tests every node against the group's bounding box instead of
+//! a single point: the distance from the node's centre of mass to the box is a lower bound of every
+//! member's distance, so the opening tests of the per-particle walk (softening region, GADGET-2's
+//! enlarged-cube safeguard, the geometric or relative criterion with the smallest |a_old| of the
+//! group, the TreePM cut-off) hold for every member whenever they hold for the box. Accepted nodes
+//! go to the node list, opened leaves to the particle list (ranges of the Morton-ordered particle
+//! arrays); then each member sums the lists in their fixed order. A group of one particle walks
+//! exactly the per-particle criterion. Lists live in a per-thread buffer reused across calls.
+
+use super::{wrap_sep, Crit, Node, Octree, ShortRange};
+use crate::gravity::kernel::{
+    multipole_accel_pot, short_range_factors, short_range_radial_derivatives_sq, softened_radial_derivatives_sq,
+    SofteningKernel, SPLINE_H_OVER_EPS,
+};
+use std::cell::RefCell;
+
+/// Interaction lists of one group: accepted node indices and particle index ranges.
+#[derive(Debug, Default)]
+pub(super) struct Lists {
+    nodes: Vec<u32>,
+    ranges: Vec<(u32, u32)>,
+}
+
+thread_local! {
+    /// Each thread's interaction lists, kept between groups and calls (no allocation in a walk
+    /// once they have grown).
+    static LISTS: RefCell<Lists> = RefCell::new(Lists::default());
+}
+
+/// Run `f` with this thread's interaction-list buffer.
+pub(super) fn with_lists<R>(f: impl FnOnce(&mut Lists) -> R) -> R {
+    LISTS.with_borrow_mut(f)
+}
+
+/// A target of a walk: position, softening and tree rank (to exclude itself).
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Target {
+    pub x: [f64; 3],
+    pub eps: f64,
+    pub rank: u32,
+}
+
+/// Axis-aligned box around a group's targets (centre `c`, half sides `h`; periodic: around
+/// minimum images of the first target) and the group's share 2.8 · ½ ε_max of the softening radius.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct GroupBox {
+    c: [f64; 3],
+    h: [f64; 3],
+    rsoft: f64,
+}
+
+impl GroupBox {
+    /// The box of `targets` (`None` if empty).
+    pub fn of(targets: impl Iterator<Item = Target>, sr: Option<ShortRange>) -> Option<GroupBox> {
+        let (mut lo, mut hi, mut emax) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3], 0.0f64);
+        let mut origin = None;
+        for t in targets {
+            let x0 = *origin.get_or_insert(t.x);
+            let o = wrap(sr, [t.x[0] - x0[0], t.x[1] - x0[1], t.x[2] - x0[2]]);
+            for c in 0..3 {
+                lo[c] = lo[c].min(o[c]);
+                hi[c] = hi[c].max(o[c]);
+            }
+            emax = emax.max(t.eps);
+        }
+        let x0 = origin?;
+        Some(GroupBox {
+            c: std::array::from_fn(|k| x0[k] + 0.5 * (lo[k] + hi[k])),
+            h: std::array::from_fn(|k| 0.5 * (hi[k] - lo[k])),
+            rsoft: SPLINE_H_OVER_EPS * 0.5 * emax,
+        })
+    }
+
+    /// Lower bound of |x − y|² over the box's points x (minimum images when periodic).
+    #[inline]
+    fn dist2(&self, y: &[f64; 3], sr: Option<ShortRange>) -> f64 {
+        let d = wrap(sr, [y[0] - self.c[0], y[1] - self.c[1], y[2] - self.c[2]]);
+        let t = |k: usize| (d[k].abs() - self.h[k]).max(0.0);
+        let (a, b, c) = (t(0), t(1), t(2));
+        a * a + b * b + c * c
+    }
+
+    /// Whether the box may reach into the cube of half side `half` about `centre`.
+    #[inline]
+    fn touches_cube(&self, centre: &[f64; 3], half: f64, sr: Option<ShortRange>) -> bool {
+        let d = wrap(sr, [centre[0] - self.c[0], centre[1] - self.c[1], centre[2] - self.c[2]]);
+        (0..3).all(|k| d[k].abs() < half + self.h[k])
+    }
+}
+
+/// Minimum image of a separation in the periodic mode, the separation itself otherwise.
+#[inline]
+fn wrap(sr: Option<ShortRange>, v: [f64; 3]) -> [f64; 3] {
+    match sr {
+        Some(s) => [wrap_sep(v[0], s.box_size), wrap_sep(v[1], s.box_size), wrap_sep(v[2], s.box_size)],
+        None => v,
+    }
+}
+
+/// May node `nd` be used as a whole for every target in box `b` (r² ≥ `r2`, the box's
+/// lower bound)? Products of precomputed node constants only: no square root or division.
+#[inline]
+fn accept(nd: &Node, b: &GroupBox, r2: f64, crit: Crit, sr: Option<ShortRange>) -> bool {
+    if nd.count <= 1 {
+        return false;
+    }
+    let o = &nd.open;
+    let rlim = o.rlim + b.rsoft;
+    if r2 <= rlim * rlim || b.touches_cube(&nd.center, o.half_box, sr) {
+        return false;
+    }
+    match crit {
+        Crit::Geometric { theta2 } => o.l2 < theta2 * r2,
+        Crit::Relative { k } => o.ml2 <= k * r2 * r2,
+    }
+}
+
+/// What a walk does with the nodes it accepts and the leaves it opens: store them
+/// ([`Lists`], for a group) or sum them at once for a lone target ([`Direct`]).
+pub(super) trait Sink {
+    /// Node `n` is used as a whole.
+    fn node(&mut self, tree: &Octree, n: u32);
+    /// The particles of tree ranks `first..end` are summed one by one.
+    fn range(&mut self, tree: &Octree, first: u32, end: u32);
+}
+
+impl Sink for Lists {
+    fn node(&mut self, _: &Octree, n: u32) {
+        self.nodes.push(n);
+    }
+    fn range(&mut self, _: &Octree, first: u32, end: u32) {
+        match self.ranges.last_mut() {
+            Some(last) if last.1 == first => last.1 = end,
+            _ => self.ranges.push((first, end)),
+        }
+    }
+}
+
+/// A running sum (per unit G) for one target: acceleration, potential, interactions.
+#[derive(Debug, Clone, Copy, Default)]
+pub(super) struct Sum {
+    pub a: [f64; 3],
+    pub pot: f64,
+    pub inter: u64,
+}
+
+/// Sink summing every accepted node and opened leaf for target `t` at once (the per-particle
+/// walk: no list is stored), monomorphised like [`Octree::evaluate`].
+struct Direct<const SPLINE: bool, const PERIODIC: bool> {
+    t: Target,
+    sr: Option<ShortRange>,
+    sum: Sum,
+}
+
+impl<const SPLINE: bool, const PERIODIC: bool> Sink for Direct<SPLINE, PERIODIC> {
+    fn node(&mut self, tree: &Octree, n: u32) {
+        tree.add_node::<SPLINE, PERIODIC>(&mut self.sum, self.t, n, self.sr);
+    }
+    fn range(&mut self, tree: &Octree, first: u32, end: u32) {
+        tree.add_range::<SPLINE, PERIODIC>(&mut self.sum, self.t, first, end, self.sr);
+    }
+}
+
+impl Octree {
+    /// Fill `lists` with the interaction lists of group box `b` under criterion `crit`.
+    pub(super) fn interaction_lists(&self, b: &GroupBox, crit: Crit, sr: Option<ShortRange>, lists: &mut Lists) {
+        lists.nodes.clear();
+        lists.ranges.clear();
+        self.walk(b, crit, sr, lists);
+    }
+
+    /// Force on a lone target `t` (a group of one): the walk sums as it goes.
+    pub(super) fn walk_one(&self, t: Target, crit: Crit, kernel: SofteningKernel, sr: Option<ShortRange>) -> Sum {
+        let b = GroupBox::of(std::iter::once(t), sr).expect("one target");
+        fn run<const S: bool, const P: bool>(
+            tree: &Octree,
+            b: &GroupBox,
+            t: Target,
+            crit: Crit,
+            sr: Option<ShortRange>,
+        ) -> Sum {
+            let mut d = Direct::<S, P> { t, sr, sum: Sum::default() };
+            tree.walk(b, crit, sr, &mut d);
+            d.sum
+        }
+        match (kernel, sr.is_some()) {
+            (SofteningKernel::Plummer, false) => run::<false, false>(self, &b, t, crit, sr),
+            (SofteningKernel::Spline, false) => run::<true, false>(self, &b, t, crit, sr),
+            (SofteningKernel::Plummer, true) => run::<false, true>(self, &b, t, crit, sr),
+            (SofteningKernel::Spline, true) => run::<true, true>(self, &b, t, crit, sr),
+        }
+    }
+
+    /// The tree walk for group box `b`: accepted nodes and opened leaves go to `sink`.
+    fn walk(&self, b: &GroupBox, crit: Crit, sr: Option<ShortRange>, sink: &mut impl Sink) {
+        let nn = self.nodes.len();
+        let mut n = 0;
+        while n < nn {
+            let nd = &self.nodes[n];
+            let r2 = b.dist2(&nd.com, sr);
+            if let Some(s) = sr {
+                // The whole node lies beyond the cut-off for every target.
+                let reach = s.r_cut + nd.rmax;
+                if r2 > reach * reach {
+                    n = nd.next as usize;
+                    continue;
+                }
+            }
+            // Periodic: a node refreshed after particles wrapped across the box may span it; its
+            // expansion about the com is only valid while every member's image is the minimum one.
+            let expandable = sr.is_none_or(|s| 2.0 * nd.rmax + s.r_cut < 0.5 * s.box_size);
+            if expandable && accept(nd, b, r2, crit, sr) {
+                sink.node(self, n as u32);
+                n = nd.next as usize;
+            } else if nd.leaf {
+                sink.range(self, nd.first, nd.first + nd.count);
+                n = nd.next as usize;
+            } else {
+                n += 1;
+            }
+        }
+    }
+
+    /// Acceleration and potential (per unit G) of target `t` from `lists`; the target itself is
+    /// skipped. Dispatches once per target to loops monomorphised over the kernel and the
+    /// periodic mode, so that no option is matched per interaction.
+    pub(super) fn evaluate(&self, t: Target, lists: &Lists, kernel: SofteningKernel, sr: Option<ShortRange>) -> Sum {
+        match (kernel, sr.is_some()) {
+            (SofteningKernel::Plummer, false) => self.evaluate_in::<false, false>(t, lists, None),
+            (SofteningKernel::Spline, false) => self.evaluate_in::<true, false>(t, lists, None),
+            (SofteningKernel::Plummer, true) => self.evaluate_in::<false, true>(t, lists, sr),
+            (SofteningKernel::Spline, true) => self.evaluate_in::<true, true>(t, lists, sr),
+        }
+    }
+
+    /// [`Octree::evaluate`] for the spline (`SPLINE`) or Plummer kernel, periodic short-range
+    /// (`PERIODIC`, `sr` set) or isolated.
+    fn evaluate_in<const SPLINE: bool, const PERIODIC: bool>(
+        &self,
+        t: Target,
+        lists: &Lists,
+        sr: Option<ShortRange>,
+    ) -> Sum {
+        let mut sum = Sum::default();
+        for &n in &lists.nodes {
+            self.add_node::<SPLINE, PERIODIC>(&mut sum, t, n, sr);
+        }
+        for &(first, end) in &lists.ranges {
+            self.add_range::<SPLINE, PERIODIC>(&mut sum, t, first, end, sr);
+        }
+        sum
+    }
+
+    /// Add node `n`'s multipole term for target `t` to `sum` (nothing beyond the cut-off).
+    #[inline(always)]
+    fn add_node<const SPLINE: bool, const PERIODIC: bool>(
+        &self,
+        sum: &mut Sum,
+        t: Target,
+        n: u32,
+        sr: Option<ShortRange>,
+    ) {
+        let kernel = if SPLINE { SofteningKernel::Spline } else { SofteningKernel::Plummer };
+        let sr = if PERIODIC { sr } else { None };
+        let (x, nd) = (t.x, &self.nodes[n as usize]);
+        let d = wrap(sr, [x[0] - nd.com[0], x[1] - nd.com[1], x[2] - nd.com[2]]);
+        let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+        if let Some(s) = sr {
+            let reach = s.r_cut + nd.rmax;
+            if r2 > reach * reach {
+                return;
+            }
+        }
+        let (da, dp) = node_term(nd, d, r2, t.eps, kernel, sr);
+        for c in 0..3 {
+            sum.a[c] += da[c];
+        }
+        sum.pot += dp;
+        sum.inter += 1;
+    }
+
+    /// Add the pair terms of the particles of ranks `first..end` (except `t` itself) to `sum`.
+    #[inline(always)]
+    fn add_range<const SPLINE: bool, const PERIODIC: bool>(
+        &self,
+        sum: &mut Sum,
+        t: Target,
+        first: u32,
+        end: u32,
+        sr: Option<ShortRange>,
+    ) {
+        let kernel = if SPLINE { SofteningKernel::Spline } else { SofteningKernel::Plummer };
+        let sr = if PERIODIC { sr } else { None };
+        let x = t.x;
+        let r = first as usize..end as usize;
+        let (pos, mass, eps) = (&self.pos[r.clone()], &self.mass[r.clone()], &self.eps[r]);
+        for (j, ((s, &m), &e)) in pos.iter().zip(mass).zip(eps).enumerate() {
+            if first as usize + j == t.rank as usize {
+                continue;
+            }
+            let dd = wrap(sr, [x[0] - s[0], x[1] - s[1], x[2] - s[2]]);
+            let rr = dd[0] * dd[0] + dd[1] * dd[1] + dd[2] * dd[2];
+            let Some((ff, pp)) = pair_term(rr, 0.5 * (t.eps + e), kernel, sr) else { continue };
+            let mf = m * ff;
+            for c in 0..3 {
+                sum.a[c] -= mf * dd[c];
+            }
+            sum.pot += m * pp;
+            sum.inter += 1;
+        }
+    }
+}
+
+/// Multipole term (per unit G) of node `nd` at separation `d` (r² = `r2`) for a target of
+/// softening `eps_a`: Plummer nodes use ε² = ¼(ε_a² + 2 ε_a⟨ε⟩ + ⟨ε²⟩) (module docs of the tree),
+/// spline nodes are Newtonian (they lie outside the support).
+#[inline]
+fn node_term(
+    nd: &Node,
+    d: [f64; 3],
+    r2: f64,
+    eps_a: f64,
+    kernel: SofteningKernel,
+    sr: Option<ShortRange>,
+) -> ([f64; 3], f64) {
+    let e2 = match kernel {
+        SofteningKernel::Plummer => (0.25 * (eps_a * eps_a + 2.0 * eps_a * nd.eps_mean + nd.eps2_mean)).max(0.0),
+        SofteningKernel::Spline => 0.0,
+    };
+    let g = match sr {
+        None => softened_radial_derivatives_sq(r2, e2),
+        Some(s) => short_range_radial_derivatives_sq(r2, e2, s.rs),
+    };
+    multipole_accel_pot(d, nd.mass, &nd.iq, g)
+}
+
+/// Force factor and potential (per unit G and source mass) of one particle pair at r² = `rr` with
+/// pair softening `eps`; `None` beyond the TreePM cut-off, which is tested before anything is
+/// evaluated.
+#[inline]
+fn pair_term(rr: f64, eps: f64, kernel: SofteningKernel, sr: Option<ShortRange>) -> Option<(f64, f64)> {
+    match sr {
+        None => Some(kernel.force_and_potential(rr, eps)),
+        Some(b) => {
+            if rr > b.r_cut * b.r_cut {
+                return None;
+            }
+            let (ff, pp) = kernel.force_and_potential(rr, eps);
+            let (sf, sp) = short_range_factors(rr.sqrt(), b.rs);
+            Some((ff * sf, pp * sp))
+        }
+    }
+}
