@@ -566,6 +566,15 @@ impl TreeGravity {
         &self.tree
     }
 
+    /// Take `tree` as the solver's tree together with what is derived from its structure (the
+    /// walk groups). Every tree the solver walks comes through here — a build, or an import
+    /// for a restart — so the groups can never be those of another structure; the walk's
+    /// result depends on them (one interaction list per group).
+    fn set_tree(&mut self, tree: Octree) {
+        self.tree = tree;
+        self.group_ends = self.tree.group_ends(self.params.group_size);
+    }
+
     /// Forget the old accelerations (the next relative-criterion call starts with a θ pass).
     pub fn reset(&mut self) {
         self.old_ids.clear();
@@ -612,8 +621,7 @@ impl GravitySolver for TreeGravity {
         let n = p.len();
         let due = self.evals_since_build as f64 >= self.params.rebuild_fraction * n as f64;
         if due || self.built_ids != p.id {
-            self.tree = Octree::build(p, self.params.leaf_size);
-            self.group_ends = self.tree.group_ends(self.params.group_size);
+            self.set_tree(Octree::build(p, self.params.leaf_size));
             self.built_ids.clone_from(&p.id);
             self.evals_since_build = 0;
         } else {
@@ -785,6 +793,31 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn imported_state_walks_the_groups_of_its_structure() {
+        // The walk groups are derived from the tree structure, not saved: an imported solver
+        // must form the same groups (an empty group table would put every active particle in
+        // one group and give other bits) and continue bit for bit with the refreshed tree.
+        let mut p = plummer_sphere(2000, 1.0, 0.01, 8);
+        let few: Vec<usize> = (0..p.len()).step_by(7).collect();
+        let prm = TreeParams { rebuild_fraction: 10.0, ..TreeParams::new(1.0) };
+        let mut a = TreeGravity::new(prm);
+        compute_all(&mut a, &p);
+        let mut b = TreeGravity::new(prm);
+        b.import_state(&a.export_state(), &p).unwrap();
+        assert!(a.group_ends.len() > 1 && b.group_ends == a.group_ends);
+        for x in p.pos.iter_mut() {
+            x[0] += 1e-3 * x[1];
+        }
+        let run = |t: &mut TreeGravity| {
+            let (mut acc, mut pot) = (vec![[0.0; 3]; few.len()], vec![0.0; few.len()]);
+            t.compute(&p, &few, &mut acc, &mut pot);
+            (acc, pot)
+        };
+        let want = run(&mut a);
+        assert!(run(&mut b) == want, "restored solver, same bits");
     }
 
     #[test]

@@ -1,6 +1,8 @@
 //! Export and import of the tree solver's state for exact restarts: the octree's structure
 //! (kept between rebuilds and only refreshed, see `gravity.tree_rebuild_fraction`), the
-//! evaluation count since the last build, and the relative criterion's |a_old|.
+//! evaluation count since the last build, and the relative criterion's |a_old|. The walk
+//! groups are not stored: they are a function of the structure and `group_size`, recomputed on
+//! import exactly as after a build.
 
 use super::{Node, Octree, TreeGravity};
 use crate::io::checkpoint::Record;
@@ -93,7 +95,9 @@ impl TreeGravity {
         let built_ids = r.u64s("built_ids", None)?.to_vec();
         // a tree built on other particles is rebuilt at the next call anyway
         let tree = if built_ids == p.id { Octree::import_structure(r.record("tree")?, p)? } else { Octree::default() };
-        (self.old_ids, self.old_acc, self.built_ids, self.tree) = (old_ids, old_acc, built_ids, tree);
+        (self.old_ids, self.old_acc, self.built_ids) = (old_ids, old_acc, built_ids);
+        // the walk groups are rebuilt from the imported structure, as after a build
+        self.set_tree(tree);
         self.evals_since_build = r.u64("evals_since_build")? as usize;
         self.interactions = r.u64("interactions")?;
         Ok(())
