@@ -80,39 +80,18 @@ pub fn virial_divb(p: &Particles, units: &UnitSystem, centre: [f64; 3], r200: f6
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::particles::Kind;
+    use crate::mhd::divb::tests::lattice;
 
-    /// Gas on a lattice filling a cube of side 2, field B = (x, y, −2z) (divergence-free) or
+    /// Gas on a 24³ lattice filling the unit cube, field B = (x, y, −2z) (divergence-free) or
     /// (x, y, z) (∇·B = 3): the grid estimate must tell them apart by orders of magnitude and
     /// get the divergent one right in the interior.
-    fn lattice(b_of: impl Fn([f64; 3]) -> [f64; 3]) -> Particles {
-        let n = 24;
-        let dx = 2.0 / n as f64;
-        let mut p = Particles::new(3);
-        let mut id = 0;
-        for k in 0..n {
-            for j in 0..n {
-                for i in 0..n {
-                    let x = [-1.0 + (i as f64 + 0.5) * dx, -1.0 + (j as f64 + 0.5) * dx, -1.0 + (k as f64 + 0.5) * dx];
-                    p.push(Kind::Gas, id, dx * dx * dx, x, [0.0; 3]);
-                    let g = id as usize;
-                    p.gas.rho[g] = 1.0;
-                    p.gas.h[g] = 1.2 * dx;
-                    p.gas.b[g] = b_of(x);
-                    id += 1;
-                }
-            }
-        }
-        p
-    }
-
     #[test]
     fn divergence_free_and_divergent_fields_are_told_apart() {
         let units = UnitSystem::cluster();
-        let free = virial_divb(&lattice(|x| [x[0], x[1], -2.0 * x[2]]), &units, [0.0; 3], 0.6, 24).unwrap();
-        let div = virial_divb(&lattice(|x| [x[0], x[1], x[2]]), &units, [0.0; 3], 0.6, 24).unwrap();
-        let to_cgs = units.magnetic_gauss() / units.length_cm;
-        let exact = 3.0 * to_cgs;
+        let (c, r) = ([0.5; 3], 0.3);
+        let free = virial_divb(&lattice(24, |x| [x[0], x[1], -2.0 * x[2]]), &units, c, r, 24).unwrap();
+        let div = virial_divb(&lattice(24, |x| [x[0], x[1], x[2]]), &units, c, r, 24).unwrap();
+        let exact = 3.0 * units.magnetic_gauss() / units.length_cm;
         assert!((div.abs_div_b_g_per_cm[1] / exact - 1.0).abs() < 0.05, "{:?} vs {exact:e}", div.abs_div_b_g_per_cm);
         assert!(free.abs_div_b_g_per_cm[1] < 1e-2 * exact, "{:?}", free.abs_div_b_g_per_cm);
         assert!(free.n_points > 100 && free.n_particles > 100);

@@ -2,6 +2,7 @@
 //! comoving form (B a², ρ a³), particles matched by id between two snapshots. Flux freezing in
 //! isotropic compression gives |B| ∝ ρ^{2/3}.
 
+use crate::analysis::stats::percentile;
 use crate::particles::Particles;
 use std::collections::HashMap;
 
@@ -86,29 +87,13 @@ pub struct GrowthSummary {
     pub expanded: GroupMedians,
 }
 
-fn median(v: &mut [f64]) -> f64 {
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    v.sort_by(f64::total_cmp);
-    let m = v.len() / 2;
-    if v.len() % 2 == 1 {
-        v[m]
-    } else {
-        0.5 * (v[m - 1] + v[m])
-    }
-}
-
 fn group(g: &Growth, idx: &[usize]) -> GroupMedians {
-    let mut d: Vec<f64> = idx.iter().map(|&k| g.density_ratio[k]).collect();
-    let mut b: Vec<f64> = idx.iter().map(|&k| g.field_ratio[k]).collect();
-    let mut e: Vec<f64> =
-        idx.iter().map(|&k| (g.field_ratio[k] / g.density_ratio[k].powf(2.0 / 3.0)).log10()).collect();
+    let median = |f: &dyn Fn(usize) -> f64| percentile(&idx.iter().map(|&k| f(k)).collect::<Vec<_>>(), 50.0);
     GroupMedians {
         n: idx.len(),
-        density_ratio: median(&mut d),
-        field_ratio: median(&mut b),
-        excess_dex: median(&mut e),
+        density_ratio: median(&|k| g.density_ratio[k]),
+        field_ratio: median(&|k| g.field_ratio[k]),
+        excess_dex: median(&|k| (g.field_ratio[k] / g.density_ratio[k].powf(2.0 / 3.0)).log10()),
     }
 }
 

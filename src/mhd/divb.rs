@@ -315,7 +315,7 @@ pub fn grid_stats(p: &Particles, grid: &Grid) -> GridDivB {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::particles::Kind;
     use approx::assert_relative_eq;
@@ -347,7 +347,7 @@ mod tests {
     }
 
     /// Particles on a cubic lattice filling [0,1)³ with spacing 1/n, B from `b_of`.
-    fn lattice(n: usize, b_of: impl Fn(Vec3) -> Vec3) -> Particles {
+    pub(crate) fn lattice(n: usize, b_of: impl Fn(Vec3) -> Vec3) -> Particles {
         let mut p = Particles::new(3);
         let dx = 1.0 / n as f64;
         let mut id = 0;
