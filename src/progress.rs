@@ -10,6 +10,9 @@ pub struct Progress {
     bar: Option<ProgressBar>,
     start: f64,
     end: f64,
+    /// Fraction already done when this process began (non-zero after a restart): the ETA
+    /// extrapolates from the progress made since, not from the whole run.
+    resumed: f64,
     began: Instant,
     last_log: Instant,
     interval: Duration,
@@ -30,7 +33,26 @@ impl Progress {
             b
         });
         let now = Instant::now();
-        Self { bar, start, end, began: now, last_log: now, interval: Duration::from_secs_f64(interval_s.max(0.0)) }
+        Self {
+            bar,
+            start,
+            end,
+            resumed: 0.0,
+            began: now,
+            last_log: now,
+            interval: Duration::from_secs_f64(interval_s.max(0.0)),
+        }
+    }
+
+    /// Mark `current` as where this process picked the run up (a restart), so that the ETA
+    /// counts only the progress made since.
+    pub fn resume_at(mut self, current: f64) -> Self {
+        self.resumed = self.fraction(current);
+        if let Some(b) = &self.bar {
+            b.set_position((self.resumed * SCALE) as u64);
+            b.reset_eta();
+        }
+        self
     }
 
     /// Fraction done in [0, 1].
@@ -43,10 +65,12 @@ impl Progress {
         }
     }
 
-    /// Seconds left, extrapolated linearly from the elapsed wall time.
+    /// Seconds left, extrapolated linearly from the wall time elapsed since this process began
+    /// and the progress made in it.
     pub fn eta_s(&self, current: f64) -> Option<f64> {
         let f = self.fraction(current);
-        (f > 0.0).then(|| self.began.elapsed().as_secs_f64() * (1.0 - f) / f)
+        let done = f - self.resumed;
+        (done > 0.0).then(|| self.began.elapsed().as_secs_f64() * (1.0 - f) / done)
     }
 
     /// Report the current position with a message such as "step 120 z=3.2".
@@ -85,5 +109,15 @@ mod tests {
         std::thread::sleep(Duration::from_millis(20));
         let eta = p.eta_s(5.0).unwrap();
         assert!((0.015..1.0).contains(&eta), "{eta}");
+    }
+
+    #[test]
+    fn eta_after_a_restart_counts_only_the_progress_since() {
+        // Picked up at 40%: after 20 ms the run reached 50%, so 10% took 20 ms and 50% remain.
+        let p = Progress::new(0.0, 10.0, 1.0, true).resume_at(4.0);
+        assert!(p.eta_s(4.0).is_none());
+        std::thread::sleep(Duration::from_millis(20));
+        let eta = p.eta_s(5.0).unwrap();
+        assert!(eta >= 0.095 && eta < 5.0, "{eta}: a whole-run extrapolation would give ~0.02 s");
     }
 }

@@ -479,7 +479,8 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunReport> {
     };
 
     let progress_x = |t: f64| if cosmo.is_some() { scale_factor(t).ln() } else { t };
-    let mut progress = Progress::new(progress_x(t_start_run), progress_x(t_end), cfg.output.log_interval_s, opts.quiet);
+    let mut progress = Progress::new(progress_x(t_start_run), progress_x(t_end), cfg.output.log_interval_s, opts.quiet)
+        .resume_at(progress_x(integ.time()));
     let mut last_checkpoint = Instant::now();
     let signals = signals::StopSignals::listen()?;
     let save = |integ: &Integrator, cursor: Cursor, energies: &[[f64; 7]]| {

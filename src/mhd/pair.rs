@@ -197,11 +197,18 @@ pub fn resistivity_signal_speed(v_ab: Vec3, r_ab: Vec3) -> f64 {
     dot(c, c).sqrt() / r
 }
 
-/// Artificial resistivity (Price et al. 2018 style): contribution of b to dB_a/dt and to du_a/dt.
+/// Artificial resistivity (Price & Monaghan 2005; Dolag & Stasyszyn 2009, the GADGET form):
+/// contribution of b to dB_a/dt and to du_a/dt.
 ///
-/// dB_a/dt = ρ_a m_b α_B v_sig F_ab K_ab (B_a − B_b), du_a/dt = −m_b α_B v_sig F_ab K_ab |B_ab|²/8π,
-/// with F_ab = r̂_ab·∇_aW̄ ≤ 0 and K_ab = ½(1/ρ_a² + 1/ρ_b²). The magnetic energy it removes is
-/// exactly the heat it adds (pairwise symmetric). Returns (dB_a/dt, du_a/dt).
+/// dB_a/dt = ρ_a m_b α_B v_sig F_ab (B_a − B_b)/ρ̄_ab², du_a/dt = −m_b α_B v_sig F_ab |B_ab|²/(8π ρ̄_ab²),
+/// with F_ab = r̂_ab·∇_aW̄ ≤ 0 and ρ̄_ab = ½(ρ_a + ρ_b). The magnetic energy it removes is
+/// exactly the heat it adds (pairwise symmetric).
+///
+/// Why the mean density and not ½(1/ρ_a² + 1/ρ_b²): with the latter a dense particle a with a
+/// sparse neighbour b inside its kernel diffuses at a rate ~ (ρ_a/ρ_b)² times its own, which no
+/// Courant step holds; in the cluster runs a clump of core particles next to hot, 10⁴ times
+/// sparser gas multiplied its field ×3–5 per step until it overflowed. With ρ̄ the rate is at
+/// most 4 m_b |F_ab|/ρ_a whatever ρ_b is. Returns (dB_a/dt, du_a/dt).
 #[inline]
 #[allow(clippy::too_many_arguments)]
 pub fn resistivity(
@@ -214,8 +221,8 @@ pub fn resistivity(
     rho_b: f64,
     f_ab: f64,
 ) -> (Vec3, f64) {
-    let k = 0.5 * (1.0 / (rho_a * rho_a) + 1.0 / (rho_b * rho_b));
-    let c = m_b * alpha_b * v_sig * f_ab * k;
+    let rho_mean = 0.5 * (rho_a + rho_b);
+    let c = m_b * alpha_b * v_sig * f_ab / (rho_mean * rho_mean);
     let bab = sub(b_a, b_b);
     (scale(rho_a * c, bab), -c * dot(bab, bab) / (8.0 * PI))
 }
@@ -557,6 +564,20 @@ mod tests {
         assert!(em_dot < 0.0, "resistivity must remove magnetic energy");
         assert!((em_dot + heat).abs() < 1e-12 * heat, "{em_dot} + {heat}");
         assert_relative_eq!(resistivity_signal_speed([1.0, 2.0, 0.0], [3.0, 0.0, 0.0]), 2.0, max_relative = 1e-15);
+    }
+
+    /// No neighbour makes a particle diffuse faster than a neighbour of its own density would,
+    /// by more than the factor 4 of ρ̄ = ½(ρ_a + ρ_b): the coefficient of B_a in dB_a/dt from a
+    /// neighbour 10⁴ times sparser (the hot gas next to a cluster core, where the
+    /// ½(1/ρ_a² + 1/ρ_b²) form ran away) against one of equal density at the same place.
+    #[test]
+    fn resistivity_rate_is_bounded_by_the_particles_own_density() {
+        let (rho_a, f_ab, unit) = (2.0e-5, -3.0, [1.0, 0.0, 0.0]);
+        let rate = |rho_b: f64| -resistivity(1.0, 1.0, 1.0, unit, rho_a, [0.0; 3], rho_b, f_ab).0[0];
+        let (same, sparse, dense) = (rate(rho_a), rate(1e-4 * rho_a), rate(1e4 * rho_a));
+        assert!(same > 0.0);
+        assert!(sparse <= 4.0 * same * (1.0 + 1e-12), "sparse neighbour: {sparse} vs {same}");
+        assert!(dense <= same, "dense neighbour: {dense} vs {same}");
     }
 
     #[test]
