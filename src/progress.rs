@@ -118,6 +118,6 @@ mod tests {
         assert!(p.eta_s(4.0).is_none());
         std::thread::sleep(Duration::from_millis(20));
         let eta = p.eta_s(5.0).unwrap();
-        assert!(eta >= 0.095 && eta < 5.0, "{eta}: a whole-run extrapolation would give ~0.02 s");
+        assert!((0.095..5.0).contains(&eta), "{eta}: a whole-run extrapolation would give ~0.02 s");
     }
 }
