@@ -37,10 +37,8 @@ fn bench(c: &mut Criterion) {
     // converge h once so the benchmark measures steady-state updates
     let tree = Tree::build(&pos, &vec![0.0; n], None, b);
     let h0 = vec![0.0; n];
-    // Hydro only (no magnetic field): the paper-configuration hydro cost.
-    let bfield = vec![[0.0; 3]; n];
-    let res =
-        density(&par, &tree, &DensityInput { pos: &pos, vel: &vel, mass: &mass, h: &h0, b: &bfield }, &active, 0.05);
+    // Hydro only (no magnetic field, the `NoHook` loops): the paper-configuration hydro cost.
+    let res = density(&par, &tree, &DensityInput { pos: &pos, vel: &vel, mass: &mass, h: &h0 }, &active, 0.05);
     let h: Vec<f64> = res.iter().map(|r| r.h).collect();
     let rho: Vec<f64> = res.iter().map(|r| r.rho).collect();
     let dv: Vec<f64> = res.iter().map(|r| r.div_v).collect();
@@ -56,13 +54,8 @@ fn bench(c: &mut Criterion) {
             bch.iter(|| {
                 pool.install(|| {
                     let mut tree = Tree::build(&pos, &vec![0.0; n], None, b);
-                    let d = density(
-                        &par,
-                        &tree,
-                        &DensityInput { pos: &pos, vel: &vel, mass: &mass, h: &h, b: &bfield },
-                        &active,
-                        0.05,
-                    );
+                    let d =
+                        density(&par, &tree, &DensityInput { pos: &pos, vel: &vel, mass: &mass, h: &h }, &active, 0.05);
                     let st = GasState::compute(&par, &u, &rho, &h, &dv, &cv);
                     let supp: Vec<f64> = h.iter().map(|x| 2.0 * x).collect();
                     tree.set_radius(&supp);
@@ -76,9 +69,6 @@ fn bench(c: &mut Criterion) {
                         omega: &omega,
                         state: &st,
                         bin: &bins,
-                        b: &bfield,
-                        psi: &[],
-                        mhd: None,
                         hubble: 0.0,
                     };
                     let f = force(&par, &tree, &inp, &active);

@@ -21,10 +21,10 @@
 use crate::config::{Config, IcKind, Units};
 use crate::cosmology::Cosmology;
 use crate::ic::IcInfo;
+use crate::integrate::EnergyRow;
 use crate::integrate::{Boundary, Comoving, HubbleFlow, IntegrateError, Integrator};
 use crate::io::{self, SnapshotMeta};
 use crate::particles::Particles;
-use crate::problems::output::EnergyRow;
 use crate::progress::Progress;
 use crate::units::UnitSystem;
 use anyhow::{bail, Context, Result};

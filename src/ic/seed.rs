@@ -28,7 +28,7 @@ use super::field::{
     band_modes, divergence_free_field, mean_square, sample_vector, spectral_divergence, spectral_stats, Grid,
 };
 use crate::config::{IcConfig, SeedField};
-use crate::sph::density::{density, initial_h, DensityInput};
+use crate::sph::density::{density_with, initial_h, DensityInput};
 use crate::sph::SphParams;
 use crate::units::UnitSystem;
 use std::f64::consts::PI;
@@ -428,17 +428,17 @@ pub fn sph_div_b(gas: &GasSample, b: &[[f64; 3]], sph: &SphParams, l: Option<f64
     let tree = crate::tree::Tree::build(gas.pos, &vec![0.0; n], None, crate::tree::Boundary::open());
     let zeros = vec![[0.0; 3]; n];
     let h_in = vec![0.0; n];
-    let inp = DensityInput { pos: gas.pos, vel: &zeros, mass: gas.mass, h: &h_in, b };
+    let inp = DensityInput { pos: gas.pos, vel: &zeros, mass: gas.mass, h: &h_in };
     let all: Vec<usize> = (0..n).collect();
-    let res = density(sph, &tree, &inp, &all, initial_h(gas.pos, sph));
+    let res = density_with(sph, &tree, &inp, &crate::mhd::hooks::DivB { b }, &all, initial_h(gas.pos, sph));
     let r_surface = max_radius(gas.pos, gas.centre);
     let (mut rel, mut interior, mut rel_l) = (Vec::with_capacity(n), Vec::new(), Vec::with_capacity(n));
     for (i, r) in res.iter().enumerate() {
         let bb = (b[i][0] * b[i][0] + b[i][1] * b[i][1] + b[i][2] * b[i][2]).sqrt();
         if bb > 0.0 {
-            let x = r.h * r.div_b.abs() / bb;
+            let x = r.h * r.extra.abs() / bb;
             rel.push(x);
-            rel_l.extend(l.map(|l| l * r.div_b.abs() / bb));
+            rel_l.extend(l.map(|l| l * r.extra.abs() / bb));
             let d = (0..3).map(|c| (gas.pos[i][c] - gas.centre[c]).powi(2)).sum::<f64>().sqrt();
             if d < r_surface - 2.0 * r.h {
                 interior.push(x);

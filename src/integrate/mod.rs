@@ -49,15 +49,36 @@
 use crate::config::{Config, TimestepConfig};
 use crate::gravity::GravitySolver;
 use crate::particles::{Kind, ParticleError, Particles};
-use crate::problems::output::EnergyRow;
-use crate::sph::density::{density, DensityInput};
-use crate::sph::force::{force, ForceInput};
+use crate::sph::density::{density, density_with, DensityInput, DensityResult};
+use crate::sph::force::{force, force_with, ForceInput, ForceSum};
 use crate::sph::{GasState, SphParams};
 pub use crate::tree::Boundary;
 use frame::SphView;
 pub use frame::{Comoving, HubbleFlow};
 
 mod frame;
+
+/// The energy ledger of the particles at one time (a row of `energies.csv`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
+pub struct EnergyRow {
+    /// Time (code units).
+    pub t: f64,
+    /// Σ ½ m v² (peculiar velocities in comoving mode).
+    pub kinetic: f64,
+    /// Σ m u.
+    pub thermal: f64,
+    /// ½ Σ m Φ (0 without gravity).
+    pub potential: f64,
+    /// Σ (m/ρ) B²/8π (0 without field).
+    pub magnetic: f64,
+}
+
+impl EnergyRow {
+    /// Total energy.
+    pub fn total(&self) -> f64 {
+        self.kinetic + self.thermal + self.potential + self.magnetic
+    }
+}
 use crate::tree::Tree;
 
 mod state;
@@ -481,125 +502,15 @@ impl Integrator {
         self.force_evaluations += active.len() as u64;
         let ng = self.p.n_gas();
         let gas_active: Vec<usize> = active.iter().copied().filter(|&i| i < ng && !self.fixed[i]).collect();
-        let view = self.sph_view();
-        let sph_pos = view.pos.as_deref().unwrap_or(&self.p.pos[..ng]);
-        let sph_vel = view.vel.as_deref().unwrap_or(&self.p.vel[..ng]);
-        let sph_boundary = view.boundary.unwrap_or(self.boundary);
-        let hubble = view.hubble;
         if ng > 0 {
-            let mut tree = Tree::build(sph_pos, &vec![0.0; ng], None, sph_boundary);
-            let h_default = self.default_h();
-            let mut dens_set = gas_active.clone();
-            if !self.initialised {
-                // fixed particles without a given density get it once, from the initial lattice
-                dens_set
-                    .extend((0..ng).filter(|&i| self.fixed[i] && (self.p.gas.rho[i] <= 0.0 || self.p.gas.h[i] <= 0.0)));
-            }
-            let res = {
-                let g = &self.p.gas;
-                let inp = DensityInput {
-                    pos: sph_pos,
-                    vel: sph_vel,
-                    mass: &self.p.mass[..ng],
-                    h: &g.h,
-                    b: if self.mhd.is_some() { &g.b } else { &[] },
-                };
-                density(&self.par, &tree, &inp, &dens_set, h_default)
-            };
-            for (&a, r) in dens_set.iter().zip(&res) {
-                let g = &mut self.p.gas;
-                g.h[a] = r.h;
-                g.rho[a] = r.rho;
-                g.div_v[a] = r.div_v;
-                g.curl_v[a] = r.curl_v;
-                g.div_b[a] = r.div_b;
-                self.omega[a] = if self.par.grad_h { r.omega } else { 1.0 };
-                if !r.converged {
-                    log::debug!("h iteration of particle id {} did not converge (N = {:.2})", self.p.id[a], r.n_ngb);
-                }
-            }
-            {
-                let g = &self.p.gas;
-                self.state = GasState::compute(&self.par, &g.u, &g.rho, &g.h, &g.div_v, &g.curl_v);
-                if let Some(m) = &self.mhd {
-                    // fast magnetosonic speed in the Courant condition and viscosity signal speed
-                    for i in 0..ng {
-                        self.state.c[i] = m.wave_speed(self.state.c[i], g.b[i], g.rho[i]);
-                    }
-                }
-            }
-            let supp: Vec<f64> = self.p.gas.h.iter().map(|h| 2.0 * h).collect();
-            tree.set_radius(&supp);
-            let sums = {
-                let g = &self.p.gas;
-                let inp = ForceInput {
-                    pos: sph_pos,
-                    vel: sph_vel,
-                    mass: &self.p.mass[..ng],
-                    h: &g.h,
-                    rho: &g.rho,
-                    u: &g.u,
-                    omega: &self.omega,
-                    state: &self.state,
-                    bin: &self.bin[..ng],
-                    b: &g.b,
-                    psi: &g.psi,
-                    mhd: self.mhd.as_ref(),
-                    hubble,
-                };
-                force(&self.par, &tree, &inp, &gas_active)
-            };
-            for (&a, s) in gas_active.iter().zip(sums) {
-                self.p.acc[a] = s.acc;
-                self.p.gas.du_dt[a] = s.du_dt;
-                self.p.gas.db_dt[a] = s.db_dt;
-                if let Some(m) = &self.mhd {
-                    let g = &self.p.gas;
-                    let div_v = g.div_v[a] + 3.0 * hubble; // the full ∇·v dilutes ψ
-                    self.dpsi_dt[a] = m.psi_rate(g.psi[a], self.state.c[a], s.div_b, div_v, g.h[a]);
-                }
-                self.vsig[a] = s.vsig;
-                self.min_nb_bin[a] = s.min_bin;
-                self.ngb[a] = s.neighbours;
-            }
-            if hubble != 0.0 {
-                // the Hubble flow's share of du/dt and dB/dt, exactly (see `frame`)
-                let gm1 = self.par.gamma - 1.0;
-                for &i in &gas_active {
-                    let g = &mut self.p.gas;
-                    g.du_dt[i] -= 3.0 * gm1 * hubble * g.u[i];
-                    for c in 0..3 {
-                        g.db_dt[i][c] -= 2.0 * hubble * g.b[i][c];
-                    }
-                }
-            }
-            if self.comoving.is_some() {
-                // dw/dt = a f_hydro
-                for &i in &gas_active {
-                    for c in 0..3 {
-                        self.p.acc[i][c] *= self.a_now;
-                    }
-                }
-            }
+            self.sph_step(&gas_active);
         }
         for &i in active {
             if i >= ng {
                 self.p.acc[i] = [0.0; 3];
             }
         }
-        if let Some(grav) = self.gravity.as_mut() {
-            let mut acc = vec![[0.0; 3]; active.len()];
-            let mut pot = vec![0.0; active.len()];
-            grav.compute(&self.p, active, &mut acc, &mut pot);
-            // Comoving: dw/dt = g_x / a, physical peculiar potential Φ_x / a.
-            let ia = 1.0 / self.a_now;
-            for (k, &i) in active.iter().enumerate() {
-                for c in 0..3 {
-                    self.p.acc[i][c] += acc[k][c] * ia;
-                }
-                self.p.pot[i] = pot[k] * ia;
-            }
-        }
+        self.add_gravity(active);
         if self.lambda != 0.0 {
             for &i in active {
                 for c in 0..3 {
@@ -608,6 +519,163 @@ impl Integrator {
             }
         }
         self.check_finite(active)
+    }
+
+    /// The SPH (and MHD) part of a force computation: density loop, gas state, force loop, the
+    /// frame's exact terms. Sets the gas accelerations (before gravity).
+    fn sph_step(&mut self, gas_active: &[usize]) {
+        let ng = self.p.n_gas();
+        let h_default = self.default_h();
+        let view = self.sph_view();
+        let boundary = view.boundary.unwrap_or(self.boundary);
+        // The loops read positions and velocities while the step writes the gas fields: where
+        // the frame does not replace them, the stored arrays are lent out for the step.
+        let (lent_pos, lent_vel) = (view.pos.is_none(), view.vel.is_none());
+        let pos = view.pos.unwrap_or_else(|| std::mem::take(&mut self.p.pos));
+        let vel = view.vel.unwrap_or_else(|| std::mem::take(&mut self.p.vel));
+        let (sph_pos, sph_vel) = (&pos[..ng], &vel[..ng]);
+        let mut tree = Tree::build(sph_pos, &vec![0.0; ng], None, boundary);
+        let mut dens_set = gas_active.to_vec();
+        if !self.initialised {
+            // fixed particles without a given density get it once, from the initial lattice
+            dens_set.extend((0..ng).filter(|&i| self.fixed[i] && (self.p.gas.rho[i] <= 0.0 || self.p.gas.h[i] <= 0.0)));
+        }
+        let inp = DensityInput { pos: sph_pos, vel: sph_vel, mass: &self.p.mass[..ng], h: &self.p.gas.h };
+        match &self.mhd {
+            Some(_) => {
+                let hook = crate::mhd::hooks::DivB { b: &self.p.gas.b };
+                let res = density_with(&self.par, &tree, &inp, &hook, &dens_set, h_default);
+                self.store_density(&dens_set, &res, |&div_b| div_b);
+            }
+            None => {
+                let res = density(&self.par, &tree, &inp, &dens_set, h_default);
+                self.store_density(&dens_set, &res, |_| 0.0);
+            }
+        }
+        self.update_gas_state();
+        let supp: Vec<f64> = self.p.gas.h.iter().map(|h| 2.0 * h).collect();
+        tree.set_radius(&supp);
+        self.sph_forces(&tree, sph_pos, sph_vel, view.hubble, gas_active);
+        if lent_pos {
+            self.p.pos = pos;
+        }
+        if lent_vel {
+            self.p.vel = vel;
+        }
+        self.add_frame_terms(gas_active, view.hubble);
+    }
+
+    /// Keep the density loop's results for `set`; `div_b` reads the hook's ∇·B.
+    fn store_density<E>(&mut self, set: &[usize], res: &[DensityResult<E>], div_b: impl Fn(&E) -> f64) {
+        for (&a, r) in set.iter().zip(res) {
+            let g = &mut self.p.gas;
+            g.h[a] = r.h;
+            g.rho[a] = r.rho;
+            g.div_v[a] = r.div_v;
+            g.curl_v[a] = r.curl_v;
+            g.div_b[a] = div_b(&r.extra);
+            self.omega[a] = if self.par.grad_h { r.omega } else { 1.0 };
+            if !r.converged {
+                log::debug!("h iteration of particle id {} did not converge (N = {:.2})", self.p.id[a], r.n_ngb);
+            }
+        }
+    }
+
+    /// Pressure, wave speed (fast magnetosonic with MHD) and viscosity switch of all gas.
+    fn update_gas_state(&mut self) {
+        let g = &self.p.gas;
+        self.state = GasState::compute(&self.par, &g.u, &g.rho, &g.h, &g.div_v, &g.curl_v);
+        if let Some(m) = &self.mhd {
+            // fast magnetosonic speed in the Courant condition and viscosity signal speed
+            for i in 0..g.len() {
+                self.state.c[i] = m.wave_speed(self.state.c[i], g.b[i], g.rho[i]);
+            }
+        }
+    }
+
+    /// The force loop over `gas_active` (hydro, plus the MHD hook when there is a field).
+    fn sph_forces(&mut self, tree: &Tree, pos: &[[f64; 3]], vel: &[[f64; 3]], hubble: f64, gas_active: &[usize]) {
+        let ng = self.p.n_gas();
+        let g = &self.p.gas;
+        let inp = ForceInput {
+            pos,
+            vel,
+            mass: &self.p.mass[..ng],
+            h: &g.h,
+            rho: &g.rho,
+            u: &g.u,
+            omega: &self.omega,
+            state: &self.state,
+            bin: &self.bin[..ng],
+            hubble,
+        };
+        match self.mhd {
+            Some(m) => {
+                let hook = crate::mhd::hooks::MhdForce { par: &m, b: &g.b, psi: &g.psi };
+                let sums = force_with(&self.par, tree, &inp, &hook, gas_active);
+                for (&a, s) in gas_active.iter().zip(sums) {
+                    let g = &mut self.p.gas;
+                    g.db_dt[a] = s.extra.db_dt;
+                    let div_v = g.div_v[a] + 3.0 * hubble; // the full ∇·v dilutes ψ
+                    self.dpsi_dt[a] = m.psi_rate(g.psi[a], self.state.c[a], s.extra.div_b, div_v, g.h[a]);
+                    self.store_force(a, s);
+                }
+            }
+            None => {
+                let sums = force(&self.par, tree, &inp, gas_active);
+                for (&a, s) in gas_active.iter().zip(sums) {
+                    self.p.gas.db_dt[a] = [0.0; 3];
+                    self.store_force(a, s);
+                }
+            }
+        }
+    }
+
+    /// Keep the force loop's hydro results of particle `a`.
+    fn store_force<E>(&mut self, a: usize, s: ForceSum<E>) {
+        self.p.acc[a] = s.acc;
+        self.p.gas.du_dt[a] = s.du_dt;
+        self.vsig[a] = s.vsig;
+        self.min_nb_bin[a] = s.min_bin;
+        self.ngb[a] = s.neighbours;
+    }
+
+    /// The frame's exact terms (see [`frame`]): the Hubble flow's share of du/dt and dB/dt, and
+    /// in comoving mode dw/dt = a f_hydro.
+    fn add_frame_terms(&mut self, gas_active: &[usize], hubble: f64) {
+        if hubble != 0.0 {
+            let gm1 = self.par.gamma - 1.0;
+            for &i in gas_active {
+                let g = &mut self.p.gas;
+                g.du_dt[i] -= 3.0 * gm1 * hubble * g.u[i];
+                for c in 0..3 {
+                    g.db_dt[i][c] -= 2.0 * hubble * g.b[i][c];
+                }
+            }
+        }
+        if self.comoving.is_some() {
+            for &i in gas_active {
+                for c in 0..3 {
+                    self.p.acc[i][c] *= self.a_now;
+                }
+            }
+        }
+    }
+
+    /// Gravity (comoving: dw/dt = g_x / a, physical peculiar potential Φ_x / a) added to the
+    /// accelerations of `active`.
+    fn add_gravity(&mut self, active: &[usize]) {
+        let Some(grav) = self.gravity.as_mut() else { return };
+        let mut acc = vec![[0.0; 3]; active.len()];
+        let mut pot = vec![0.0; active.len()];
+        grav.compute(&self.p, active, &mut acc, &mut pot);
+        let ia = 1.0 / self.a_now;
+        for (k, &i) in active.iter().enumerate() {
+            for c in 0..3 {
+                self.p.acc[i][c] += acc[k][c] * ia;
+            }
+            self.p.pot[i] = pot[k] * ia;
+        }
     }
 
     fn check_finite(&self, active: &[usize]) -> Result<(), IntegrateError> {

@@ -2,10 +2,11 @@
 //! estimates and diagnostics (M-12), tensile correction and artificial resistivity (options).
 //!
 //! - [`pair`]: the physics of one neighbour pair as pure functions.
-//! - [`MhdParams`]: `[mhd]` resolved once; [`MhdParams::pair`] is the hook the SPH force loop
-//!   calls per pair (dB/dt, magnetic acceleration, resistive heating), [`MhdParams::wave_speed`]
-//!   the fast magnetosonic speed that replaces the sound speed in the Courant condition and in
-//!   the viscosity signal velocity. The density loop adds the SPH ∇·B ([`pair::div_b`]).
+//! - [`MhdParams`]: `[mhd]` resolved once; [`MhdParams::pair`] is what the SPH force loop
+//!   calls per pair (dB/dt, magnetic acceleration, resistive heating) through the
+//!   [`hooks::MhdForce`] hook, [`MhdParams::wave_speed`] the fast magnetosonic speed that
+//!   replaces the sound speed in the Courant condition and in the viscosity signal velocity.
+//!   The density loop adds the SPH ∇·B ([`pair::div_b`]) through [`hooks::DivB`].
 //! - Divergence cleaning (option `mhd.cleaning`, Tricco & Price 2012; Tricco, Price & Bate 2016):
 //!   `gas.psi` holds ψ̃ = ψ/c_h with c_h the particle's fast magnetosonic speed ([`Side::c`]).
 //!   The force loop adds −∇ψ to dB/dt in the symmetric form [`pair::cleaning_induction`] and
@@ -24,6 +25,7 @@
 //! Runtime parameters: `[mhd]` ([`crate::config::MhdConfig`]).
 
 pub mod divb;
+pub mod hooks;
 pub mod pair;
 
 use crate::config::{ForceForm, MhdConfig, ResistivitySignal, TensileCorrection};

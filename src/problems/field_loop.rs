@@ -183,7 +183,7 @@ fn sph_curl(p: &mut Particles, par: &SphParams) {
     let ng = p.n_gas();
     let boundary = Boundary::periodic(BOX);
     let tree = Tree::build(&p.pos, &vec![0.0; ng], None, boundary);
-    let inp = DensityInput { pos: &p.pos, vel: &p.vel, mass: &p.mass, h: &p.gas.h, b: &[] };
+    let inp = DensityInput { pos: &p.pos, vel: &p.vel, mass: &p.mass, h: &p.gas.h };
     let all: Vec<usize> = (0..ng).collect();
     let dens = density(par, &tree, &inp, &all, 1.0 / (ng as f64).sqrt());
     let a: Vec<f64> = p.pos.iter().map(|x| vector_potential(*x, [0.0; 2])).collect();
@@ -423,11 +423,12 @@ mod tests {
             let p = setup(16, 5.0 / 3.0, Options { curl, lattice: Lattice::Hexagonal }, &par);
             let ng = p.n_gas();
             let tree = Tree::build(&p.pos, &vec![0.0; ng], None, Boundary::periodic(BOX));
-            let inp = DensityInput { pos: &p.pos, vel: &p.vel, mass: &p.mass, h: &p.gas.h, b: &p.gas.b };
+            let inp = DensityInput { pos: &p.pos, vel: &p.vel, mass: &p.mass, h: &p.gas.h };
             let all: Vec<usize> = (0..ng).collect();
-            let d = density(&par, &tree, &inp, &all, 0.1);
+            let hook = crate::mhd::hooks::DivB { b: &p.gas.b };
+            let d = crate::sph::density::density_with(&par, &tree, &inp, &hook, &all, 0.1);
             let b0 = A0 * (4.0 * PI).sqrt();
-            d.iter().map(|r| r.h * r.div_b.abs() / b0).fold(0.0, f64::max)
+            d.iter().map(|r| r.h * r.extra.abs() / b0).fold(0.0, f64::max)
         };
         let sph = rel(Curl::Sph);
         let analytic = rel(Curl::Analytic);

@@ -8,27 +8,8 @@ use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::Path;
 
-/// One row of `energies.csv`.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
-pub struct EnergyRow {
-    /// Time (code units).
-    pub t: f64,
-    /// Σ ½ m v².
-    pub kinetic: f64,
-    /// Σ m u.
-    pub thermal: f64,
-    /// ½ Σ m Φ (0 without gravity).
-    pub potential: f64,
-    /// Σ (m/ρ) B²/8π (0 without field).
-    pub magnetic: f64,
-}
-
-impl EnergyRow {
-    /// Total energy.
-    pub fn total(&self) -> f64 {
-        self.kinetic + self.thermal + self.potential + self.magnetic
-    }
-}
+/// One row of `energies.csv` (the integrator's energy ledger).
+pub use crate::integrate::EnergyRow;
 
 /// Write `energies.csv` with columns `t,kinetic,thermal,potential,magnetic,total`.
 pub fn write_energies(dir: &Path, rows: &[EnergyRow]) -> std::io::Result<()> {

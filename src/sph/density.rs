@@ -1,4 +1,5 @@
-//! The density loop (gather over 2h_a): smoothing length, density eq. (3), grad-h Ω, ∇·v, |∇×v|.
+//! The density loop (gather over 2h_a): smoothing length, density eq. (3), grad-h Ω, ∇·v, |∇×v|,
+//! and the sums of a [`DensityHook`] (MHD adds its ∇·B there).
 //!
 //! h_a is solved so that the kernel-weighted neighbour number `V_d (2h_a)^d ρ_a(h_a) / m_a` equals
 //! the target (50–80 in 3D): Newton steps safeguarded by bisection, the candidate list re-queried
@@ -6,6 +7,7 @@
 //! option is consistent with it.
 #![allow(clippy::needless_range_loop)] // component loops over [f64; 3] read best indexed
 
+use super::hooks::{DensityHook, NoHook};
 use super::pair::density_terms;
 use super::SphParams;
 use crate::tree::{Hit, Tree};
@@ -22,13 +24,11 @@ pub struct DensityInput<'a> {
     pub mass: &'a [f64],
     /// Current smoothing lengths (first guesses; ≤ 0 = unknown).
     pub h: &'a [f64],
-    /// Magnetic field for the SPH ∇·B (empty slice = no MHD).
-    pub b: &'a [[f64; 3]],
 }
 
-/// Result of the density loop for one particle.
+/// Result of the density loop for one particle, with the hook's sum `E` (`()` for pure hydro).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct DensityResult {
+pub struct DensityResult<E = ()> {
     /// Smoothing length.
     pub h: f64,
     /// Density eq. (3).
@@ -39,8 +39,8 @@ pub struct DensityResult {
     pub div_v: f64,
     /// |∇×v|.
     pub curl_v: f64,
-    /// SPH ∇·B, (1/ρ_a) Σ_b m_b (B_b − B_a)·∇_aW(h_a) (0 without MHD).
-    pub div_b: f64,
+    /// The hook's finished sum (e.g. the SPH ∇·B).
+    pub extra: E,
     /// Kernel-weighted neighbour number reached.
     pub n_ngb: f64,
     /// Number of particles inside 2h (integer count, including itself).
@@ -51,7 +51,8 @@ pub struct DensityResult {
 
 /// Run the density loop for the gas particles `active` (indices into the input arrays). The tree
 /// must contain the gas particles with the same indices. Results come in the order of `active`.
-/// `h_guess_default` is used where the input h is ≤ 0.
+/// `h_guess_default` is used where the input h is ≤ 0. Pure hydro: [`density_with`] and
+/// [`NoHook`].
 pub fn density(
     par: &SphParams,
     tree: &Tree,
@@ -59,11 +60,23 @@ pub fn density(
     active: &[usize],
     h_guess_default: f64,
 ) -> Vec<DensityResult> {
+    density_with(par, tree, inp, &NoHook, active, h_guess_default)
+}
+
+/// [`density`] with the extra sums of `hook` (evaluated once h has converged, at the final h).
+pub fn density_with<H: DensityHook>(
+    par: &SphParams,
+    tree: &Tree,
+    inp: &DensityInput,
+    hook: &H,
+    active: &[usize],
+    h_guess_default: f64,
+) -> Vec<DensityResult<H::Sum>> {
     active
         .par_iter()
         .map_init(Vec::new, |buf, &a| {
             let h0 = if inp.h[a] > 0.0 { inp.h[a] } else { h_guess_default };
-            solve_one(par, tree, inp, a, h0, buf)
+            solve_one(par, tree, inp, hook, a, h0, buf)
         })
         .collect()
 }
@@ -95,7 +108,7 @@ pub fn fill_missing(p: &mut crate::particles::Particles, par: &SphParams) -> usi
     let h0 = initial_h(&p.pos[..ng], par);
     let h_in: Vec<f64> = missing.iter().map(|&i| p.gas.h[i]).collect();
     let res = {
-        let inp = DensityInput { pos: &p.pos[..ng], vel: &p.vel[..ng], mass: &p.mass[..ng], h: &p.gas.h, b: &[] };
+        let inp = DensityInput { pos: &p.pos[..ng], vel: &p.vel[..ng], mass: &p.mass[..ng], h: &p.gas.h };
         density(par, &tree, &inp, &missing, h0)
     };
     for ((&i, r), h) in missing.iter().zip(res).zip(h_in) {
@@ -105,14 +118,23 @@ pub fn fill_missing(p: &mut crate::particles::Particles, par: &SphParams) -> usi
     missing.len()
 }
 
-/// Kernel sums of particle a at smoothing length h over the candidate list.
-fn sums(par: &SphParams, inp: &DensityInput, a: usize, h: f64, cand: &[Hit], full: bool) -> (DensityResult, f64) {
+/// Kernel sums of particle a at smoothing length h over the candidate list; `full` adds ∇·v,
+/// ∇×v and the hook's sums (the last pass, at the converged h).
+fn sums<H: DensityHook>(
+    par: &SphParams,
+    inp: &DensityInput,
+    hook: &H,
+    a: usize,
+    h: f64,
+    cand: &[Hit],
+    full: bool,
+) -> (DensityResult<H::Sum>, f64) {
     let mut rho = 0.0;
     let mut drho_dh = 0.0;
     let mut div = 0.0;
     let mut curl = [0.0; 3];
-    let mut div_b = 0.0;
-    let mhd = full && !inp.b.is_empty();
+    let mut extra = H::Sum::default();
+    let with_hook = full && H::ACTIVE;
     let mut inside = 0;
     let va = inp.vel[a];
     for hit in cand {
@@ -128,9 +150,8 @@ fn sums(par: &SphParams, inp: &DensityInput, a: usize, h: f64, cand: &[Hit], ful
             let k = par.kernel.eval(hit.r, h);
             (inp.mass[b] * k.w, inp.mass[b] * k.dw_dh, 0.0, [0.0; 3])
         };
-        if mhd {
-            let gw = par.kernel.grad(hit.dx, hit.r, h);
-            div_b += crate::mhd::pair::div_b(inp.mass[b], 1.0, inp.b[a], inp.b[b], gw);
+        if with_hook {
+            hook.pair(&mut extra, a, b, inp.mass[b], par.kernel.grad(hit.dx, hit.r, h));
         }
         rho += w;
         drho_dh += dwh;
@@ -147,7 +168,7 @@ fn sums(par: &SphParams, inp: &DensityInput, a: usize, h: f64, cand: &[Hit], ful
         omega,
         div_v: if rho > 0.0 { div / rho } else { 0.0 },
         curl_v: if rho > 0.0 { (curl[0] * curl[0] + curl[1] * curl[1] + curl[2] * curl[2]).sqrt() / rho } else { 0.0 },
-        div_b: if rho > 0.0 { div_b / rho } else { 0.0 },
+        extra: if with_hook { hook.finish(extra, rho) } else { extra },
         n_ngb: 0.0,
         n_inside: inside,
         converged: false,
@@ -155,14 +176,15 @@ fn sums(par: &SphParams, inp: &DensityInput, a: usize, h: f64, cand: &[Hit], ful
     (res, drho_dh)
 }
 
-fn solve_one(
+fn solve_one<H: DensityHook>(
     par: &SphParams,
     tree: &Tree,
     inp: &DensityInput,
+    hook: &H,
     a: usize,
     h0: f64,
     cand: &mut Vec<Hit>,
-) -> DensityResult {
+) -> DensityResult<H::Sum> {
     let d = par.kernel.dim as i32;
     let vd = par.kernel.unit_ball();
     let ma = inp.mass[a];
@@ -176,7 +198,7 @@ fn solve_one(
             reach = 2.0 * h * 1.2;
             tree.within(inp.pos[a], reach, cand);
         }
-        let (s, drho_dh) = sums(par, inp, a, h, cand, false);
+        let (s, drho_dh) = sums(par, inp, hook, a, h, cand, false);
         let n = vd * (2.0 * h).powi(d) * s.rho / ma;
         let dn = vd * 2f64.powi(d) * (d as f64 * h.powi(d - 1) * s.rho + h.powi(d) * drho_dh) / ma;
         let err = n - target;
@@ -215,7 +237,7 @@ fn solve_one(
     if 2.0 * h > reach {
         tree.within(inp.pos[a], 2.0 * h, cand);
     }
-    let (mut res, _) = sums(par, inp, a, h, cand, true);
+    let (mut res, _) = sums(par, inp, hook, a, h, cand, true);
     res.n_ngb = vd * (2.0 * h).powi(d) * res.rho / ma;
     res.converged = converged;
     res
@@ -261,7 +283,7 @@ mod tests {
             let b = Boundary::periodic(l);
             let tree = Tree::build(&pos, &vec![0.0; n], None, b);
             let par = SphParams::from_config(&SphConfig::default(), dim);
-            let inp = DensityInput { pos: &pos, vel: &vel, mass: &mass, h: &h, b: &[] };
+            let inp = DensityInput { pos: &pos, vel: &vel, mass: &mass, h: &h };
             let active: Vec<usize> = (0..n).collect();
             let res = density(&par, &tree, &inp, &active, 0.05);
             for r in &res {

@@ -3,10 +3,12 @@
 //! neighbours (for the Saitoh & Makino limiter).
 //!
 //! Each active particle's sums are formed by one thread in the tree's fixed neighbour order, so
-//! the result does not depend on the number of threads. MHD plugs its pair terms (eq. 12 dB/dt,
-//! eq. 13 magnetic force) into [`ForceSum`] at the marked place in [`force`].
+//! the result does not depend on the number of threads. Other physics adds its pair terms
+//! through a [`ForceHook`] (MHD: eq. 12 dB/dt, eq. 13 magnetic force), monomorphised into the
+//! loop; its per-particle sums come back in [`ForceSum::extra`].
 #![allow(clippy::needless_range_loop)] // component loops over [f64; 3] read best indexed
 
+use super::hooks::{ForceHook, NoHook};
 use super::pair::{hydro, PairGeometry, Side};
 use super::{GasState, SphParams};
 use crate::tree::Tree;
@@ -33,28 +35,20 @@ pub struct ForceInput<'a> {
     pub state: &'a GasState,
     /// Time bin of every gas particle (for the bin limiter).
     pub bin: &'a [u8],
-    /// Magnetic field (read only when `mhd` is set).
-    pub b: &'a [[f64; 3]],
-    /// Divergence-cleaning ψ/c_h (read only when `mhd` cleans).
-    pub psi: &'a [f64],
-    /// MHD pair terms (None = hydro only).
-    pub mhd: Option<&'a crate::mhd::MhdParams>,
     /// Hubble rate H of the flow H r taken out of `vel` (0 = `vel` holds the full velocities);
     /// see [`hydro`].
     pub hubble: f64,
 }
 
-/// Accumulated right-hand sides of one particle.
+/// Accumulated right-hand sides of one particle, with the hook's sums `E` (`()` for hydro).
 #[derive(Debug, Clone, PartialEq, Default)]
-pub struct ForceSum {
-    /// Hydrodynamic acceleration dv/dt.
+pub struct ForceSum<E = ()> {
+    /// Acceleration dv/dt (hydro plus the hook's).
     pub acc: [f64; 3],
-    /// du/dt.
+    /// du/dt (hydro plus the hook's).
     pub du_dt: f64,
-    /// dB/dt (0 without MHD).
-    pub db_dt: [f64; 3],
-    /// ∇·B conjugate to the cleaning's ∇ψ (0 without cleaning).
-    pub div_b: f64,
+    /// The hook's own sums (e.g. dB/dt).
+    pub extra: E,
     /// Largest pair signal velocity.
     pub vsig: f64,
     /// Smallest time bin among the neighbours.
@@ -64,7 +58,7 @@ pub struct ForceSum {
     pub neighbours: Vec<u32>,
 }
 
-impl ForceSum {
+impl<E> ForceSum<E> {
     #[inline]
     fn add_hydro(&mut self, dv: [f64; 3], du: f64, vsig: f64) {
         for c in 0..3 {
@@ -92,8 +86,20 @@ pub fn side(inp: &ForceInput, i: usize) -> Side {
 }
 
 /// Run the force loop for the gas particles `active`. The tree must hold the gas particles with
-/// search radius 2h. Results come in the order of `active`.
+/// search radius 2h. Results come in the order of `active`. Pure hydro: [`force_with`] and
+/// [`NoHook`].
 pub fn force(par: &SphParams, tree: &Tree, inp: &ForceInput, active: &[usize]) -> Vec<ForceSum> {
+    force_with(par, tree, inp, &NoHook, active)
+}
+
+/// [`force`] with the pair terms of `hook` added to every pair after the hydro terms.
+pub fn force_with<H: ForceHook>(
+    par: &SphParams,
+    tree: &Tree,
+    inp: &ForceInput,
+    hook: &H,
+    active: &[usize],
+) -> Vec<ForceSum<H::Sum>> {
     active
         .par_iter()
         .map(|&a| {
@@ -108,15 +114,12 @@ pub fn force(par: &SphParams, tree: &Tree, inp: &ForceInput, active: &[usize]) -
                 let g = PairGeometry::new(par, hit.dx, hit.r, sa.h, sb.h);
                 let f = hydro(par, &sa, &sb, &g, inp.hubble);
                 sum.add_hydro(f.dv, f.du, f.vsig);
-                if let Some(m) = inp.mhd {
-                    let psi = if m.cleaning_sigma.is_some() { (inp.psi[a], inp.psi[b]) } else { (0.0, 0.0) };
-                    let t = m.pair(&sa, &sb, inp.b[a], inp.b[b], psi, &g, par.grad_h, f.vsig);
+                if H::ACTIVE {
+                    let (dv, du) = hook.pair(&mut sum.extra, a, b, &sa, &sb, &g, par.grad_h, f.vsig);
                     for c in 0..3 {
-                        sum.acc[c] += t.dv[c];
-                        sum.db_dt[c] += t.db[c];
+                        sum.acc[c] += dv[c];
                     }
-                    sum.du_dt += t.du;
-                    sum.div_b += t.div_b;
+                    sum.du_dt += du;
                 }
                 sum.min_bin = sum.min_bin.min(inp.bin[b]);
                 sum.neighbours.push(b as u32);

@@ -4,7 +4,8 @@
 //!
 //! Structure (SWIFT-like hooks): the physics of one pair lives in [`pair`] as small pure
 //! functions; the two loops over neighbours live in [`density`] (the gather loop: h, ρ, Ω, ∇·v,
-//! ∇×v) and [`force`] (the gather–scatter loop: dv/dt, du/dt, room for dB/dt, signal velocity).
+//! ∇×v) and [`force`] (the gather–scatter loop: dv/dt, du/dt, signal velocity); other physics
+//! (MHD) adds its pair terms through the traits of [`hooks`], without this module naming it.
 //!
 //! **The paper's configuration** (the default, `[sph]` with default keys): B2 (cubic) spline,
 //! symmetrised kernel W_ab = ½[W(r_ab, h_a) + W(r_ab, h_b)], α = 1, β = 2, Balsara switch on,
@@ -18,6 +19,7 @@
 
 pub mod density;
 pub mod force;
+pub mod hooks;
 pub mod pair;
 
 use crate::config::SphConfig;

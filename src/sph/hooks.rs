@@ -1,0 +1,80 @@
+//! How other physics adds its own pair terms to the SPH loops without the SPH code naming it
+//! (SWIFT-style hooks): the density loop and the force loop are generic over a hook, chosen once
+//! by the caller, so that pure hydro pays nothing for MHD and no option is matched per pair.
+//!
+//! A hook owns whatever per-particle arrays it reads (the MHD field, ψ) and accumulates its own
+//! per-particle sum next to the hydro sums. [`NoHook`] is pure hydrodynamics; `crate::mhd`
+//! implements both traits for SPMHD (`mhd::hooks`).
+
+use super::pair::{PairGeometry, Side};
+
+/// Extra per-pair sums of the density loop (gather over 2h_a with the kernel of h_a).
+pub trait DensityHook: Sync {
+    /// What is accumulated per particle (e.g. the SPH ∇·B).
+    type Sum: Copy + Default + Send + Sync + std::fmt::Debug + PartialEq;
+
+    /// Whether the hook does anything (lets the loop skip the kernel gradient when it does not).
+    const ACTIVE: bool;
+
+    /// Add neighbour `b` of particle `a` (gas indices) to `sum`, given m_b and ∇_aW(r_ab, h_a).
+    fn pair(&self, sum: &mut Self::Sum, a: usize, b: usize, m_b: f64, grad_a: [f64; 3]);
+
+    /// The finished sum once ρ_a is known.
+    fn finish(&self, sum: Self::Sum, rho: f64) -> Self::Sum;
+}
+
+/// Extra per-pair terms of the force loop (gather–scatter over max(2h_a, 2h_b)).
+pub trait ForceHook: Sync {
+    /// What is accumulated per particle besides dv/dt and du/dt (e.g. dB/dt).
+    type Sum: Clone + Default + Send + std::fmt::Debug + PartialEq;
+
+    /// Whether the hook does anything (pure hydro adds no zeros per pair).
+    const ACTIVE: bool;
+
+    /// The pair (a, b) with the hydro loop's sides, geometry and pair signal velocity `vsig`:
+    /// adds the hook's own rates to `sum` and returns its contribution to (dv_a/dt, du_a/dt).
+    #[allow(clippy::too_many_arguments)]
+    fn pair(
+        &self,
+        sum: &mut Self::Sum,
+        a: usize,
+        b: usize,
+        sa: &Side,
+        sb: &Side,
+        g: &PairGeometry,
+        grad_h: bool,
+        vsig: f64,
+    ) -> ([f64; 3], f64);
+}
+
+/// Pure hydrodynamics: no extra terms.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct NoHook;
+
+impl DensityHook for NoHook {
+    type Sum = ();
+    const ACTIVE: bool = false;
+    #[inline(always)]
+    fn pair(&self, _: &mut (), _: usize, _: usize, _: f64, _: [f64; 3]) {}
+    #[inline(always)]
+    fn finish(&self, _: (), _: f64) {}
+}
+
+impl ForceHook for NoHook {
+    type Sum = ();
+    const ACTIVE: bool = false;
+    #[inline(always)]
+    fn pair(
+        &self,
+        _: &mut (),
+        _: usize,
+        _: usize,
+        _: &Side,
+        _: &Side,
+        _: &PairGeometry,
+        _: bool,
+        _: f64,
+    ) -> ([f64; 3], f64) {
+        ([0.0; 3], 0.0)
+    }
+}
