@@ -43,42 +43,10 @@ impl Kernel {
     /// Dimensionless shape f(q) and its derivative f'(q), zero for q ≥ 2.
     #[inline]
     pub fn shape(&self, q: f64) -> (f64, f64) {
-        if q >= 2.0 {
-            return (0.0, 0.0);
-        }
         match self.kind {
-            KernelKind::CubicSpline => {
-                if q < 1.0 {
-                    (1.0 - 1.5 * q * q + 0.75 * q * q * q, -3.0 * q + 2.25 * q * q)
-                } else {
-                    let t = 2.0 - q;
-                    (0.25 * t * t * t, -0.75 * t * t)
-                }
-            }
-            KernelKind::WendlandC2 => {
-                let s = 0.5 * q; // r / H
-                let t = 1.0 - s;
-                if self.dim == 1 {
-                    // (1-s)^3 (1+3s); d/ds = -12 s (1-s)^2
-                    (t * t * t * (1.0 + 3.0 * s), -12.0 * s * t * t * 0.5)
-                } else {
-                    // (1-s)^4 (1+4s); d/ds = -20 s (1-s)^3
-                    (t * t * t * t * (1.0 + 4.0 * s), -20.0 * s * t * t * t * 0.5)
-                }
-            }
-            KernelKind::WendlandC4 => {
-                let s = 0.5 * q;
-                let t = 1.0 - s;
-                if self.dim == 1 {
-                    // (1-s)^5 (1+5s+8s^2); d/ds = -14 s (1+4s) (1-s)^4
-                    let t4 = t * t * t * t;
-                    (t4 * t * (1.0 + 5.0 * s + 8.0 * s * s), -14.0 * s * (1.0 + 4.0 * s) * t4 * 0.5)
-                } else {
-                    // (1-s)^6 (1+6s+35/3 s^2); d/ds = -56/3 s (1+5s) (1-s)^5
-                    let t5 = t * t * t * t * t;
-                    (t5 * t * (1.0 + 6.0 * s + 35.0 / 3.0 * s * s), -56.0 / 3.0 * s * (1.0 + 5.0 * s) * t5 * 0.5)
-                }
-            }
+            KernelKind::CubicSpline => cubic_spline(q),
+            KernelKind::WendlandC2 => wendland_c2(q, self.dim),
+            KernelKind::WendlandC4 => wendland_c4(q, self.dim),
         }
     }
 
@@ -137,6 +105,176 @@ pub fn unit_ball(dim: usize) -> f64 {
         1 => 2.0,
         2 => std::f64::consts::PI,
         _ => 4.0 / 3.0 * std::f64::consts::PI,
+    }
+}
+
+/// B2 (cubic) spline shape f(q), f'(q); zero for q ≥ 2.
+#[inline(always)]
+pub fn cubic_spline(q: f64) -> (f64, f64) {
+    if q >= 2.0 {
+        (0.0, 0.0)
+    } else if q < 1.0 {
+        (1.0 - 1.5 * q * q + 0.75 * q * q * q, -3.0 * q + 2.25 * q * q)
+    } else {
+        let t = 2.0 - q;
+        (0.25 * t * t * t, -0.75 * t * t)
+    }
+}
+
+/// Wendland C2 shape in `dim` dimensions (the 1D form differs), in q = r/h with support 2h.
+#[inline(always)]
+pub fn wendland_c2(q: f64, dim: usize) -> (f64, f64) {
+    if q >= 2.0 {
+        return (0.0, 0.0);
+    }
+    let s = 0.5 * q; // r / H
+    let t = 1.0 - s;
+    if dim == 1 {
+        // (1-s)^3 (1+3s); d/ds = -12 s (1-s)^2
+        (t * t * t * (1.0 + 3.0 * s), -12.0 * s * t * t * 0.5)
+    } else {
+        // (1-s)^4 (1+4s); d/ds = -20 s (1-s)^3
+        (t * t * t * t * (1.0 + 4.0 * s), -20.0 * s * t * t * t * 0.5)
+    }
+}
+
+/// Wendland C4 shape in `dim` dimensions (the 1D form differs), in q = r/h with support 2h.
+#[inline(always)]
+pub fn wendland_c4(q: f64, dim: usize) -> (f64, f64) {
+    if q >= 2.0 {
+        return (0.0, 0.0);
+    }
+    let s = 0.5 * q;
+    let t = 1.0 - s;
+    if dim == 1 {
+        // (1-s)^5 (1+5s+8s^2); d/ds = -14 s (1+4s) (1-s)^4
+        let t4 = t * t * t * t;
+        (t4 * t * (1.0 + 5.0 * s + 8.0 * s * s), -14.0 * s * (1.0 + 4.0 * s) * t4 * 0.5)
+    } else {
+        // (1-s)^6 (1+6s+35/3 s^2); d/ds = -56/3 s (1+5s) (1-s)^5
+        let t5 = t * t * t * t * t;
+        (t5 * t * (1.0 + 6.0 * s + 35.0 / 3.0 * s * s), -56.0 / 3.0 * s * (1.0 + 5.0 * s) * t5 * 0.5)
+    }
+}
+
+/// Kernel evaluation as the SPH loops use it: either [`Kernel`] (shape and dimension chosen at
+/// run time, matched per call) or a [`Static3`] (a 3D shape fixed at compile time, so that a
+/// loop generic over it matches nothing per pair). Both give the same bits.
+pub trait KernelEval: Copy + Send + Sync {
+    /// Number of dimensions.
+    fn dim(&self) -> usize;
+    /// Shape f(q), f'(q).
+    fn shape(&self, q: f64) -> (f64, f64);
+    /// Normalisation σ_d / h^d.
+    fn norm(&self, h: f64) -> f64;
+
+    /// Kernel value W(r, h).
+    #[inline(always)]
+    fn w(&self, r: f64, h: f64) -> f64 {
+        self.norm(h) * self.shape(r / h).0
+    }
+
+    /// Value, dW/dr and ∂W/∂h at fixed r (see [`Kernel::eval`]).
+    #[inline(always)]
+    fn eval(&self, r: f64, h: f64) -> KernelValue {
+        let q = r / h;
+        let (f, df) = self.shape(q);
+        let n = self.norm(h);
+        KernelValue { w: n * f, dw_dr: n / h * df, dw_dh: -n / h * (self.dim() as f64 * f + q * df) }
+    }
+
+    /// Gradient ∇_a W(r_a − r_b, h) for `dx = r_a − r_b`, |dx| = r.
+    #[inline(always)]
+    fn grad(&self, dx: [f64; 3], r: f64, h: f64) -> [f64; 3] {
+        if r <= 0.0 {
+            return [0.0; 3];
+        }
+        let s = self.norm(h) / h * self.shape(r / h).1 / r;
+        [s * dx[0], s * dx[1], s * dx[2]]
+    }
+}
+
+impl KernelEval for Kernel {
+    #[inline(always)]
+    fn dim(&self) -> usize {
+        self.dim
+    }
+    #[inline(always)]
+    fn shape(&self, q: f64) -> (f64, f64) {
+        Kernel::shape(self, q)
+    }
+    #[inline(always)]
+    fn norm(&self, h: f64) -> f64 {
+        self.sigma * self.inv_hd(h)
+    }
+}
+
+/// A kernel shape known at compile time (for [`Static3`]).
+pub trait Shape: Copy + Send + Sync + Default + std::fmt::Debug + 'static {
+    /// The configuration's name for it.
+    const KIND: KernelKind;
+    /// f(q), f'(q) in 3D.
+    fn shape3(q: f64) -> (f64, f64);
+}
+
+/// The B2 spline (the paper's kernel) as a compile-time shape.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct CubicSplineShape;
+/// Wendland C2 as a compile-time shape.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct WendlandC2Shape;
+/// Wendland C4 as a compile-time shape.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct WendlandC4Shape;
+
+impl Shape for CubicSplineShape {
+    const KIND: KernelKind = KernelKind::CubicSpline;
+    #[inline(always)]
+    fn shape3(q: f64) -> (f64, f64) {
+        cubic_spline(q)
+    }
+}
+impl Shape for WendlandC2Shape {
+    const KIND: KernelKind = KernelKind::WendlandC2;
+    #[inline(always)]
+    fn shape3(q: f64) -> (f64, f64) {
+        wendland_c2(q, 3)
+    }
+}
+impl Shape for WendlandC4Shape {
+    const KIND: KernelKind = KernelKind::WendlandC4;
+    #[inline(always)]
+    fn shape3(q: f64) -> (f64, f64) {
+        wendland_c4(q, 3)
+    }
+}
+
+/// A 3D kernel of shape `S` fixed at compile time (same values as `Kernel::new(S::KIND, 3)`).
+#[derive(Debug, Clone, Copy)]
+pub struct Static3<S: Shape> {
+    sigma: f64,
+    _shape: std::marker::PhantomData<S>,
+}
+
+impl<S: Shape> Default for Static3<S> {
+    fn default() -> Self {
+        Self { sigma: Kernel::new(S::KIND, 3).sigma, _shape: std::marker::PhantomData }
+    }
+}
+
+impl<S: Shape> KernelEval for Static3<S> {
+    #[inline(always)]
+    fn dim(&self) -> usize {
+        3
+    }
+    #[inline(always)]
+    fn shape(&self, q: f64) -> (f64, f64) {
+        S::shape3(q)
+    }
+    #[inline(always)]
+    fn norm(&self, h: f64) -> f64 {
+        let hi = 1.0 / h;
+        self.sigma * (hi * hi * hi)
     }
 }
 

@@ -8,8 +8,10 @@
 #![allow(clippy::needless_range_loop)] // component loops over [f64; 3] read best indexed
 
 use super::hooks::{DensityHook, NoHook};
-use super::pair::density_terms;
+use super::pair::density_terms_with;
 use super::SphParams;
+use crate::config::KernelKind;
+use crate::kernel::{CubicSplineShape, KernelEval, Static3, WendlandC2Shape, WendlandC4Shape};
 use crate::tree::{Hit, Tree};
 use rayon::prelude::*;
 
@@ -64,8 +66,34 @@ pub fn density(
 }
 
 /// [`density`] with the extra sums of `hook` (evaluated once h has converged, at the final h).
+/// The kernel is matched once (3D shapes at compile time, 1D/2D at run time).
 pub fn density_with<H: DensityHook>(
     par: &SphParams,
+    tree: &Tree,
+    inp: &DensityInput,
+    hook: &H,
+    active: &[usize],
+    h_guess_default: f64,
+) -> Vec<DensityResult<H::Sum>> {
+    let k = par.kernel;
+    match (k.dim, k.kind) {
+        (3, KernelKind::CubicSpline) => {
+            density_in(par, Static3::<CubicSplineShape>::default(), tree, inp, hook, active, h_guess_default)
+        }
+        (3, KernelKind::WendlandC2) => {
+            density_in(par, Static3::<WendlandC2Shape>::default(), tree, inp, hook, active, h_guess_default)
+        }
+        (3, KernelKind::WendlandC4) => {
+            density_in(par, Static3::<WendlandC4Shape>::default(), tree, inp, hook, active, h_guess_default)
+        }
+        _ => density_in(par, k, tree, inp, hook, active, h_guess_default),
+    }
+}
+
+/// The density loop with the kernel fixed at compile time.
+fn density_in<K: KernelEval, H: DensityHook>(
+    par: &SphParams,
+    k: K,
     tree: &Tree,
     inp: &DensityInput,
     hook: &H,
@@ -76,7 +104,7 @@ pub fn density_with<H: DensityHook>(
         .par_iter()
         .map_init(Vec::new, |buf, &a| {
             let h0 = if inp.h[a] > 0.0 { inp.h[a] } else { h_guess_default };
-            solve_one(par, tree, inp, hook, a, h0, buf)
+            solve_one(par, &k, tree, inp, hook, a, h0, buf)
         })
         .collect()
 }
@@ -120,8 +148,10 @@ pub fn fill_missing(p: &mut crate::particles::Particles, par: &SphParams) -> usi
 
 /// Kernel sums of particle a at smoothing length h over the candidate list; `full` adds ∇·v,
 /// ∇×v and the hook's sums (the last pass, at the converged h).
-fn sums<H: DensityHook>(
+#[allow(clippy::too_many_arguments)]
+fn sums<K: KernelEval, H: DensityHook>(
     par: &SphParams,
+    kern: &K,
     inp: &DensityInput,
     hook: &H,
     a: usize,
@@ -145,13 +175,13 @@ fn sums<H: DensityHook>(
         let b = hit.j;
         let v_ab = [va[0] - inp.vel[b][0], va[1] - inp.vel[b][1], va[2] - inp.vel[b][2]];
         let (w, dwh, d, c) = if full {
-            density_terms(par, inp.mass[b], v_ab, hit.dx, hit.r, h)
+            density_terms_with(kern, inp.mass[b], v_ab, hit.dx, hit.r, h)
         } else {
-            let k = par.kernel.eval(hit.r, h);
+            let k = kern.eval(hit.r, h);
             (inp.mass[b] * k.w, inp.mass[b] * k.dw_dh, 0.0, [0.0; 3])
         };
         if with_hook {
-            hook.pair(&mut extra, a, b, inp.mass[b], par.kernel.grad(hit.dx, hit.r, h));
+            hook.pair(&mut extra, a, b, inp.mass[b], kern.grad(hit.dx, hit.r, h));
         }
         rho += w;
         drho_dh += dwh;
@@ -176,8 +206,10 @@ fn sums<H: DensityHook>(
     (res, drho_dh)
 }
 
-fn solve_one<H: DensityHook>(
+#[allow(clippy::too_many_arguments)]
+fn solve_one<K: KernelEval, H: DensityHook>(
     par: &SphParams,
+    kern: &K,
     tree: &Tree,
     inp: &DensityInput,
     hook: &H,
@@ -198,7 +230,7 @@ fn solve_one<H: DensityHook>(
             reach = 2.0 * h * 1.2;
             tree.within(inp.pos[a], reach, cand);
         }
-        let (s, drho_dh) = sums(par, inp, hook, a, h, cand, false);
+        let (s, drho_dh) = sums(par, kern, inp, hook, a, h, cand, false);
         let n = vd * (2.0 * h).powi(d) * s.rho / ma;
         let dn = vd * 2f64.powi(d) * (d as f64 * h.powi(d - 1) * s.rho + h.powi(d) * drho_dh) / ma;
         let err = n - target;
@@ -237,7 +269,7 @@ fn solve_one<H: DensityHook>(
     if 2.0 * h > reach {
         tree.within(inp.pos[a], 2.0 * h, cand);
     }
-    let (mut res, _) = sums(par, inp, hook, a, h, cand, true);
+    let (mut res, _) = sums(par, kern, inp, hook, a, h, cand, true);
     res.n_ngb = vd * (2.0 * h).powi(d) * res.rho / ma;
     res.converged = converged;
     res

@@ -9,8 +9,10 @@
 #![allow(clippy::needless_range_loop)] // component loops over [f64; 3] read best indexed
 
 use super::hooks::{ForceHook, NoHook};
-use super::pair::{hydro, PairGeometry, Side};
+use super::pair::{hydro_with, Monaghan, PairGeometry, Side, SignalVelocity, ViscosityLaw};
 use super::{GasState, SphParams};
+use crate::config::{KernelKind, ViscosityForm};
+use crate::kernel::{CubicSplineShape, KernelEval, Static3, WendlandC2Shape, WendlandC4Shape};
 use crate::tree::Tree;
 use rayon::prelude::*;
 
@@ -92,9 +94,50 @@ pub fn force(par: &SphParams, tree: &Tree, inp: &ForceInput, active: &[usize]) -
     force_with(par, tree, inp, &NoHook, active)
 }
 
-/// [`force`] with the pair terms of `hook` added to every pair after the hydro terms.
+/// [`force`] with the pair terms of `hook` added to every pair after the hydro terms. The
+/// kernel (3D shapes), viscosity law and grad-h choice are matched here once and the loop is
+/// monomorphised over them; 1D and 2D problems use the run-time kernel.
 pub fn force_with<H: ForceHook>(
     par: &SphParams,
+    tree: &Tree,
+    inp: &ForceInput,
+    hook: &H,
+    active: &[usize],
+) -> Vec<ForceSum<H::Sum>> {
+    let k = par.kernel;
+    match (k.dim, k.kind) {
+        (3, KernelKind::CubicSpline) => by_scheme(par, Static3::<CubicSplineShape>::default(), tree, inp, hook, active),
+        (3, KernelKind::WendlandC2) => by_scheme(par, Static3::<WendlandC2Shape>::default(), tree, inp, hook, active),
+        (3, KernelKind::WendlandC4) => by_scheme(par, Static3::<WendlandC4Shape>::default(), tree, inp, hook, active),
+        _ => by_scheme(par, k, tree, inp, hook, active),
+    }
+}
+
+/// Second stage of the dispatch: viscosity law and grad-h.
+fn by_scheme<K: KernelEval, H: ForceHook>(
+    par: &SphParams,
+    k: K,
+    tree: &Tree,
+    inp: &ForceInput,
+    hook: &H,
+    active: &[usize],
+) -> Vec<ForceSum<H::Sum>> {
+    match (par.viscosity, par.grad_h) {
+        (ViscosityForm::Monaghan, false) => force_in::<K, Monaghan, false, H>(par, k, tree, inp, hook, active),
+        (ViscosityForm::Monaghan, true) => force_in::<K, Monaghan, true, H>(par, k, tree, inp, hook, active),
+        (ViscosityForm::SignalVelocity, false) => {
+            force_in::<K, SignalVelocity, false, H>(par, k, tree, inp, hook, active)
+        }
+        (ViscosityForm::SignalVelocity, true) => {
+            force_in::<K, SignalVelocity, true, H>(par, k, tree, inp, hook, active)
+        }
+    }
+}
+
+/// The force loop with every scheme choice fixed at compile time.
+fn force_in<K: KernelEval, V: ViscosityLaw, const GRAD_H: bool, H: ForceHook>(
+    par: &SphParams,
+    k: K,
     tree: &Tree,
     inp: &ForceInput,
     hook: &H,
@@ -111,11 +154,11 @@ pub fn force_with<H: ForceHook>(
                     return;
                 }
                 let sb = side(inp, b);
-                let g = PairGeometry::new(par, hit.dx, hit.r, sa.h, sb.h);
-                let f = hydro(par, &sa, &sb, &g, inp.hubble);
+                let g = PairGeometry::with(&k, hit.dx, hit.r, sa.h, sb.h);
+                let f = hydro_with::<V, GRAD_H>(par, &sa, &sb, &g, inp.hubble);
                 sum.add_hydro(f.dv, f.du, f.vsig);
                 if H::ACTIVE {
-                    let (dv, du) = hook.pair(&mut sum.extra, a, b, &sa, &sb, &g, par.grad_h, f.vsig);
+                    let (dv, du) = hook.pair(&mut sum.extra, a, b, &sa, &sb, &g, GRAD_H, f.vsig);
                     for c in 0..3 {
                         sum.acc[c] += dv[c];
                     }

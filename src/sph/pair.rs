@@ -6,6 +6,7 @@
 
 use super::SphParams;
 use crate::config::ViscosityForm;
+use crate::kernel::KernelEval;
 
 /// Geometry of a pair with the kernel gradients at both smoothing lengths.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -26,8 +27,14 @@ impl PairGeometry {
     /// Gradients of the kernel at h_a and h_b for separation `dx` (length `r`).
     #[inline]
     pub fn new(par: &SphParams, dx: [f64; 3], r: f64, h_a: f64, h_b: f64) -> Self {
-        let grad_a = par.kernel.grad(dx, r, h_a);
-        let grad_b = par.kernel.grad(dx, r, h_b);
+        Self::with(&par.kernel, dx, r, h_a, h_b)
+    }
+
+    /// [`PairGeometry::new`] with a kernel chosen at compile time (the loops' form).
+    #[inline(always)]
+    pub fn with<K: KernelEval>(k: &K, dx: [f64; 3], r: f64, h_a: f64, h_b: f64) -> Self {
+        let grad_a = k.grad(dx, r, h_a);
+        let grad_b = k.grad(dx, r, h_b);
         let grad_mean = [0.5 * (grad_a[0] + grad_b[0]), 0.5 * (grad_a[1] + grad_b[1]), 0.5 * (grad_a[2] + grad_b[2])];
         Self { dx, r, grad_a, grad_b, grad_mean }
     }
@@ -108,6 +115,33 @@ pub fn viscosity_signal(alpha: f64, a: &Side, b: &Side, v_ab: [f64; 3], dx: [f64
     -0.5 * alpha * (a.c + b.c - 3.0 * w) * w / rho * 0.5 * (a.f_visc + b.f_visc)
 }
 
+/// An artificial-viscosity law Π_ab, fixed at compile time in the force loop.
+pub trait ViscosityLaw: Copy + Send + Sync + Default {
+    /// Π_ab for the pair with full relative velocity `v_ab` and separation `dx` (|dx| = r).
+    fn pi(par: &SphParams, a: &Side, b: &Side, v_ab: [f64; 3], dx: [f64; 3], r: f64) -> f64;
+}
+
+/// Monaghan (1989), [`viscosity`] (the paper's).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Monaghan;
+/// Signal-velocity form, [`viscosity_signal`] (GADGET-2's).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct SignalVelocity;
+
+impl ViscosityLaw for Monaghan {
+    #[inline(always)]
+    fn pi(par: &SphParams, a: &Side, b: &Side, v_ab: [f64; 3], dx: [f64; 3], r: f64) -> f64 {
+        viscosity(par.alpha, par.beta, a, b, v_ab, dx, r)
+    }
+}
+
+impl ViscosityLaw for SignalVelocity {
+    #[inline(always)]
+    fn pi(par: &SphParams, a: &Side, b: &Side, v_ab: [f64; 3], dx: [f64; 3], r: f64) -> f64 {
+        viscosity_signal(par.alpha, a, b, v_ab, dx, r)
+    }
+}
+
 /// Hydrodynamic pair force on a from b: eq. (6) momentum, eq. (7) energy (with P_a/ρ_a²),
 /// viscosity, optional artificial conductivity (Price 2008, v_sig^u = sqrt(|P_a−P_b|/ρ̄)).
 ///
@@ -115,20 +149,36 @@ pub fn viscosity_signal(alpha: f64, a: &Side, b: &Side, v_ab: [f64; 3], dx: [f64
 /// peculiar; 0 when the velocities are the full ones). The pressure work uses the peculiar
 /// v_ab only (the integrator adds the Hubble part −3(γ−1)H u exactly); viscosity, its heating and
 /// the signal velocity see the full relative velocity v_ab + H r_ab, as GADGET-2 does, so a
-/// receding pair stays inviscid whatever the frame.
+/// receding pair stays inviscid whatever the frame. The options are matched here per call; the
+/// force loop uses [`hydro_with`] with them fixed at compile time.
 #[inline]
 pub fn hydro(par: &SphParams, a: &Side, b: &Side, g: &PairGeometry, hubble: f64) -> PairForce {
+    match (par.viscosity, par.grad_h) {
+        (ViscosityForm::Monaghan, false) => hydro_with::<Monaghan, false>(par, a, b, g, hubble),
+        (ViscosityForm::Monaghan, true) => hydro_with::<Monaghan, true>(par, a, b, g, hubble),
+        (ViscosityForm::SignalVelocity, false) => hydro_with::<SignalVelocity, false>(par, a, b, g, hubble),
+        (ViscosityForm::SignalVelocity, true) => hydro_with::<SignalVelocity, true>(par, a, b, g, hubble),
+    }
+}
+
+/// [`hydro`] with the viscosity law `V` and the grad-h choice `GRAD_H` fixed at compile time
+/// (`par.viscosity` and `par.grad_h` are not read).
+#[inline(always)]
+pub fn hydro_with<V: ViscosityLaw, const GRAD_H: bool>(
+    par: &SphParams,
+    a: &Side,
+    b: &Side,
+    g: &PairGeometry,
+    hubble: f64,
+) -> PairForce {
     let v_ab = [a.v[0] - b.v[0], a.v[1] - b.v[1], a.v[2] - b.v[2]];
     let v_full = [v_ab[0] + hubble * g.dx[0], v_ab[1] + hubble * g.dx[1], v_ab[2] + hubble * g.dx[2]];
-    let pi_ab = match par.viscosity {
-        ViscosityForm::Monaghan => viscosity(par.alpha, par.beta, a, b, v_full, g.dx, g.r),
-        ViscosityForm::SignalVelocity => viscosity_signal(par.alpha, a, b, v_full, g.dx, g.r),
-    };
+    let pi_ab = V::pi(par, a, b, v_full, g.dx, g.r);
     // viscous heating of the Hubble part of the pair velocity (exactly 0 when hubble = 0)
     let heat_hubble = 0.5 * pi_ab * hubble * dot(g.dx, g.grad_mean);
     let mut dv = [0.0; 3];
     let du;
-    if par.grad_h {
+    if GRAD_H {
         let fa = a.p / (a.omega * a.rho * a.rho);
         let fb = b.p / (b.omega * b.rho * b.rho);
         for c in 0..3 {
@@ -165,7 +215,20 @@ pub fn density_terms(
     r: f64,
     h_a: f64,
 ) -> (f64, f64, f64, [f64; 3]) {
-    let k = par.kernel.eval(r, h_a);
+    density_terms_with(&par.kernel, m_b, v_ab, dx, r, h_a)
+}
+
+/// [`density_terms`] with a kernel chosen at compile time (the density loop's form).
+#[inline(always)]
+pub fn density_terms_with<K: KernelEval>(
+    kern: &K,
+    m_b: f64,
+    v_ab: [f64; 3],
+    dx: [f64; 3],
+    r: f64,
+    h_a: f64,
+) -> (f64, f64, f64, [f64; 3]) {
+    let k = kern.eval(r, h_a);
     let s = if r > 0.0 { k.dw_dr / r } else { 0.0 };
     let g = [s * dx[0], s * dx[1], s * dx[2]];
     let div = -m_b * dot(v_ab, g);
