@@ -2,12 +2,15 @@
 //! Plummer sphere: median and 99th percentile of |Δa|/|a| at default settings.
 //!
 //! `cargo test --release --test gravity_accuracy -- --ignored --nocapture` prints the
-//! accuracy/cost curve over the opening parameter recorded in docs/validation/gravity.md.
+//! accuracy/cost curve over the opening parameter rendered in docs/validation/gravity.md
+//! (validation/results/gravity_accuracy_*.json).
 
 use frozenflux::config::{GravityConfig, Opening};
 use frozenflux::gravity::samples::{plummer_sphere, uniform_sphere};
 use frozenflux::gravity::{compute_all, DirectSum, GravitySolver, SofteningKernel, TreeGravity, TreeParams};
 use frozenflux::particles::{Kind, Particles};
+
+mod results;
 
 /// Sorted relative errors |a − a_ref| / |a_ref|.
 fn rel_errors(a: &[[f64; 3]], r: &[[f64; 3]]) -> Vec<f64> {
@@ -30,13 +33,19 @@ fn pct(e: &[f64], q: f64) -> f64 {
 /// (median, p99, interactions per particle) of a tree solver against the reference, with the
 /// relative criterion measured on its second call (|a_old| from the first), as in a run.
 fn measure(p: &Particles, reference: &[[f64; 3]], params: TreeParams) -> (f64, f64, f64) {
+    let (med, p99, _, ipp) = measure_with_max(p, reference, params);
+    (med, p99, ipp)
+}
+
+/// `measure` and the largest error of the same call.
+fn measure_with_max(p: &Particles, reference: &[[f64; 3]], params: TreeParams) -> (f64, f64, f64, f64) {
     let mut t = TreeGravity::new(params);
     let mut a = compute_all(&mut t, p).0;
     if params.opening == Opening::Relative {
         a = compute_all(&mut t, p).0;
     }
     let e = rel_errors(&a, reference);
-    (pct(&e, 0.5), pct(&e, 0.99), t.interactions() as f64 / p.len() as f64)
+    (pct(&e, 0.5), pct(&e, 0.99), e[e.len() - 1], t.interactions() as f64 / p.len() as f64)
 }
 
 fn defaults() -> TreeParams {
@@ -99,31 +108,44 @@ fn tree_potential_energy_matches_direct() {
     assert!((wt / wd - 1.0).abs() < 1e-4, "W_tree = {wt}, W_direct = {wd}");
 }
 
-/// Accuracy/cost curve over the opening parameter (printed, not asserted).
+/// The accuracy/cost tables of docs/validation/gravity.md (one per sphere), written to
+/// validation/results/gravity_accuracy_{uniform,plummer}.json (printed, not asserted):
+/// `cargo test --release --test gravity_accuracy -- --ignored --nocapture`.
 #[test]
 #[ignore]
 fn accuracy_cost_curve() {
+    use results::col;
     let n: usize = std::env::var("N").ok().and_then(|s| s.parse().ok()).unwrap_or(20_000);
-    for (name, p) in samples(n) {
+    for ((name, p), file) in samples(n).into_iter().zip(["gravity_accuracy_uniform", "gravity_accuracy_plummer"]) {
         let (reference, _) = compute_all(&mut DirectSum::new(1.0, SofteningKernel::Plummer), &p);
         println!("\n{name}, N = {n}");
-        println!("| criterion | parameter | median | 99th pct | max | interactions/particle |");
-        println!("|---|---|---|---|---|---|");
-        for alpha in [0.05, 0.02, 0.01, 0.005, 0.0025, 0.001, 0.0005] {
-            let prm = TreeParams { err_tol_force_acc: alpha, ..defaults() };
-            let (med, p99, ipp) = measure(&p, &reference, prm);
-            let mut t = TreeGravity::new(prm);
-            compute_all(&mut t, &p);
-            let e = rel_errors(&compute_all(&mut t, &p).0, &reference);
-            println!("| relative | α = {alpha} | {med:.2e} | {p99:.2e} | {:.2e} | {ipp:.0} |", e[e.len() - 1]);
+        let mut rows = Vec::new();
+        let default_alpha = defaults().err_tol_force_acc;
+        let relative = [0.05, 0.02, 0.01, 0.005, 0.0025, 0.001, 0.0005].map(|alpha| {
+            let label = if alpha == default_alpha { "relative (default)" } else { "relative" };
+            (label, format!("α = {alpha}"), TreeParams { err_tol_force_acc: alpha, ..defaults() })
+        });
+        let geometric = [1.0, 0.8, 0.7, 0.6, 0.5, 0.4, 0.3].map(|theta| {
+            ("geometric", format!("θ = {theta}"), TreeParams { opening: Opening::Geometric, theta, ..defaults() })
+        });
+        for (criterion, parameter, prm) in relative.into_iter().chain(geometric) {
+            let (med, p99, max, ipp) = measure_with_max(&p, &reference, prm);
+            println!("| {criterion} | {parameter} | {med:.2e} | {p99:.2e} | {max:.2e} | {ipp:.0} |");
+            rows.push(vec![criterion.into(), parameter.into(), med.into(), p99.into(), max.into(), ipp.into()]);
         }
-        for theta in [1.0, 0.8, 0.7, 0.6, 0.5, 0.4, 0.3] {
-            let prm = TreeParams { opening: Opening::Geometric, theta, ..defaults() };
-            let (med, p99, ipp) = measure(&p, &reference, prm);
-            let mut t = TreeGravity::new(prm);
-            let e = rel_errors(&compute_all(&mut t, &p).0, &reference);
-            println!("| geometric | θ = {theta} | {med:.2e} | {p99:.2e} | {:.2e} | {ipp:.0} |", e[e.len() - 1]);
-        }
-        let _ = DirectSum::new(1.0, SofteningKernel::Plummer).name();
+        results::write(
+            file,
+            "cargo test --release --test gravity_accuracy -- --ignored --nocapture",
+            &[
+                col("criterion", ""),
+                col("parameter", ""),
+                col("median", ".2e"),
+                col("99th pct", ".2e"),
+                col("max", ".2e"),
+                col("interactions/particle", ".0f"),
+            ],
+            rows,
+            &format!("{name}, N = {n}; |a_tree − a_direct| / |a_direct| per particle."),
+        );
     }
 }

@@ -1,6 +1,7 @@
 //! Cost of the gravity solvers: interactions per particle and forces per second.
 //!
-//! The table in docs/performance/gravity.md comes from
+//! The table in docs/performance/gravity.md is rendered from validation/results/gravity_cost.json,
+//! written by
 //! `RAYON_NUM_THREADS=1 cargo test --release --test gravity_cost -- --ignored --nocapture`
 //! (and `=2`); `SIZES=1e4,1e5,1e6` and `DIRECT=1e4,2e4,5e4` choose the particle numbers.
 //! The default run checks that the tree's cost per particle grows like log N, not like N.
@@ -10,6 +11,8 @@ use frozenflux::gravity::samples::plummer_sphere;
 use frozenflux::gravity::tree::Octree;
 use frozenflux::gravity::{DirectSum, GravitySolver, SofteningKernel, TreeGravity, TreeParams};
 use std::time::Instant;
+
+mod results;
 
 /// CPU seconds (user + system) of this process so far, from /proc/self/stat (Linux), so that
 /// the table is not distorted by other jobs on a shared machine; 0 where unavailable.
@@ -70,32 +73,72 @@ fn tree_cost_grows_like_log_n_not_like_n() {
     assert!(direct_cost(500).0 > 0.0);
 }
 
-/// The cost table of docs/performance/gravity.md (long, and a timing, so never a CI assertion):
-/// `cargo test --release --test gravity_cost cost_table -- --ignored --nocapture`.
+/// The cost table of docs/performance/gravity.md (long, and a timing, so never a CI assertion),
+/// written to validation/results/gravity_cost.json (1 thread) or gravity_cost_Nthreads.json:
+/// `RAYON_NUM_THREADS=1 SIZES=1e4,1e5,1e6 DIRECT=1e4,2e4,5e4 cargo test --release --test gravity_cost cost_table -- --ignored --nocapture`.
 #[test]
 #[ignore]
 fn cost_table() {
+    use results::col;
     let threads = rayon::current_num_threads();
+    let (tree_sizes, direct_sizes) = (
+        std::env::var("SIZES").unwrap_or_else(|_| "1e4,1e5".into()),
+        std::env::var("DIRECT").unwrap_or_else(|_| "1e4,2e4".into()),
+    );
     println!("\nthreads = {threads}");
-    println!("| solver | N | build s | force s (wall) | force CPU s | interactions/particle | forces/s (wall) | ns/interaction (CPU) | CPU/(N log2 N) ns |");
-    println!("|---|---|---|---|---|---|---|---|---|");
-    for n in sizes("SIZES", "1e4,1e5") {
+    let mut rows = Vec::new();
+    for n in sizes("SIZES", &tree_sizes) {
         let (b, t, c, ipp) = tree_cost(n);
         let nlogn = n as f64 * (n as f64).log2();
-        println!(
-            "| tree | {n} | {b:.3} | {t:.3} | {c:.2} | {ipp:.0} | {:.3e} | {:.1} | {:.0} |",
-            n as f64 / t,
-            c / (ipp * n as f64) * 1e9,
-            c / nlogn * 1e9
-        );
+        println!("tree {n}: build {b:.3} s, force {t:.3} s wall, {c:.2} CPU s, {ipp:.0} interactions/particle");
+        rows.push(vec![
+            "tree".into(),
+            n.into(),
+            b.into(),
+            t.into(),
+            c.into(),
+            ipp.into(),
+            (n as f64 / c).into(),
+            (c / (ipp * n as f64) * 1e9).into(),
+            (c / nlogn * 1e9).into(),
+        ]);
     }
-    for n in sizes("DIRECT", "1e4,2e4") {
+    for n in sizes("DIRECT", &direct_sizes) {
         let (t, c) = direct_cost(n);
-        println!(
-            "| direct | {n} | – | {t:.3} | {c:.2} | {} | {:.3e} | {:.2} | – |",
-            n - 1,
-            n as f64 / t,
-            c / (n as f64 * (n - 1) as f64) * 1e9
-        );
+        println!("direct {n}: force {t:.3} s wall, {c:.2} CPU s");
+        rows.push(vec![
+            "direct".into(),
+            n.into(),
+            serde_json::Value::Null,
+            t.into(),
+            c.into(),
+            (n - 1).into(),
+            (n as f64 / c).into(),
+            (c / (n as f64 * (n - 1) as f64) * 1e9).into(),
+            serde_json::Value::Null,
+        ]);
     }
+    let name = if threads == 1 { "gravity_cost".to_string() } else { format!("gravity_cost_{threads}threads") };
+    results::write(
+        &name,
+        &format!(
+            "RAYON_NUM_THREADS={threads} SIZES={tree_sizes} DIRECT={direct_sizes} cargo test --release --test gravity_cost cost_table -- --ignored --nocapture"
+        ),
+        &[
+            col("solver", ""),
+            col("N", "d"),
+            col("build s (wall)", ".3f"),
+            col("force s (wall)", ".3f"),
+            col("force CPU s", ".2f"),
+            col("interactions/particle", ".0f"),
+            col("forces per CPU s", ".2g"),
+            col("ns/interaction (CPU)", ".1f"),
+            col("CPU/(N log₂N) ns", ".0f"),
+        ],
+        rows,
+        &format!(
+            "{threads} thread(s). Shared machine: two long physics runs occupied both cores during the measurement, \
+             so the wall columns are inflated; the CPU columns (user + system of the process) are the meaningful ones."
+        ),
+    );
 }

@@ -1,5 +1,8 @@
 //! Gaussian random fields (M-7) and seed magnetic fields (M-9): measured spectra against the
 //! input within cosmic variance, σ8 of a realisation, ∇·B, slope, ⟨B²⟩, thread independence.
+
+mod results;
+
 use frozenflux::config::CosmologyConfig;
 use frozenflux::cosmology::power::{top_hat_window, PowerSpectrum};
 use frozenflux::ic::fft::{nh, C64};
@@ -137,12 +140,14 @@ fn sampling_the_field_at_nodes_returns_grid_values() {
     }
 }
 
-/// Cost of a density field + Zel'dovich displacements (4 FFTs) on 128³ and 256³ grids.
+/// Cost of a density field + Zel'dovich displacements (4 FFTs) on 128³ and 256³ grids: the
+/// table of docs/performance/ic.md, written to validation/results/ic_field_timing.json.
 /// `cargo test --test ic_field timing -- --ignored --nocapture`
 #[test]
 #[ignore]
 fn timing_128_and_256() {
     let ps = cdm();
+    let mut rows = Vec::new();
     for n in [128, 256] {
         let grid = Grid::new(n, 2.0 * n as f64);
         let t0 = std::time::Instant::now();
@@ -152,17 +157,43 @@ fn timing_128_and_256() {
         let t2 = t0.elapsed().as_secs_f64();
         let b = field::divergence_free_field(&grid, 2, |k| k.powf(5.0 / 3.0), 0.0, f64::INFINITY, Some(1.0));
         let t3 = t0.elapsed().as_secs_f64();
-        let hwm = std::fs::read_to_string("/proc/self/status")
+        // peak resident set so far (kB), from /proc (Linux)
+        let hwm_kb = std::fs::read_to_string("/proc/self/status")
             .ok()
             .and_then(|s| s.lines().find(|l| l.starts_with("VmHWM")).map(|l| l.to_string()))
-            .unwrap_or_default();
+            .and_then(|l| l.split_whitespace().nth(1).and_then(|v| v.parse::<f64>().ok()));
         println!(
-            "n = {n}: spectrum {t1:.2} s, + Zel'dovich (3 c2r) {:.2} s, + seed field (3 c2r) {:.2} s; {hwm}; {}",
+            "n = {n}: spectrum {t1:.2} s, + Zel'dovich (3 c2r) {:.2} s, + seed field (3 c2r) {:.2} s; VmHWM {hwm_kb:?} kB; {}",
             t2 - t1,
             t3 - t2,
             psi[0].len() + b[0].len()
         );
+        rows.push(vec![
+            format!("{n}³").into(),
+            t1.into(),
+            (t2 - t1).into(),
+            (t3 - t2).into(),
+            hwm_kb.map(|kb| kb * 1024.0 / 1e9).into(),
+        ]);
     }
+    use results::col;
+    results::write(
+        "ic_field_timing",
+        "cargo test --test ic_field timing -- --ignored --nocapture",
+        &[
+            col("grid", ""),
+            col("Gaussian density spectrum [s]", ".2f"),
+            col("+ Zel'dovich displacements (3 c2r) [s]", ".2f"),
+            col("+ divergence-free seed field (3 c2r + spectrum) [s]", ".2f"),
+            col("peak RSS (VmHWM) [GB]", ".2f"),
+        ],
+        rows,
+        &format!(
+            "Test profile (opt-level 2), {} rayon threads; wall time of each step on its own (not cumulative). \
+             Shared machine: two long physics runs occupied both cores, so the times are upper bounds.",
+            rayon::current_num_threads()
+        ),
+    );
 }
 
 // ---------------------------------------------------------------------------------------------

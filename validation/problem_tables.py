@@ -1,0 +1,181 @@
+#!/usr/bin/env python3
+"""Convergence tables of the test problems, measured: run `target/release/frozenflux problem NAME
+--n N [--set …]` at the resolutions the docs list, read each run's `summary.json`, and write
+validation/results/NAME.json (rendered into docs/validation/*.md by stitch_docs.py).
+
+    cargo build --release
+    python3 validation/problem_tables.py TABLE ... [--out DIR] [--jobs 1]
+
+TABLE is one of the names below (`all` for every one); runs go to DIR/TABLE/… (default
+target/problem-tables) and a run whose summary.json exists already is reused, so an
+interrupted measurement continues. Every number comes from a summary.json (and the user CPU
+seconds of the child process); nothing is typed in.
+"""
+import json
+import os
+import resource
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "validation" / "results"
+BIN = ROOT / "target" / "release" / "frozenflux"
+SHARED = ("Shared machine: two long physics runs occupied both cores during the measurement, so wall "
+          "times are inflated; user CPU seconds are the better cost measure.")
+
+
+def git(*args):
+    try:
+        return subprocess.run(["git", "-C", str(ROOT), *args], capture_output=True, text=True, check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return None
+
+
+def commit():
+    c = git("rev-parse", "HEAD")
+    if c and git("status", "--porcelain", "--untracked-files=no"):
+        c += "+dirty"
+    return c
+
+
+def run(out_root, problem, n, sets=(), t_end=None):
+    """summary.json of `frozenflux problem PROBLEM --n N --set …` (reused if present), with the
+    user CPU seconds of the run added as `user_cpu_s` (None for a reused run not timed here)."""
+    tag = "_".join([f"n{n}"] + [s.replace("=", "-").replace('"', "").replace(".", "_") for s in sets])
+    if t_end is not None:
+        tag += f"_t{t_end}"
+    out = Path(out_root) / problem / tag
+    summ = out / "summary.json"
+    timing = out / "user_cpu_s.txt"
+    if not summ.exists():
+        out.mkdir(parents=True, exist_ok=True)
+        cmd = [str(BIN), "problem", problem, "--n", str(n), "--out", str(out)]
+        for s in sets:
+            cmd += ["--set", s]
+        if t_end is not None:
+            cmd += ["--t-end", str(t_end)]
+        print("+", " ".join(cmd), flush=True)
+        before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_utime
+        t0 = time.time()
+        with open(out / "log.txt", "w") as log:
+            subprocess.run(cmd, check=True, stdout=log, stderr=subprocess.STDOUT)
+        timing.write_text(f"{resource.getrusage(resource.RUSAGE_CHILDREN).ru_utime - before}\n")
+        print(f"  {time.time() - t0:.0f} s wall", flush=True)
+    s = json.loads(summ.read_text())
+    s["user_cpu_s"] = float(timing.read_text()) if timing.exists() else None
+    return s
+
+
+def write(name, command, columns, rows, notes=""):
+    data = {"command": command, "commit": commit(), "date": time.strftime("%Y-%m-%d", time.gmtime()),
+            "columns": [{"name": c, "format": f} for c, f in columns], "rows": rows, "notes": notes}
+    path = RESULTS / f"{name}.json"
+    path.write_text(json.dumps(data, indent=2, ensure_ascii=False) + "\n")
+    print(f"wrote {path}")
+
+
+def order(prev, cur):
+    import math
+    return None if prev is None else math.log2(prev / cur)
+
+
+def cmd(table):
+    return f"cargo build --release && python3 validation/problem_tables.py {table}"
+
+
+# ---------------------------------------------------------------------------------------------
+# SPH (docs/validation/sph.md)
+
+SOD_N = (200, 400, 800)
+
+
+def sod_rows(out, gamma_sets):
+    rows = []
+    for ac in (0, 1):
+        prev = {}
+        for n in SOD_N:
+            sets = list(gamma_sets) + ([f"sph.conductivity={ac}"] if ac else [])
+            s = run(out, "sod", n, sets)
+            l1 = s["L1"]
+            row = [n, ac]
+            for q in ("rho", "vx", "p"):
+                row += [l1[q], order(prev.get(q), l1[q])]
+                prev[q] = l1[q]
+            rows.append(row + [s["energy_rel_change"], s["steps"]])
+    return rows
+
+
+SOD_COLS = [("n", "d"), ("AC α_u", "d"), ("L1(ρ)", ".5f"), ("order", ".2f"), ("L1(v)", ".5f"), ("order", ".2f"),
+            ("L1(p)", ".5f"), ("order", ".2f"), ("ΔE/E", ".1e"), ("steps", "d")]
+
+
+def sod(out):
+    write("sph_sod_gamma14", cmd("sod"), SOD_COLS, sod_rows(out, []),
+          "γ = 1.4 (default); order = log2(L1(n/2)/L1(n)).")
+    write("sph_sod_gamma53", cmd("sod"), SOD_COLS, sod_rows(out, ["sph.gamma=1.6666666666666667"]),
+          "γ = 5/3; order = log2(L1(n/2)/L1(n)).")
+    rows = []
+    for label, sets in (("default (h = Δx)", []), ("grad-h (`--set sph.grad_h=true`)", ["sph.grad_h=true"]),
+                        ("3D-equivalent h = 1.24Δx (`--set sph.n_neighbours_1d=4.9635`)",
+                         ["sph.n_neighbours_1d=4.9635"])):
+        l1 = [run(out, "sod", n, sets)["L1"]["rho"] for n in SOD_N]
+        rows.append([label, *l1, order(l1[1], l1[2])])
+    write("sph_sod_variants", cmd("sod"),
+          [("variant", ""), ("n=200 L1(ρ)", ".5f"), ("n=400 L1(ρ)", ".5f"), ("n=800 L1(ρ)", ".5f"),
+           ("order 400→800", ".2f")], rows, "γ = 1.4, no conductivity.")
+
+
+def sedov(out):
+    rows = []
+    for n in (16, 24, 48):
+        s = run(out, "sedov", n)
+        label = f"{n}³" + (" (default)" if n == 24 else "")
+        rows.append([label, s["n_particles"], s["shock_radius"], 100 * s["shock_radius_rel_error"], s["L1"]["rho"],
+                     s["energy_rel_change"], s["steps"], s["user_cpu_s"], s["wall_s"]])
+    write("sph_sedov", cmd("sedov"),
+          [("n³", ""), ("particles", "d"), ("R_sim", ".4f"), ("R error [%]", "+.2f"), ("L1(ρ), r<1.2R", ".3f"),
+           ("ΔE/E", ".1e"), ("steps", "d"), ("CPU (user) [s]", ".1f"), ("wall [s]", ".0f")], rows,
+          f"R_exact = {s['shock_radius_exact']:.5f}. {SHARED}")
+
+
+def gresho(out):
+    rows = []
+    for label, sets in (("paper (α=1, Balsara), N_ngb,2D = 32 (default)", []),
+                        ("same, N_ngb,2D = 19.3 (`--set sph.n_neighbours_2d=0`)", ["sph.n_neighbours_2d=0"]),
+                        ("α=1, no Balsara, N_ngb,2D = 19.3 (`--set sph.balsara=false --set sph.n_neighbours_2d=0`)",
+                         ["sph.balsara=false", "sph.n_neighbours_2d=0"])):
+        s = run(out, "gresho", 50, sets)
+        rows.append(["50²", label, s["L1"]["vphi"], s["energy_rel_change"], s["steps"]])
+    write("sph_gresho", cmd("gresho"),
+          [("n²", ""), ("scheme", ""), ("L1(v_φ), r<0.5", ".3f"), ("ΔE/E", ".1e"), ("steps", "d")], rows)
+
+
+TABLES = {"sod": sod, "sedov": sedov, "gresho": gresho}
+
+
+def main(argv):
+    out = ROOT / "target" / "problem-tables"
+    names = []
+    it = iter(argv)
+    for a in it:
+        if a == "--out":
+            out = Path(next(it))
+        elif a == "all":
+            names += list(TABLES)
+        elif a in TABLES:
+            names.append(a)
+        else:
+            raise SystemExit(f"problem_tables: unknown table {a!r} (known: {', '.join(TABLES)}, all)")
+    if not names:
+        raise SystemExit(__doc__)
+    if not BIN.exists():
+        raise SystemExit(f"problem_tables: {BIN} missing: run `cargo build --release` first")
+    for name in names:
+        TABLES[name](out)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
