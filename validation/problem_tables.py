@@ -152,7 +152,114 @@ def gresho(out):
           [("n²", ""), ("scheme", ""), ("L1(v_φ), r<0.5", ".3f"), ("ΔE/E", ".1e"), ("steps", "d")], rows)
 
 
-TABLES = {"sod": sod, "sedov": sedov, "gresho": gresho}
+# ---------------------------------------------------------------------------------------------
+# MHD (docs/validation/mhd.md §7, docs/validation/orszag-tang.md)
+
+def num(x):
+    """A summary number, or None for a missing / NaN / infinite one (rendered as "–")."""
+    return None if x is None or x != x or x in (float("inf"), float("-inf")) else x
+
+
+FIELD_LOOP = (
+    ("no cleaning (paper)", []),
+    ("cleaning σ = 1", ["mhd.cleaning=true"]),
+    ("cleaning σ = 0", ["mhd.cleaning=true", "mhd.cleaning_sigma=0"]),
+    ('resistivity "fast"', ["mhd.resistivity=true"]),
+    ('resistivity "shear"', ["mhd.resistivity=true", 'mhd.resistivity_signal="shear"']),
+    ('cleaning + resistivity "shear"', ["mhd.cleaning=true", "mhd.resistivity=true", 'mhd.resistivity_signal="shear"']),
+    ("SPH-curl start", ["field_loop.curl=sph"]),
+    ("SPH-curl start + cleaning", ["field_loop.curl=sph", "mhd.cleaning=true"]),
+    ("cubic spline", ['sph.kernel="cubic-spline"']),
+    ("cubic spline + cleaning", ['sph.kernel="cubic-spline"', "mhd.cleaning=true"]),
+)
+# N = 64 costs ~3 min per configuration on the shared machine: only the two that carry the findings
+FIELD_LOOP_64 = ("no cleaning (paper)", "cleaning σ = 1")
+
+
+def field_loop(out):
+    rows = []
+    for n, labels in ((32, [c[0] for c in FIELD_LOOP]), (64, FIELD_LOOP_64)):
+        for label, sets in FIELD_LOOP:
+            if label not in labels:
+                continue
+            s = run(out, "field-loop", n, sets)
+            rows.append([f"{n} ({s['n_particles']})", label, s["magnetic_energy_ratio"],
+                         s["magnetic_energy_ratio"] + s["cleaning_energy_ratio"],
+                         num(s["h_div_b_over_b_mean_t0"]), num(s["h_div_b_over_b_mean_time_avg"]),
+                         num(s["h_div_b_over_b_mean_end"]), num(s["h_div_b_over_b_max_t0"]),
+                         num(s["h_div_b_over_b_max_time_avg"]), s["L1"]["B_abs_over_A0"], s["wall_s"]])
+    write("mhd_field_loop", cmd("field-loop"),
+          [("N (particles)", ""), ("configuration", ""), ("E_B(2)/E_B(0)", ".4f"), ("(E_B+E_ψ)/E_B(0)", ".4f"),
+           ("mean h|∇·B|/|B| t=0", ".4f"), ("mean, time-avg", ".4f"), ("mean, t=2", ".4f"),
+           ("max t=0", ".3f"), ("max, time-avg", ".3f"), ("L1(|B|)/A₀", ".4f"), ("wall s", ".0f")], rows,
+          "“–”: no particle keeps |B| ≥ 0.1 B₀. " + SHARED)
+
+
+OT_N = (24, 32, 64)
+
+
+def ot_divb_at(s, t):
+    series = s["mean_h_divb_over_b"]
+    return min(series, key=lambda r: abs(r[0] - t))[1]
+
+
+def ot_divb_mean(s):
+    vals = [v for t, v in s["mean_h_divb_over_b"] if t > 0]
+    return sum(vals) / len(vals)
+
+
+def orszag_tang(out):
+    rows, divb = [], []
+    for n in OT_N:
+        s = run(out, "orszag-tang", n)
+        c1, c2, m = s["L1_cut_0.3125"], s["L1_cut_0.4277"], s["L1_map"]
+        cells = s["reference_cells"]
+        rows.append([f"{n}²", f"{cells}²", c1["rho"], c1["p"], c2["rho"], c2["p"], m["rho"], m["p"], m["bmag"],
+                     s["energy_rel_change"], s["energies_final"]["magnetic"], s["grid_energies_final"]["magnetic"],
+                     s["steps"], s["sph_wall_s"], s["reference_wall_s"]])
+        divb.append([f"{n}²", *(ot_divb_at(s, t) for t in (0.125, 0.25, 0.375, 0.5)), s["grid_mean_dx_divb_over_b"]])
+    write("ot_vs_grid", cmd("orszag-tang"),
+          [("N²", ""), ("grid", ""), ("L1 ρ cut 0.3125", ".4f"), ("L1 p cut 0.3125", ".4f"), ("L1 ρ cut 0.4277", ".4f"),
+           ("L1 p cut 0.4277", ".4f"), ("L1 ρ map", ".4f"), ("L1 p map", ".4f"), ("L1 |B| map", ".4f"),
+           ("ΔE/E", "+.1e"), ("E_mag(0.5)", ".4f"), ("E_mag(0.5) grid", ".4f"), ("steps", "d"),
+           ("SPH wall s", ".0f"), ("grid wall s", ".0f")], rows, SHARED)
+    write("ot_divb", cmd("orszag-tang"),
+          [("N²", ""), ("t = 0.125", ".2g"), ("t = 0.25", ".2g"), ("t = 0.375", ".2g"), ("t = 0.5", ".2g"),
+           ("grid Δx|∇·B|/|B| (0.5)", ".2g")], divb,
+          "Mean h|∇·B|/|B| over the particles (divb.csv, every 0.025); last column the in-run grid's GLM residual.")
+    rows = []
+    for n in (32, 64):
+        for label, sets in (("off", []), ("on", ["mhd.cleaning=true"])):
+            s = run(out, "orszag-tang", n, sets)
+            rows.append([f"{n}²", label, *(ot_divb_at(s, t) for t in (0.125, 0.25, 0.375, 0.5)), ot_divb_mean(s),
+                         s["L1_map"]["rho"], s["L1_map"]["p"], s["energy_rel_change"]])
+    write("ot_cleaning", cmd("orszag-tang"),
+          [("N²", ""), ("cleaning", ""), ("t = 0.125", ".2g"), ("t = 0.25", ".2g"), ("t = 0.375", ".2g"),
+           ("t = 0.5", ".2g"), ("time mean", ".2g"), ("L1 ρ map", ".4f"), ("L1 p map", ".4f"), ("ΔE/E", "+.1e")], rows,
+          "Mean h|∇·B|/|B|; cleaning: `--set mhd.cleaning=true` (σ = 1); time mean over the divb.csv samples at t > 0.")
+    rows = []
+    configs = (
+        ("default (tensor + Børve, no resistivity)", 32, []),
+        ("tensor, no Børve (`mhd.tensile_correction=none`)", 32, ['mhd.tensile_correction="none"']),
+        ("Lorentz eq. (9) (`mhd.force=lorentz`)", 32, ['mhd.force="lorentz"']),
+        ("+ resistivity α_B = 0.1 (`mhd.resistivity=true mhd.alpha_b=0.1`)", 32, ["mhd.resistivity=true", "mhd.alpha_b=0.1"]),
+        ("+ resistivity α_B = 0.25", 32, ["mhd.resistivity=true", "mhd.alpha_b=0.25"]),
+        ("+ resistivity α_B = 1", 32, ["mhd.resistivity=true", "mhd.alpha_b=1"]),
+        ("no MHD at all (`mhd.enabled=false`)", 32, ["mhd.enabled=false"]),
+        ("default", 64, []),
+    )
+    for label, n, sets in configs:
+        s = run(out, "orszag-tang", n, sets)
+        divb_end = None if "mhd.enabled=false" in sets else ot_divb_at(s, 0.5)
+        rows.append([label, f"{n}²", s["L1_map"]["rho"], s["L1_map"]["p"], s["L1_map"]["bmag"],
+                     s["L1_cut_0.4277"]["rho"], num(s["energy_rel_change"]), s["energies_final"]["magnetic"], divb_end])
+    write("ot_configurations", cmd("orszag-tang"),
+          [("configuration", ""), ("N²", ""), ("L1 ρ map", ".4f"), ("L1 p map", ".4f"), ("L1 |B| map", ".3f"),
+           ("L1 ρ cut 0.4277", ".4f"), ("ΔE/E", "+.1e"), ("E_mag(0.5)", ".3f"), ("h|∇·B|/|B| (0.5)", ".2g")], rows,
+          "L1 against the in-run grid; the Børve correction is on in every row unless stated.")
+
+
+TABLES = {"sod": sod, "sedov": sedov, "gresho": gresho, "field-loop": field_loop, "orszag-tang": orszag_tang}
 
 
 def main(argv):
