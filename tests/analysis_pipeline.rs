@@ -1,6 +1,7 @@
 //! End-to-end: `analyse` and `rm` on small toy clusters written as snapshots, and bad input.
 
 mod analysis_support;
+mod results;
 use analysis_support::*;
 use frozenflux::analysis::pipeline::{self, AnalyseOptions, Observation};
 use frozenflux::analysis::projection::{Map, MapGeometry};
@@ -282,4 +283,79 @@ fn demo_toy_clusters() {
     let o = AnalyseOptions { pixels: 256, width: Some(3000.0), ..Default::default() };
     let s = pipeline::analyse(&snaps, &out.join("analysis"), &o).unwrap();
     println!("{}", serde_json::to_string_pretty(&s["ks_between_snapshots"]).unwrap());
+    demo_table(&s);
+}
+
+/// The demo table of docs/validation/analysis.md from the analysis summary, written to
+/// validation/results/analysis_demo.json.
+fn demo_table(s: &serde_json::Value) {
+    use serde_json::Value;
+    let f = |v: &Value| v.as_f64();
+    let mut rows = Vec::new();
+    for snap in s["snapshots"].as_array().unwrap() {
+        let prim = snap["axes"].as_array().unwrap().iter().find(|a| a["axis"] == snap["primary_axis"]).unwrap();
+        let thresholds: Vec<f64> =
+            snap["thresholds_rad_m2"].as_array().unwrap().iter().map(|t| t.as_f64().unwrap()).collect();
+        let frac = |t: f64| {
+            thresholds.iter().position(|&x| x == t).map(|k| snap["excursion_fractions_mean_3_axes"][k].clone())
+        };
+        let (eq, ks, em) = (&snap["eq15"], &snap["ks_vs_observed"], &snap["emission"]);
+        let p30 = &ks["p_30_beams_100_draws"];
+        rows.push(vec![
+            snap["snapshot"].clone(),
+            snap["m200_msun"].clone(),
+            snap["xray_radius_kpc"].clone(),
+            prim["rms_rm_in_xray_90"].clone(),
+            snap["beams"]["mean"].clone(),
+            frac(10.0).unwrap_or(Value::Null),
+            frac(100.0).unwrap_or(Value::Null),
+            eq["coherence_length_kpc"].clone(),
+            eq["path_length_kpc"].clone(),
+            eq["mean_ne_cm3"].clone(),
+            eq["mean_b_ug"].clone(),
+            eq["rms_rm_estimate"].clone(),
+            ks["p"].clone(),
+            p30["median"].clone(),
+            p30["p10"].clone(),
+            p30["p90"].clone(),
+            em["ratio_ic_over_thermal_0p1_2p4kev"].clone(),
+            f(&em["l_sync_1p4ghz_erg_s_hz"]).map(|x| x * 1e-7).into(), // erg/s → W
+        ]);
+    }
+    let ks: Vec<(f64, f64)> = s["ks_between_snapshots"]
+        .as_array()
+        .map(|a| a.iter().filter_map(|k| Some((f(&k["D"])?, f(&k["p"])?))).collect())
+        .unwrap_or_default();
+    let (dmin, dmax) = ks.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), k| (lo.min(k.0), hi.max(k.0)));
+    let pmax = ks.iter().map(|k| k.1).fold(0.0, f64::max);
+    use results::col;
+    results::write(
+        "analysis_demo",
+        "FROZENFLUX_DEMO_OUT=target/analysis-demo cargo test --release --test analysis_pipeline -- --ignored demo --nocapture",
+        &[
+            col("snapshot", ""),
+            col("M200 (gas) [M☉]", ".3g"),
+            col("r_X [kpc]", ".0f"),
+            col("rms RM (z, 90% X-ray)", ".0f"),
+            col("mean RM (beams)", ".0f"),
+            col("F(>10)", ".2f"),
+            col("F(>100)", ".2f"),
+            col("eq. (15): l [kpc]", ".0f"),
+            col("L [kpc]", ".0f"),
+            col("n̄_e [cm⁻³]", ".2g"),
+            col("B̄ [µG]", ".2g"),
+            col("→ rms", ".0f"),
+            col("KS p, beams vs Clarke (< 1 A)", ".2g"),
+            col("p of 30 beams vs Clarke: median", ".2g"),
+            col("10%", ".2g"),
+            col("90%", ".2g"),
+            col("L_IC/L_th 0.1–2.4 keV", ".2g"),
+            col("L_sync 1.4 GHz [W/Hz]", ".2g"),
+        ],
+        rows,
+        &format!(
+            "KS between the beam samples of any two of the {} snapshots: D = {dmin:.2}–{dmax:.2}, largest p = {pmax:.1e}.",
+            s["snapshots"].as_array().map_or(0, |a| a.len())
+        ),
+    );
 }
