@@ -172,13 +172,14 @@ FIELD_LOOP = (
     ("cubic spline", ['sph.kernel="cubic-spline"']),
     ("cubic spline + cleaning", ['sph.kernel="cubic-spline"', "mhd.cleaning=true"]),
 )
-# N = 64 costs ~3 min per configuration on the shared machine: only the two that carry the findings
-FIELD_LOOP_64 = ("no cleaning (paper)", "cleaning σ = 1")
+# N = 128 (~37,900 particles) is run with cleaning only: without it the t = 0 values stay
+FIELD_LOOP_128 = ("cleaning σ = 1",)
 
 
 def field_loop(out):
     rows = []
-    for n, labels in ((32, [c[0] for c in FIELD_LOOP]), (64, FIELD_LOOP_64)):
+    every = [c[0] for c in FIELD_LOOP]
+    for n, labels in ((32, every), (64, every), (128, FIELD_LOOP_128)):
         for label, sets in FIELD_LOOP:
             if label not in labels:
                 continue
@@ -195,7 +196,7 @@ def field_loop(out):
           "“–”: no particle keeps |B| ≥ 0.1 B₀. " + SHARED)
 
 
-OT_N = (24, 32, 64)
+OT_N = (24, 32, 64, 128)
 
 
 def ot_divb_at(s, t):
@@ -228,7 +229,7 @@ def orszag_tang(out):
            ("grid Δx|∇·B|/|B| (0.5)", ".2g")], divb,
           "Mean h|∇·B|/|B| over the particles (divb.csv, every 0.025); last column the in-run grid's GLM residual.")
     rows = []
-    for n in (32, 64):
+    for n in (32, 64, 128):
         for label, sets in (("off", []), ("on", ["mhd.cleaning=true"])):
             s = run(out, "orszag-tang", n, sets)
             rows.append([f"{n}²", label, *(ot_divb_at(s, t) for t in (0.125, 0.25, 0.375, 0.5)), ot_divb_mean(s),
@@ -247,6 +248,10 @@ def orszag_tang(out):
         ("+ resistivity α_B = 1", 32, ["mhd.resistivity=true", "mhd.alpha_b=1"]),
         ("no MHD at all (`mhd.enabled=false`)", 32, ["mhd.enabled=false"]),
         ("default", 64, []),
+        ("tensor, no Børve", 64, ['mhd.tensile_correction="none"']),
+        ("no MHD at all", 64, ["mhd.enabled=false"]),
+        ("Lorentz eq. (9)", 64, ['mhd.force="lorentz"']),
+        ("+ resistivity α_B = 1", 64, ["mhd.resistivity=true", "mhd.alpha_b=1"]),
     )
     for label, n, sets in configs:
         s = run(out, "orszag-tang", n, sets)
