@@ -209,10 +209,23 @@ def ot_divb_mean(s):
     return sum(vals) / len(vals)
 
 
+def ot_vs_512(out, n):
+    """(L1 ρ, L1 p) at y = 0.3125 and 0.4277 of the run's cuts.csv against the stored 512² grid cuts,
+    from data/orszag-tang/compare_cuts.py."""
+    import re
+    cuts = Path(out) / "orszag-tang" / f"n{n}" / "cuts.csv"
+    text = subprocess.run([sys.executable, str(ROOT / "data" / "orszag-tang" / "compare_cuts.py"), str(cuts)],
+                          capture_output=True, text=True, check=True).stdout
+    vals = {float(m[0]): (float(m[1]), float(m[2]))
+            for m in re.findall(r"y = ([\d.]+): L1\(rho\) = ([\d.e+-]+), L1\(p\) = ([\d.e+-]+)", text)}
+    return [*vals[0.3125], *vals[0.4277]]
+
+
 def orszag_tang(out):
-    rows, divb = [], []
+    rows, divb, vs512 = [], [], []
     for n in OT_N:
         s = run(out, "orszag-tang", n)
+        vs512.append([f"{n}²", *ot_vs_512(out, n)])
         c1, c2, m = s["L1_cut_0.3125"], s["L1_cut_0.4277"], s["L1_map"]
         cells = s["reference_cells"]
         rows.append([f"{n}²", f"{cells}²", c1["rho"], c1["p"], c2["rho"], c2["p"], m["rho"], m["p"], m["bmag"],
@@ -224,6 +237,10 @@ def orszag_tang(out):
            ("L1 p cut 0.4277", ".4f"), ("L1 ρ map", ".4f"), ("L1 p map", ".4f"), ("L1 |B| map", ".4f"),
            ("ΔE/E", "+.1e"), ("E_mag(0.5)", ".4f"), ("E_mag(0.5) grid", ".4f"), ("steps", "d"),
            ("SPH wall s", ".0f"), ("grid wall s", ".0f")], rows, SHARED)
+    write("ot_vs_512", cmd("orszag-tang"),
+          [("N²", ""), ("L1 ρ cut 0.3125", ".4f"), ("L1 p cut 0.3125", ".4f"), ("L1 ρ cut 0.4277", ".4f"),
+           ("L1 p cut 0.4277", ".4f")], vs512,
+          "Against the stored 512² grid cuts (`python3 data/orszag-tang/compare_cuts.py DIR/cuts.csv`).")
     write("ot_divb", cmd("orszag-tang"),
           [("N²", ""), ("t = 0.125", ".2g"), ("t = 0.25", ".2g"), ("t = 0.375", ".2g"), ("t = 0.5", ".2g"),
            ("grid Δx|∇·B|/|B| (0.5)", ".2g")], divb,
