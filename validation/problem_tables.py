@@ -1,0 +1,310 @@
+#!/usr/bin/env python3
+"""Convergence tables of the test problems, measured: run `target/release/frozenflux problem NAME
+--n N [--set …]` at the resolutions the docs list, read each run's `summary.json`, and write
+validation/results/NAME.json (rendered into docs/validation/*.md by stitch_docs.py).
+
+    cargo build --release
+    python3 validation/problem_tables.py TABLE ... [--out DIR] [--jobs 1]
+
+TABLE is one of the names below (`all` for every one); runs go to DIR/TABLE/… (default
+target/problem-tables) and a run whose summary.json exists already is reused, so an
+interrupted measurement continues. Every number comes from a summary.json (and the user CPU
+seconds of the child process); nothing is typed in.
+"""
+import json
+import os
+import resource
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "validation" / "results"
+BIN = ROOT / "target" / "release" / "frozenflux"
+SHARED = ("Shared machine: two long physics runs occupied both cores during the measurement, so wall "
+          "times are inflated; user CPU seconds are the better cost measure.")
+
+
+def git(*args):
+    try:
+        return subprocess.run(["git", "-C", str(ROOT), *args], capture_output=True, text=True, check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return None
+
+
+def commit():
+    c = git("rev-parse", "HEAD")
+    if c and git("status", "--porcelain", "--untracked-files=no"):
+        c += "+dirty"
+    return c
+
+
+def run(out_root, problem, n, sets=(), t_end=None):
+    """summary.json of `frozenflux problem PROBLEM --n N --set …` (reused if present), with the
+    user CPU seconds of the run added as `user_cpu_s` (None for a reused run not timed here)."""
+    tag = "_".join([f"n{n}"] + [s.replace("=", "-").replace('"', "").replace(".", "_") for s in sets])
+    if t_end is not None:
+        tag += f"_t{t_end}"
+    out = Path(out_root) / problem / tag
+    summ = out / "summary.json"
+    timing = out / "user_cpu_s.txt"
+    if not summ.exists():
+        out.mkdir(parents=True, exist_ok=True)
+        cmd = [str(BIN), "problem", problem, "--n", str(n), "--out", str(out)]
+        for s in sets:
+            cmd += ["--set", s]
+        if t_end is not None:
+            cmd += ["--t-end", str(t_end)]
+        print("+", " ".join(cmd), flush=True)
+        before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_utime
+        t0 = time.time()
+        with open(out / "log.txt", "w") as log:
+            subprocess.run(cmd, check=True, stdout=log, stderr=subprocess.STDOUT)
+        timing.write_text(f"{resource.getrusage(resource.RUSAGE_CHILDREN).ru_utime - before}\n")
+        print(f"  {time.time() - t0:.0f} s wall", flush=True)
+    s = json.loads(summ.read_text())
+    s["user_cpu_s"] = float(timing.read_text()) if timing.exists() else None
+    return s
+
+
+def write(name, command, columns, rows, notes=""):
+    data = {"command": command, "commit": commit(), "date": time.strftime("%Y-%m-%d", time.gmtime()),
+            "columns": [{"name": c, "format": f} for c, f in columns], "rows": rows, "notes": notes}
+    path = RESULTS / f"{name}.json"
+    path.write_text(json.dumps(data, indent=2, ensure_ascii=False) + "\n")
+    print(f"wrote {path}")
+
+
+def order(prev, cur):
+    import math
+    return None if prev is None else math.log2(prev / cur)
+
+
+def cmd(table):
+    return f"cargo build --release && python3 validation/problem_tables.py {table}"
+
+
+# ---------------------------------------------------------------------------------------------
+# SPH (docs/validation/sph.md)
+
+SOD_N = (200, 400, 800)
+
+
+def sod_rows(out, gamma_sets):
+    rows = []
+    for ac in (0, 1):
+        prev = {}
+        for n in SOD_N:
+            sets = list(gamma_sets) + ([f"sph.conductivity={ac}"] if ac else [])
+            s = run(out, "sod", n, sets)
+            l1 = s["L1"]
+            row = [n, ac]
+            for q in ("rho", "vx", "p"):
+                row += [l1[q], order(prev.get(q), l1[q])]
+                prev[q] = l1[q]
+            rows.append(row + [s["energy_rel_change"], s["steps"]])
+    return rows
+
+
+SOD_COLS = [("n", "d"), ("AC α_u", "d"), ("L1(ρ)", ".5f"), ("order", ".2f"), ("L1(v)", ".5f"), ("order", ".2f"),
+            ("L1(p)", ".5f"), ("order", ".2f"), ("ΔE/E", ".1e"), ("steps", "d")]
+
+
+def sod(out):
+    write("sph_sod_gamma14", cmd("sod"), SOD_COLS, sod_rows(out, []),
+          "γ = 1.4 (default); order = log2(L1(n/2)/L1(n)).")
+    write("sph_sod_gamma53", cmd("sod"), SOD_COLS, sod_rows(out, ["sph.gamma=1.6666666666666667"]),
+          "γ = 5/3; order = log2(L1(n/2)/L1(n)).")
+    rows = []
+    for label, sets in (("default (h = Δx)", []), ("grad-h (`--set sph.grad_h=true`)", ["sph.grad_h=true"]),
+                        ("3D-equivalent h = 1.24Δx (`--set sph.n_neighbours_1d=4.9635`)",
+                         ["sph.n_neighbours_1d=4.9635"])):
+        l1 = [run(out, "sod", n, sets)["L1"]["rho"] for n in SOD_N]
+        rows.append([label, *l1, order(l1[1], l1[2])])
+    write("sph_sod_variants", cmd("sod"),
+          [("variant", ""), ("n=200 L1(ρ)", ".5f"), ("n=400 L1(ρ)", ".5f"), ("n=800 L1(ρ)", ".5f"),
+           ("order 400→800", ".2f")], rows, "γ = 1.4, no conductivity.")
+
+
+def sedov(out):
+    rows = []
+    for n in (16, 24, 48):
+        s = run(out, "sedov", n)
+        label = f"{n}³" + (" (default)" if n == 24 else "")
+        rows.append([label, s["n_particles"], s["shock_radius"], 100 * s["shock_radius_rel_error"], s["L1"]["rho"],
+                     s["energy_rel_change"], s["steps"], s["user_cpu_s"], s["wall_s"]])
+    write("sph_sedov", cmd("sedov"),
+          [("n³", ""), ("particles", "d"), ("R_sim", ".4f"), ("R error [%]", "+.2f"), ("L1(ρ), r<1.2R", ".3f"),
+           ("ΔE/E", ".1e"), ("steps", "d"), ("CPU (user) [s]", ".1f"), ("wall [s]", ".0f")], rows,
+          f"R_exact = {s['shock_radius_exact']:.5f}. {SHARED}")
+
+
+def gresho(out):
+    rows = []
+    for label, sets in (("paper (α=1, Balsara), N_ngb,2D = 32 (default)", []),
+                        ("same, N_ngb,2D = 19.3 (`--set sph.n_neighbours_2d=0`)", ["sph.n_neighbours_2d=0"]),
+                        ("α=1, no Balsara, N_ngb,2D = 19.3 (`--set sph.balsara=false --set sph.n_neighbours_2d=0`)",
+                         ["sph.balsara=false", "sph.n_neighbours_2d=0"])):
+        s = run(out, "gresho", 50, sets)
+        rows.append(["50²", label, s["L1"]["vphi"], s["energy_rel_change"], s["steps"]])
+    write("sph_gresho", cmd("gresho"),
+          [("n²", ""), ("scheme", ""), ("L1(v_φ), r<0.5", ".3f"), ("ΔE/E", ".1e"), ("steps", "d")], rows)
+
+
+# ---------------------------------------------------------------------------------------------
+# MHD (docs/validation/mhd.md §7, docs/validation/orszag-tang.md)
+
+def num(x):
+    """A summary number, or None for a missing / NaN / infinite one (rendered as "–")."""
+    return None if x is None or x != x or x in (float("inf"), float("-inf")) else x
+
+
+FIELD_LOOP = (
+    ("no cleaning (paper)", []),
+    ("cleaning σ = 1", ["mhd.cleaning=true"]),
+    ("cleaning σ = 0", ["mhd.cleaning=true", "mhd.cleaning_sigma=0"]),
+    ('resistivity "fast"', ["mhd.resistivity=true"]),
+    ('resistivity "shear"', ["mhd.resistivity=true", 'mhd.resistivity_signal="shear"']),
+    ('cleaning + resistivity "shear"', ["mhd.cleaning=true", "mhd.resistivity=true", 'mhd.resistivity_signal="shear"']),
+    ("SPH-curl start", ["field_loop.curl=sph"]),
+    ("SPH-curl start + cleaning", ["field_loop.curl=sph", "mhd.cleaning=true"]),
+    ("cubic spline", ['sph.kernel="cubic-spline"']),
+    ("cubic spline + cleaning", ['sph.kernel="cubic-spline"', "mhd.cleaning=true"]),
+)
+# N = 128 (~37,900 particles) is run with cleaning only: without it the t = 0 values stay
+FIELD_LOOP_128 = ("cleaning σ = 1",)
+
+
+def field_loop(out):
+    rows = []
+    every = [c[0] for c in FIELD_LOOP]
+    for n, labels in ((32, every), (64, every), (128, FIELD_LOOP_128)):
+        for label, sets in FIELD_LOOP:
+            if label not in labels:
+                continue
+            s = run(out, "field-loop", n, sets)
+            rows.append([f"{n} ({s['n_particles']})", label, s["magnetic_energy_ratio"],
+                         s["magnetic_energy_ratio"] + s["cleaning_energy_ratio"],
+                         num(s["h_div_b_over_b_mean_t0"]), num(s["h_div_b_over_b_mean_time_avg"]),
+                         num(s["h_div_b_over_b_mean_end"]), num(s["h_div_b_over_b_max_t0"]),
+                         num(s["h_div_b_over_b_max_time_avg"]), s["L1"]["B_abs_over_A0"], s["wall_s"]])
+    write("mhd_field_loop", cmd("field-loop"),
+          [("N (particles)", ""), ("configuration", ""), ("E_B(2)/E_B(0)", ".4f"), ("(E_B+E_ψ)/E_B(0)", ".4f"),
+           ("mean h|∇·B|/|B| t=0", ".4f"), ("mean, time-avg", ".4f"), ("mean, t=2", ".4f"),
+           ("max t=0", ".3f"), ("max, time-avg", ".3f"), ("L1(|B|)/A₀", ".4f"), ("wall s", ".0f")], rows,
+          "“–”: no particle keeps |B| ≥ 0.1 B₀. " + SHARED)
+
+
+OT_N = (24, 32, 64, 128)
+
+
+def ot_divb_at(s, t):
+    series = s["mean_h_divb_over_b"]
+    return min(series, key=lambda r: abs(r[0] - t))[1]
+
+
+def ot_divb_mean(s):
+    vals = [v for t, v in s["mean_h_divb_over_b"] if t > 0]
+    return sum(vals) / len(vals)
+
+
+def ot_vs_512(out, n):
+    """(L1 ρ, L1 p) at y = 0.3125 and 0.4277 of the run's cuts.csv against the stored 512² grid cuts,
+    from data/orszag-tang/compare_cuts.py."""
+    import re
+    cuts = Path(out) / "orszag-tang" / f"n{n}" / "cuts.csv"
+    text = subprocess.run([sys.executable, str(ROOT / "data" / "orszag-tang" / "compare_cuts.py"), str(cuts)],
+                          capture_output=True, text=True, check=True).stdout
+    vals = {float(m[0]): (float(m[1]), float(m[2]))
+            for m in re.findall(r"y = ([\d.]+): L1\(rho\) = ([\d.e+-]+), L1\(p\) = ([\d.e+-]+)", text)}
+    return [*vals[0.3125], *vals[0.4277]]
+
+
+def orszag_tang(out):
+    rows, divb, vs512 = [], [], []
+    for n in OT_N:
+        s = run(out, "orszag-tang", n)
+        vs512.append([f"{n}²", *ot_vs_512(out, n)])
+        c1, c2, m = s["L1_cut_0.3125"], s["L1_cut_0.4277"], s["L1_map"]
+        cells = s["reference_cells"]
+        rows.append([f"{n}²", f"{cells}²", c1["rho"], c1["p"], c2["rho"], c2["p"], m["rho"], m["p"], m["bmag"],
+                     s["energy_rel_change"], s["energies_final"]["magnetic"], s["grid_energies_final"]["magnetic"],
+                     s["steps"], s["sph_wall_s"], s["reference_wall_s"]])
+        divb.append([f"{n}²", *(ot_divb_at(s, t) for t in (0.125, 0.25, 0.375, 0.5)), s["grid_mean_dx_divb_over_b"]])
+    write("ot_vs_grid", cmd("orszag-tang"),
+          [("N²", ""), ("grid", ""), ("L1 ρ cut 0.3125", ".4f"), ("L1 p cut 0.3125", ".4f"), ("L1 ρ cut 0.4277", ".4f"),
+           ("L1 p cut 0.4277", ".4f"), ("L1 ρ map", ".4f"), ("L1 p map", ".4f"), ("L1 |B| map", ".4f"),
+           ("ΔE/E", "+.1e"), ("E_mag(0.5)", ".4f"), ("E_mag(0.5) grid", ".4f"), ("steps", "d"),
+           ("SPH wall s", ".0f"), ("grid wall s", ".0f")], rows, SHARED)
+    write("ot_vs_512", cmd("orszag-tang"),
+          [("N²", ""), ("L1 ρ cut 0.3125", ".4f"), ("L1 p cut 0.3125", ".4f"), ("L1 ρ cut 0.4277", ".4f"),
+           ("L1 p cut 0.4277", ".4f")], vs512,
+          "Against the stored 512² grid cuts (`python3 data/orszag-tang/compare_cuts.py DIR/cuts.csv`).")
+    write("ot_divb", cmd("orszag-tang"),
+          [("N²", ""), ("t = 0.125", ".2g"), ("t = 0.25", ".2g"), ("t = 0.375", ".2g"), ("t = 0.5", ".2g"),
+           ("grid Δx|∇·B|/|B| (0.5)", ".2g")], divb,
+          "Mean h|∇·B|/|B| over the particles (divb.csv, every 0.025); last column the in-run grid's GLM residual.")
+    rows = []
+    for n in (32, 64, 128):
+        for label, sets in (("off", []), ("on", ["mhd.cleaning=true"])):
+            s = run(out, "orszag-tang", n, sets)
+            rows.append([f"{n}²", label, *(ot_divb_at(s, t) for t in (0.125, 0.25, 0.375, 0.5)), ot_divb_mean(s),
+                         s["L1_map"]["rho"], s["L1_map"]["p"], s["energy_rel_change"]])
+    write("ot_cleaning", cmd("orszag-tang"),
+          [("N²", ""), ("cleaning", ""), ("t = 0.125", ".2g"), ("t = 0.25", ".2g"), ("t = 0.375", ".2g"),
+           ("t = 0.5", ".2g"), ("time mean", ".2g"), ("L1 ρ map", ".4f"), ("L1 p map", ".4f"), ("ΔE/E", "+.1e")], rows,
+          "Mean h|∇·B|/|B|; cleaning: `--set mhd.cleaning=true` (σ = 1); time mean over the divb.csv samples at t > 0.")
+    rows = []
+    configs = (
+        ("default (tensor + Børve, no resistivity)", 32, []),
+        ("tensor, no Børve (`mhd.tensile_correction=none`)", 32, ['mhd.tensile_correction="none"']),
+        ("Lorentz eq. (9) (`mhd.force=lorentz`)", 32, ['mhd.force="lorentz"']),
+        ("+ resistivity α_B = 0.1 (`mhd.resistivity=true mhd.alpha_b=0.1`)", 32, ["mhd.resistivity=true", "mhd.alpha_b=0.1"]),
+        ("+ resistivity α_B = 0.25", 32, ["mhd.resistivity=true", "mhd.alpha_b=0.25"]),
+        ("+ resistivity α_B = 1", 32, ["mhd.resistivity=true", "mhd.alpha_b=1"]),
+        ("no MHD at all (`mhd.enabled=false`)", 32, ["mhd.enabled=false"]),
+        ("default", 64, []),
+        ("tensor, no Børve", 64, ['mhd.tensile_correction="none"']),
+        ("no MHD at all", 64, ["mhd.enabled=false"]),
+        ("Lorentz eq. (9)", 64, ['mhd.force="lorentz"']),
+        ("+ resistivity α_B = 1", 64, ["mhd.resistivity=true", "mhd.alpha_b=1"]),
+    )
+    for label, n, sets in configs:
+        s = run(out, "orszag-tang", n, sets)
+        divb_end = None if "mhd.enabled=false" in sets else ot_divb_at(s, 0.5)
+        rows.append([label, f"{n}²", s["L1_map"]["rho"], s["L1_map"]["p"], s["L1_map"]["bmag"],
+                     s["L1_cut_0.4277"]["rho"], num(s["energy_rel_change"]), s["energies_final"]["magnetic"], divb_end])
+    write("ot_configurations", cmd("orszag-tang"),
+          [("configuration", ""), ("N²", ""), ("L1 ρ map", ".4f"), ("L1 p map", ".4f"), ("L1 |B| map", ".3f"),
+           ("L1 ρ cut 0.4277", ".4f"), ("ΔE/E", "+.1e"), ("E_mag(0.5)", ".3f"), ("h|∇·B|/|B| (0.5)", ".2g")], rows,
+          "L1 against the in-run grid; the Børve correction is on in every row unless stated.")
+
+
+TABLES = {"sod": sod, "sedov": sedov, "gresho": gresho, "field-loop": field_loop, "orszag-tang": orszag_tang}
+
+
+def main(argv):
+    out = ROOT / "target" / "problem-tables"
+    names = []
+    it = iter(argv)
+    for a in it:
+        if a == "--out":
+            out = Path(next(it))
+        elif a == "all":
+            names += list(TABLES)
+        elif a in TABLES:
+            names.append(a)
+        else:
+            raise SystemExit(f"problem_tables: unknown table {a!r} (known: {', '.join(TABLES)}, all)")
+    if not names:
+        raise SystemExit(__doc__)
+    if not BIN.exists():
+        raise SystemExit(f"problem_tables: {BIN} missing: run `cargo build --release` first")
+    for name in names:
+        TABLES[name](out)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
