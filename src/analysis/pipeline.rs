@@ -476,10 +476,41 @@ fn observed_from(t: observe::RmTable) -> Observed {
     }
 }
 
+/// Line colours of the cross-snapshot figures, cycled over the snapshots.
+const SNAPSHOT_COLOURS: [RGBColor; 5] =
+    [RGBColor(0, 0, 0), RGBColor(200, 30, 30), RGBColor(30, 30, 200), RGBColor(0, 140, 0), RGBColor(160, 0, 160)];
+
 /// Run the whole analysis on `snapshots`, writing into `out`; returns the summary.
 pub fn analyse(snapshots: &[PathBuf], out: &Path, opts: &AnalyseOptions) -> Result<Value> {
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
-    let observed = match &opts.observed {
+    let observed = load_observed(&opts.observed)?;
+    let all = analyse_each(snapshots, out, opts, observed.as_ref())?;
+    if snapshots.len() > 1 {
+        write(&out.join("halos.csv"), all.halos_csv.as_bytes())?;
+    }
+    let results = &all.results;
+    let mut summary = json!({ "snapshots": all.summaries });
+    fig5_excursion(out, results, opts)?;
+    summary["ks_between_snapshots"] = ks_between_snapshots(results);
+    fig6_cumulative(out, results, observed.as_ref())?;
+    fig7_rm_vs_kpc(out, results)?;
+    if let Some(o) = &observed {
+        summary["observed"] = fig8_profile(out, results, o, opts)?;
+    }
+    if let (Some(first), Some(last)) = (&all.first, &all.last) {
+        let (key, value) = fig2_growth(out, first, last, opts)?;
+        if let Some(key) = key {
+            summary[key] = value;
+        }
+    }
+    write(&out.join("summary.json"), serde_json::to_string_pretty(&summary)?.as_bytes())?;
+    Ok(summary)
+}
+
+/// The observed RM sample the options compare with: a CSV file, the built-in Clarke et al.
+/// (2001) table, or none.
+fn load_observed(which: &Observation) -> Result<Option<Observed>> {
+    Ok(match which {
         Observation::File(p) => Some(read_observed(p)?),
         Observation::Clarke2001 => Some(observed_from(observe::parse_rm_csv(
             CLARKE_2001_CSV,
@@ -487,71 +518,130 @@ pub fn analyse(snapshots: &[PathBuf], out: &Path, opts: &AnalyseOptions) -> Resu
             &["rm_rad_m2", "r_over_abell_h50"],
         )?)),
         Observation::None => None,
+    })
+}
+
+/// A snapshot as written (not re-read at z = 0): its particles, scale factor and time, for the
+/// growth figure.
+struct Written {
+    p: Particles,
+    a: f64,
+    time: f64,
+}
+
+/// What the per-snapshot analyses hand to the cross-snapshot figures and the summary.
+struct PerSnapshot {
+    /// Each snapshot's summary.
+    summaries: Vec<Value>,
+    /// Each snapshot's results for the figures.
+    results: Vec<SnapResult>,
+    /// The halo catalogues of all snapshots, with a `snapshot` column.
+    halos_csv: String,
+    /// The first snapshot and (when there are several) the last.
+    first: Option<Written>,
+    last: Option<Written>,
+}
+
+/// Analyse every snapshot into its own folder (`out` itself for a single one), collecting what
+/// the cross-snapshot products need.
+fn analyse_each(
+    snapshots: &[PathBuf],
+    out: &Path,
+    opts: &AnalyseOptions,
+    observed: Option<&Observed>,
+) -> Result<PerSnapshot> {
+    let mut all = PerSnapshot {
+        summaries: Vec::new(),
+        results: Vec::new(),
+        halos_csv: format!("{},snapshot\n", halos::HALOS_CSV_HEADER),
+        first: None,
+        last: None,
     };
-    let mut per_snap = Vec::new();
-    let mut results: Vec<SnapResult> = Vec::new();
-    let mut all_halos = format!("{},snapshot\n", halos::HALOS_CSV_HEADER);
-    let mut first: Option<(Particles, f64, f64)> = None;
-    let mut last: Option<(Particles, f64, f64)> = None;
     let names = snapshot_labels(snapshots);
     for (path, stem) in snapshots.iter().zip(names) {
         let dir = if snapshots.len() == 1 { out.to_path_buf() } else { out.join(&stem) };
         std::fs::create_dir_all(&dir)?;
-        let (p, meta_read, has_b) = read(path)?;
-        let (meta, reread) = match opts.as_z0 {
-            true => {
-                let (m, info) = as_z0(&meta_read).with_context(|| path.display().to_string())?;
-                (m, Some(info))
-            }
-            false => (meta_read.clone(), None),
-        };
-        let (mut summary, res, hcsv) = analyse_snapshot(&p, &meta, has_b, &dir, &stem, opts, observed.as_ref())?;
-        if let Some(info) = reread {
-            summary["as_z0"] = info;
-            write(&dir.join("summary.json"), serde_json::to_string_pretty(&summary)?.as_bytes())?;
-        }
+        let (summary, res, hcsv, written) = analyse_file(path, &dir, &stem, opts, observed)?;
         for line in hcsv.lines().skip(1) {
-            all_halos.push_str(&format!("{line},{stem}\n"));
+            all.halos_csv.push_str(&format!("{line},{stem}\n"));
         }
-        per_snap.push(summary);
-        results.push(res);
-        // the growth figure compares the snapshots as written (also under --as-z0)
-        let a = meta_read.scale_factor();
-        if first.is_none() {
-            first = Some((p, a, meta_read.time));
+        all.summaries.push(summary);
+        all.results.push(res);
+        if all.first.is_none() {
+            all.first = Some(written);
         } else {
-            last = Some((p, a, meta_read.time));
+            all.last = Some(written);
         }
     }
-    if snapshots.len() > 1 {
-        write(&out.join("halos.csv"), all_halos.as_bytes())?;
+    Ok(all)
+}
+
+/// Read one snapshot (re-read at z = 0 under `as_z0`, which its summary then records) and
+/// analyse it into `dir`; also returns the snapshot as written, since the growth figure
+/// compares the snapshots as written (also under `--as-z0`).
+fn analyse_file(
+    path: &Path,
+    dir: &Path,
+    stem: &str,
+    opts: &AnalyseOptions,
+    observed: Option<&Observed>,
+) -> Result<(Value, SnapResult, String, Written)> {
+    let (p, meta_read, has_b) = read(path)?;
+    let (meta, reread) = match opts.as_z0 {
+        true => {
+            let (m, info) = as_z0(&meta_read).with_context(|| path.display().to_string())?;
+            (m, Some(info))
+        }
+        false => (meta_read.clone(), None),
+    };
+    let (mut summary, res, hcsv) = analyse_snapshot(&p, &meta, has_b, dir, stem, opts, observed)?;
+    if let Some(info) = reread {
+        summary["as_z0"] = info;
+        write(&dir.join("summary.json"), serde_json::to_string_pretty(&summary)?.as_bytes())?;
     }
-    let mut summary = json!({ "snapshots": per_snap });
-    // Fig. 5: excursion sets of every snapshot
-    let cols =
-        [RGBColor(0, 0, 0), RGBColor(200, 30, 30), RGBColor(30, 30, 200), RGBColor(0, 140, 0), RGBColor(160, 0, 160)];
-    if results.iter().any(|r| !r.fractions.is_empty()) {
-        let series = results
-            .iter()
-            .enumerate()
-            .map(|(k, r)| Series {
-                label: r.name.clone(),
-                points: opts.thresholds.iter().cloned().zip(r.fractions.iter().cloned()).collect(),
-                color: cols[k % cols.len()],
-                style: if k % 2 == 0 { Style::Line } else { Style::Dashed },
-            })
-            .collect();
-        let lp = LinePlot {
-            title: "Excursion sets: area fraction with |RM| > threshold (3 axes)".into(),
-            xlabel: "threshold [rad/m^2]".into(),
-            ylabel: "F".into(),
-            logx: true,
-            logy: true,
-            series,
-        };
-        plot::line_png(&out.join("fig5_excursion.png"), &lp).map_err(anyhow::Error::msg)?;
+    let written = Written { p, a: meta_read.scale_factor(), time: meta_read.time };
+    Ok((summary, res, hcsv, written))
+}
+
+/// Line style of snapshot `k` in the cross-snapshot figures (alternating solid and dashed).
+fn snapshot_style(k: usize) -> Style {
+    if k % 2 == 0 {
+        Style::Line
+    } else {
+        Style::Dashed
     }
-    // Fig. 6: cumulative beam distributions, KS between snapshots and vs observation
+}
+
+/// Fig. 5: the excursion sets (area fraction above each |RM| threshold) of every snapshot,
+/// when any snapshot has them.
+fn fig5_excursion(out: &Path, results: &[SnapResult], opts: &AnalyseOptions) -> Result<()> {
+    if !results.iter().any(|r| !r.fractions.is_empty()) {
+        return Ok(());
+    }
+    let cols = SNAPSHOT_COLOURS;
+    let series = results
+        .iter()
+        .enumerate()
+        .map(|(k, r)| Series {
+            label: r.name.clone(),
+            points: opts.thresholds.iter().cloned().zip(r.fractions.iter().cloned()).collect(),
+            color: cols[k % cols.len()],
+            style: snapshot_style(k),
+        })
+        .collect();
+    let lp = LinePlot {
+        title: "Excursion sets: area fraction with |RM| > threshold (3 axes)".into(),
+        xlabel: "threshold [rad/m^2]".into(),
+        ylabel: "F".into(),
+        logx: true,
+        logy: true,
+        series,
+    };
+    plot::line_png(&out.join("fig5_excursion.png"), &lp).map_err(anyhow::Error::msg)
+}
+
+/// Fig. 6's statistics: the two-sample KS test of the beam RMs of every pair of snapshots.
+fn ks_between_snapshots(results: &[SnapResult]) -> Value {
     let mut ks = Vec::new();
     for i in 0..results.len() {
         for j in i + 1..results.len() {
@@ -560,212 +650,228 @@ pub fn analyse(snapshots: &[PathBuf], out: &Path, opts: &AnalyseOptions) -> Resu
             }
         }
     }
-    summary["ks_between_snapshots"] = json!(ks);
+    json!(ks)
+}
+
+/// The empirical cumulative distribution of `values` (sorted in place) as plot points.
+fn cumulative_points(values: &mut [f64]) -> Vec<(f64, f64)> {
+    values.sort_by(f64::total_cmp);
+    let n = values.len() as f64;
+    values.iter().enumerate().map(|(i, v)| (*v, (i + 1) as f64 / n)).collect()
+}
+
+/// Fig. 6: cumulative distributions of the beam RMs of every snapshot, and of the observed RMs
+/// inside one Abell radius (raw and control-corrected).
+fn fig6_cumulative(out: &Path, results: &[SnapResult], observed: Option<&Observed>) -> Result<()> {
+    let cols = SNAPSHOT_COLOURS;
     let mut cum_series = Vec::new();
     for (k, r) in results.iter().enumerate() {
         if r.beams.is_empty() {
             continue;
         }
-        let mut s = r.beams.clone();
-        s.sort_by(f64::total_cmp);
-        let n = s.len() as f64;
         cum_series.push(Series {
             label: r.name.clone(),
-            points: s.iter().enumerate().map(|(i, v)| (*v, (i + 1) as f64 / n)).collect(),
+            points: cumulative_points(&mut r.beams.clone()),
             color: cols[k % cols.len()],
-            style: if k % 2 == 0 { Style::Line } else { Style::Dashed },
+            style: snapshot_style(k),
         });
     }
-    if let Some(o) = &observed {
+    if let Some(o) = observed {
         let (corr, _) = observe::control_corrected(&o.rm, &o.r_abell, &o.cluster, 1.0);
         for (lab, vals, col) in [
             ("observed r<1 A", &o.rm, RGBColor(230, 120, 0)),
             ("observed, control-corrected", &corr, RGBColor(160, 0, 160)),
         ] {
             let mut s: Vec<f64> = vals.iter().zip(&o.r_abell).filter(|(_, r)| **r < 1.0).map(|(v, _)| *v).collect();
-            s.sort_by(f64::total_cmp);
-            let n = s.len() as f64;
             cum_series.push(Series {
                 label: lab.into(),
-                points: s.iter().enumerate().map(|(i, v)| (*v, (i + 1) as f64 / n)).collect(),
+                points: cumulative_points(&mut s),
                 color: col,
                 style: Style::Points,
             });
         }
     }
-    if !cum_series.is_empty() {
-        let lp = LinePlot {
-            title: "Cumulative RM distribution of beams".into(),
-            xlabel: "RM [rad/m^2]".into(),
-            ylabel: "N(<RM)/N".into(),
-            logx: false,
-            logy: false,
-            series: cum_series,
-        };
-        plot::line_png(&out.join("fig6_cumulative_rm.png"), &lp).map_err(anyhow::Error::msg)?;
+    if cum_series.is_empty() {
+        return Ok(());
     }
-    // Fig. 7: |RM| against projected radius in kpc — Coma and the simulated radial beams
-    {
-        let coma =
-            observe::parse_rm_csv(COMA_CSV, "coma_a1656_rmtable_rms.csv (built in)", &["rm_rad_m2", "r_kpc_h50_eds"])?;
-        let mut series = vec![Series {
-            label: "Coma (RMTable), H0=50".into(),
-            points: coma
-                .col("r_kpc_h50_eds")
-                .iter()
-                .cloned()
-                .zip(coma.col("rm_rad_m2").iter().map(|v| v.abs()))
-                .collect(),
-            color: RGBColor(0, 0, 0),
-            style: Style::Points,
-        }];
-        for (k, r) in results.iter().enumerate() {
-            if !r.radial_beams.is_empty() {
-                series.push(Series {
-                    label: r.name.clone(),
-                    points: r.radial_beams.iter().take(2000).map(|&(ra, v)| (ra * r.abell_kpc, v.abs())).collect(),
-                    color: cols[(k + 1) % cols.len()],
-                    style: Style::Points,
-                });
-            }
-        }
-        if series.len() > 1 {
-            let lp = LinePlot {
-                title: "|RM| vs projected radius: simulated beams and Coma".into(),
-                xlabel: "r [kpc]".into(),
-                ylabel: "|RM| [rad/m^2]".into(),
-                logx: true,
-                logy: true,
-                series,
-            };
-            plot::line_png(&out.join("fig7_rm_vs_r_kpc.png"), &lp).map_err(anyhow::Error::msg)?;
-        }
-    }
-    // Fig. 8: cluster sample vs simulated medians
-    if let Some(o) = &observed {
-        let prof = observe::radial_profile(&o.r_abell, &o.rm, opts.per_bin);
-        let (corr, offsets) = observe::control_corrected(&o.rm, &o.r_abell, &o.cluster, 1.0);
-        let prof_c = observe::radial_profile(&o.r_abell, &corr, opts.per_bin);
-        let mut csv = String::from("sample,r_min,r_max,r_median,n,mean,median,p25,p75\n");
-        for (lab, pr) in [("observed", &prof), ("observed_control_corrected", &prof_c)] {
-            for b in pr.iter() {
-                csv.push_str(&format!(
-                    "{lab},{},{},{},{},{},{},{},{}\n",
-                    b.r_min, b.r_max, b.r_median, b.n, b.mean, b.median, b.p25, b.p75
-                ));
-            }
-        }
-        let mut series = vec![
-            Series {
-                label: "observed |RM|".into(),
-                points: o.r_abell.iter().cloned().zip(o.rm.iter().map(|v| v.abs())).collect(),
-                color: RGBColor(100, 100, 100),
-                style: Style::Points,
-            },
-            Series {
-                label: "observed median".into(),
-                points: prof.iter().map(|b| (b.r_median, b.median)).collect(),
-                color: RGBColor(0, 0, 0),
-                style: Style::Line,
-            },
-            Series {
-                label: "25/75 percentiles".into(),
-                points: prof.iter().map(|b| (b.r_median, b.p25)).collect(),
-                color: RGBColor(0, 0, 0),
-                style: Style::Dashed,
-            },
-            Series {
-                label: "".into(),
-                points: prof.iter().map(|b| (b.r_median, b.p75)).collect(),
-                color: RGBColor(0, 0, 0),
-                style: Style::Dashed,
-            },
-        ];
-        for (k, r) in results.iter().enumerate() {
-            if r.radial_beams.is_empty() {
-                continue;
-            }
-            let (rr, vv): (Vec<f64>, Vec<f64>) = r.radial_beams.iter().cloned().unzip();
-            let sp = observe::radial_profile(&rr, &vv, opts.per_bin.max(rr.len() / 20));
-            for b in &sp {
-                csv.push_str(&format!(
-                    "sim_{},{},{},{},{},{},{},{},{}\n",
-                    r.name, b.r_min, b.r_max, b.r_median, b.n, b.mean, b.median, b.p25, b.p75
-                ));
-            }
+    let lp = LinePlot {
+        title: "Cumulative RM distribution of beams".into(),
+        xlabel: "RM [rad/m^2]".into(),
+        ylabel: "N(<RM)/N".into(),
+        logx: false,
+        logy: false,
+        series: cum_series,
+    };
+    plot::line_png(&out.join("fig6_cumulative_rm.png"), &lp).map_err(anyhow::Error::msg)
+}
+
+/// Fig. 7: |RM| against projected radius in kpc — Coma (built-in RMTable sample) and the
+/// simulated radial beams; drawn only when some snapshot has radial beams.
+fn fig7_rm_vs_kpc(out: &Path, results: &[SnapResult]) -> Result<()> {
+    let cols = SNAPSHOT_COLOURS;
+    let coma =
+        observe::parse_rm_csv(COMA_CSV, "coma_a1656_rmtable_rms.csv (built in)", &["rm_rad_m2", "r_kpc_h50_eds"])?;
+    let mut series = vec![Series {
+        label: "Coma (RMTable), H0=50".into(),
+        points: coma.col("r_kpc_h50_eds").iter().cloned().zip(coma.col("rm_rad_m2").iter().map(|v| v.abs())).collect(),
+        color: RGBColor(0, 0, 0),
+        style: Style::Points,
+    }];
+    for (k, r) in results.iter().enumerate() {
+        if !r.radial_beams.is_empty() {
             series.push(Series {
-                label: format!("median {}", r.name),
-                points: sp.iter().map(|b| (b.r_median, b.median)).collect(),
+                label: r.name.clone(),
+                points: r.radial_beams.iter().take(2000).map(|&(ra, v)| (ra * r.abell_kpc, v.abs())).collect(),
                 color: cols[(k + 1) % cols.len()],
-                style: Style::Dashed,
+                style: Style::Points,
             });
         }
-        write(&out.join("fig8_profile.csv"), csv.as_bytes())?;
-        let lp = LinePlot {
-            title: "|RM| vs radius: observed cluster sample and simulations".into(),
-            xlabel: "r / r_Abell".into(),
-            ylabel: "|RM| [rad/m^2]".into(),
-            logx: true,
-            logy: true,
-            series,
-        };
-        plot::line_png(&out.join("fig8_rm_vs_radius.png"), &lp).map_err(anyhow::Error::msg)?;
-        summary["observed"] = json!({
-            "file": match &opts.observed { Observation::File(p) => p.display().to_string(), _ => "data/faraday/clarke2001_cluster_rms.csv".into() },
-            "n": o.rm.len(),
-            "profile": prof,
-            "profile_control_corrected": prof_c,
-            "control_offsets_rad_m2": offsets,
+    }
+    if series.len() <= 1 {
+        return Ok(());
+    }
+    let lp = LinePlot {
+        title: "|RM| vs projected radius: simulated beams and Coma".into(),
+        xlabel: "r [kpc]".into(),
+        ylabel: "|RM| [rad/m^2]".into(),
+        logx: true,
+        logy: true,
+        series,
+    };
+    plot::line_png(&out.join("fig7_rm_vs_r_kpc.png"), &lp).map_err(anyhow::Error::msg)
+}
+
+/// One `fig8_profile.csv` row per radial bin of `profile`, labelled `sample`.
+fn profile_rows(csv: &mut String, sample: &str, profile: &[observe::ProfileBin]) {
+    for b in profile {
+        csv.push_str(&format!(
+            "{sample},{},{},{},{},{},{},{},{}\n",
+            b.r_min, b.r_max, b.r_median, b.n, b.mean, b.median, b.p25, b.p75
+        ));
+    }
+}
+
+/// Fig. 8's observed series: every measured |RM|, and the median and 25/75 percentiles of the
+/// radial profile `prof`.
+fn observed_profile_series(o: &Observed, prof: &[observe::ProfileBin]) -> Vec<Series> {
+    let black = RGBColor(0, 0, 0);
+    let along =
+        |f: fn(&observe::ProfileBin) -> f64| -> Vec<(f64, f64)> { prof.iter().map(|b| (b.r_median, f(b))).collect() };
+    vec![
+        Series {
+            label: "observed |RM|".into(),
+            points: o.r_abell.iter().cloned().zip(o.rm.iter().map(|v| v.abs())).collect(),
+            color: RGBColor(100, 100, 100),
+            style: Style::Points,
+        },
+        Series { label: "observed median".into(), points: along(|b| b.median), color: black, style: Style::Line },
+        Series { label: "25/75 percentiles".into(), points: along(|b| b.p25), color: black, style: Style::Dashed },
+        Series { label: "".into(), points: along(|b| b.p75), color: black, style: Style::Dashed },
+    ]
+}
+
+/// Fig. 8: the observed cluster sample's radial |RM| profile (raw and control-corrected)
+/// against the simulated medians, as CSV and PNG; returns the summary's `observed` entry.
+fn fig8_profile(out: &Path, results: &[SnapResult], o: &Observed, opts: &AnalyseOptions) -> Result<Value> {
+    let cols = SNAPSHOT_COLOURS;
+    let prof = observe::radial_profile(&o.r_abell, &o.rm, opts.per_bin);
+    let (corr, offsets) = observe::control_corrected(&o.rm, &o.r_abell, &o.cluster, 1.0);
+    let prof_c = observe::radial_profile(&o.r_abell, &corr, opts.per_bin);
+    let mut csv = String::from("sample,r_min,r_max,r_median,n,mean,median,p25,p75\n");
+    profile_rows(&mut csv, "observed", &prof);
+    profile_rows(&mut csv, "observed_control_corrected", &prof_c);
+    let mut series = observed_profile_series(o, &prof);
+    for (k, r) in results.iter().enumerate() {
+        if r.radial_beams.is_empty() {
+            continue;
+        }
+        let (rr, vv): (Vec<f64>, Vec<f64>) = r.radial_beams.iter().cloned().unzip();
+        let sp = observe::radial_profile(&rr, &vv, opts.per_bin.max(rr.len() / 20));
+        profile_rows(&mut csv, &format!("sim_{}", r.name), &sp);
+        series.push(Series {
+            label: format!("median {}", r.name),
+            points: sp.iter().map(|b| (b.r_median, b.median)).collect(),
+            color: cols[(k + 1) % cols.len()],
+            style: Style::Dashed,
         });
     }
-    // Fig. 2: growth between the first and last snapshot, when they are two times of one run
-    if let (Some((p0, a0, t0)), Some((p1, a1, t1))) = (&first, &last) {
-        if t1 <= t0 {
-            log::info!("field growth skipped: the last snapshot is not later than the first (time {t1} vs {t0})");
-            summary["growth_skipped"] = json!("the snapshots are not successive times of one run");
-        } else {
-            let g = growth::field_growth(p0, *a0, p1, *a1, opts.gamma);
-            if g.density_ratio.is_empty() {
-                log::warn!("field growth: no gas particle with a field matched by id between first and last snapshot");
-            } else {
-                let slope = growth::growth_slope(&g);
-                let (lo, hi) = g.density_ratio.iter().fold((f64::INFINITY, 0.0f64), |a, &d| (a.0.min(d), a.1.max(d)));
-                let line = Series {
-                    label: "(ρ/ρ0)^(2/3)".into(),
-                    points: (0..=50)
-                        .map(|k| lo * (hi / lo).powf(k as f64 / 50.0))
-                        .map(|d| (d, d.powf(2.0 / 3.0)))
-                        .collect(),
-                    color: RGBColor(0, 200, 255),
-                    style: Style::Line,
-                };
-                plot::hist2d_png(
-                    &out.join("fig2_growth.png"),
-                    "|B|/|B_init| vs ρ/ρ_init (comoving)",
-                    ("ρ/ρ_init", "|B|/|B_init|"),
-                    &g.density_ratio,
-                    &g.field_ratio,
-                    &[line],
-                )
-                .map_err(anyhow::Error::msg)?;
-                let mut csv = String::from("density_ratio,field_ratio,alfven_over_sound\n");
-                for k in 0..g.density_ratio.len() {
-                    csv.push_str(&format!("{},{},{}\n", g.density_ratio[k], g.field_ratio[k], g.alfven_over_sound[k]));
-                }
-                write(&out.join("growth.csv"), csv.as_bytes())?;
-                let va: Vec<f64> = g.alfven_over_sound.iter().cloned().filter(|v| v.is_finite()).collect();
-                summary["growth"] = json!({
-                    "n_matched": g.density_ratio.len(),
-                    "slope_dlnB_dlnrho": slope,
-                    "alfven_over_sound_median": stats::percentile(&va, 50.0),
-                    "alfven_over_sound_p90": stats::percentile(&va, 90.0),
-                    "medians": growth::growth_summary(&g),
-                });
-            }
-        }
+    write(&out.join("fig8_profile.csv"), csv.as_bytes())?;
+    let lp = LinePlot {
+        title: "|RM| vs radius: observed cluster sample and simulations".into(),
+        xlabel: "r / r_Abell".into(),
+        ylabel: "|RM| [rad/m^2]".into(),
+        logx: true,
+        logy: true,
+        series,
+    };
+    plot::line_png(&out.join("fig8_rm_vs_radius.png"), &lp).map_err(anyhow::Error::msg)?;
+    Ok(json!({
+        "file": match &opts.observed { Observation::File(p) => p.display().to_string(), _ => "data/faraday/clarke2001_cluster_rms.csv".into() },
+        "n": o.rm.len(),
+        "profile": prof,
+        "profile_control_corrected": prof_c,
+        "control_offsets_rad_m2": offsets,
+    }))
+}
+
+/// Fig. 2: growth of |B| against density between the first and last snapshot, when they are
+/// two times of one run. Returns the summary key (`growth` or `growth_skipped`; none when no
+/// gas particle with a field matches) and its value.
+fn fig2_growth(
+    out: &Path,
+    first: &Written,
+    last: &Written,
+    opts: &AnalyseOptions,
+) -> Result<(Option<&'static str>, Value)> {
+    let (t0, t1) = (first.time, last.time);
+    if t1 <= t0 {
+        log::info!("field growth skipped: the last snapshot is not later than the first (time {t1} vs {t0})");
+        return Ok((Some("growth_skipped"), json!("the snapshots are not successive times of one run")));
     }
-    write(&out.join("summary.json"), serde_json::to_string_pretty(&summary)?.as_bytes())?;
-    Ok(summary)
+    let g = growth::field_growth(&first.p, first.a, &last.p, last.a, opts.gamma);
+    if g.density_ratio.is_empty() {
+        log::warn!("field growth: no gas particle with a field matched by id between first and last snapshot");
+        return Ok((None, Value::Null));
+    }
+    let slope = growth::growth_slope(&g);
+    growth_png(&out.join("fig2_growth.png"), &g)?;
+    let mut csv = String::from("density_ratio,field_ratio,alfven_over_sound\n");
+    for k in 0..g.density_ratio.len() {
+        csv.push_str(&format!("{},{},{}\n", g.density_ratio[k], g.field_ratio[k], g.alfven_over_sound[k]));
+    }
+    write(&out.join("growth.csv"), csv.as_bytes())?;
+    let va: Vec<f64> = g.alfven_over_sound.iter().cloned().filter(|v| v.is_finite()).collect();
+    Ok((
+        Some("growth"),
+        json!({
+            "n_matched": g.density_ratio.len(),
+            "slope_dlnB_dlnrho": slope,
+            "alfven_over_sound_median": stats::percentile(&va, 50.0),
+            "alfven_over_sound_p90": stats::percentile(&va, 90.0),
+            "medians": growth::growth_summary(&g),
+        }),
+    ))
+}
+
+/// Fig. 2's image: the 2-D histogram of |B|/|B_init| against ρ/ρ_init with the isotropic
+/// compression line (ρ/ρ0)^(2/3) across the density range.
+fn growth_png(path: &Path, g: &growth::Growth) -> Result<()> {
+    let (lo, hi) = g.density_ratio.iter().fold((f64::INFINITY, 0.0f64), |a, &d| (a.0.min(d), a.1.max(d)));
+    let line = Series {
+        label: "(ρ/ρ0)^(2/3)".into(),
+        points: (0..=50).map(|k| lo * (hi / lo).powf(k as f64 / 50.0)).map(|d| (d, d.powf(2.0 / 3.0))).collect(),
+        color: RGBColor(0, 200, 255),
+        style: Style::Line,
+    };
+    plot::hist2d_png(
+        path,
+        "|B|/|B_init| vs ρ/ρ_init (comoving)",
+        ("ρ/ρ_init", "|B|/|B_init|"),
+        &g.density_ratio,
+        &g.field_ratio,
+        &[line],
+    )
+    .map_err(anyhow::Error::msg)
 }
 
 /// One label per snapshot for its output folder and legends: the file stem, or, when stems
