@@ -1108,19 +1108,76 @@ pub fn analyse_snapshot(
     let u = meta.units;
     let lk = u.length_cm / cgs::KPC;
     let msun = u.mass_g / cgs::M_SUN;
-    let z = meta.redshift;
     let hal = snapshot_halos(p, meta, opts.fof_b);
     let hcsv = halos::halos_csv(&hal, lk, msun);
     write(&dir.join("halos.csv"), hcsv.as_bytes())?;
-    let contamination = halos::contamination_warning(&hal, opts.max_boundary_frac, msun);
-    if let Some(w) = &contamination {
-        log::warn!("{name}: {w}");
-    }
     let abell_kpc = halos::abell_radius_kpc(meta.hubble);
-    let c = Ctx { dir, name, z, lk, msun, abell_kpc, opts };
+    let c = Ctx { dir, name, z: meta.redshift, lk, msun, abell_kpc, opts };
+    let mut out = SnapOut {
+        summary: halo_summary(p, meta, has_b, &hal, &c),
+        res: SnapResult { name: name.into(), abell_kpc, ..Default::default() },
+    };
+    let frame = map_frame(p, &hal, &c)?;
+    let centre = frame.centre;
+    out.summary["map_centre_kpc"] = json!([centre[0] * lk, centre[1] * lk, centre[2] * lk]);
+    out.summary["map_width_kpc"] = json!(frame.width * lk);
+    out.summary["map_width_rule"] = json!(frame.rule);
+    dm_map(p, MapGeometry::new(opts.axis, centre, frame.width, opts.pixels), &c)?;
+    if p.n_gas() == 0 {
+        log::warn!("{name}: no gas particles: halo catalogue and dark-matter map only (gas maps, RM, emission and the slice need gas)");
+        out.summary["gas_products_skipped"] = json!("the snapshot has no gas particles");
+    } else {
+        let scene = GasScene { p, g: gas_physics(p, &u, opts.hydrogen_fraction, opts.gamma), units: u, frame };
+        gas_products(&scene, &c, has_b, observed, &mut out)?;
+    }
+    write(&dir.join("summary.json"), serde_json::to_string_pretty(&out.summary)?.as_bytes())?;
+    Ok((out.summary, out.res, hcsv))
+}
+
+/// What the analysis of one snapshot builds: its summary.json and the results the
+/// cross-snapshot figures need.
+struct SnapOut {
+    summary: Value,
+    res: SnapResult,
+}
+
+/// The gas of one snapshot and where the maps look, shared by all its gas products.
+struct GasScene<'a> {
+    p: &'a Particles,
+    g: GasPhysics,
+    units: crate::units::UnitSystem,
+    frame: Frame,
+}
+
+/// The volume-weighted means of the core (inside the X-ray radius `r_avg`) for eq. (15).
+struct CoreMeans {
+    /// Averaging radius (code units).
+    r_avg: f64,
+    /// Mean n_e [cm⁻³].
+    ne_bar: f64,
+    /// rms |B| [μG].
+    b_bar: f64,
+}
+
+/// The primary axis's RM map, its 90% X-ray mask and the excursion fractions averaged over
+/// the axes: what the magnetic products start from.
+struct FieldMaps {
+    rm: Map,
+    mask: Vec<bool>,
+    fractions: Vec<f64>,
+}
+
+/// The snapshot summary's counts and halo catalogue, and the framing halo's mass, radius,
+/// centre and boundary contamination (warned about when above `max_boundary_frac`).
+fn halo_summary(p: &Particles, meta: &SnapshotMeta, has_b: bool, hal: &[Halo], c: &Ctx) -> Value {
+    let (lk, msun, opts) = (c.lk, c.msun, c.opts);
+    let contamination = halos::contamination_warning(hal, opts.max_boundary_frac, msun);
+    if let Some(w) = &contamination {
+        log::warn!("{}: {w}", c.name);
+    }
     let mut s = json!({
-        "snapshot": name,
-        "redshift": z,
+        "snapshot": c.name,
+        "redshift": c.z,
         "has_magnetic_field": has_b,
         "n_gas": p.n_gas(),
         "n_dark_matter": p.count(Kind::DarkMatter),
@@ -1129,7 +1186,7 @@ pub fn analyse_snapshot(
             "id": h.id, "centre_kpc": [h.centre[0]*lk, h.centre[1]*lk, h.centre[2]*lk],
             "r200_kpc": h.r200*lk, "m200_msun": h.m200*msun, "n_particles": h.n_particles,
             "m200_boundary_frac": h.boundary_frac})).collect::<Vec<_>>(),
-        "abell_radius_kpc": abell_kpc,
+        "abell_radius_kpc": c.abell_kpc,
         "rho_crit_code": rho_crit(meta),
     });
     if let Some(h) = hal.get(opts.halo) {
@@ -1140,26 +1197,36 @@ pub fn analyse_snapshot(
         s["m200_boundary_frac"] = json!(h.boundary_frac);
         s["contamination_warning"] = json!(contamination);
     }
-    let mut res = SnapResult { name: name.into(), abell_kpc, ..Default::default() };
-    let frame = map_frame(p, &hal, &c)?;
-    let centre = frame.centre;
-    s["map_centre_kpc"] = json!([centre[0] * lk, centre[1] * lk, centre[2] * lk]);
-    s["map_width_kpc"] = json!(frame.width * lk);
-    s["map_width_rule"] = json!(frame.rule);
-    dm_map(p, MapGeometry::new(opts.axis, centre, frame.width, opts.pixels), &c)?;
-    if p.n_gas() == 0 {
-        log::warn!("{name}: no gas particles: halo catalogue and dark-matter map only (gas maps, RM, emission and the slice need gas)");
-        s["gas_products_skipped"] = json!("the snapshot has no gas particles");
-        write(&dir.join("summary.json"), serde_json::to_string_pretty(&s)?.as_bytes())?;
-        return Ok((s, res, hcsv));
+    s
+}
+
+/// Everything made from the gas: the maps of every axis, the core means, and with a magnetic
+/// field the RM products (else the summary says why they are missing).
+fn gas_products(scene: &GasScene, c: &Ctx, has_b: bool, observed: Option<&Observed>, out: &mut SnapOut) -> Result<()> {
+    let (fractions, pm) = all_axis_maps(scene, c, has_b, &mut out.summary)?;
+    let core = core_summary(scene, &pm, c, &mut out.summary);
+    match pm.rm {
+        Some(rm) if has_b => {
+            field_products(scene, c, FieldMaps { rm, mask: pm.xray_mask, fractions }, &core, observed, out)
+        }
+        _ => {
+            log::warn!("{}: the snapshot has no MagneticField; RM maps, beams and RM statistics are skipped (density and X-ray maps were made)", c.name);
+            out.summary["rm_skipped"] = json!("snapshot has no MagneticField");
+            Ok(())
+        }
     }
-    let g = gas_physics(p, &u, opts.hydrogen_fraction, opts.gamma);
+}
+
+/// The maps of every line of sight in `analysis.axes` (recorded in the summary); returns the
+/// excursion fractions averaged over the axes and the maps of the primary axis.
+fn all_axis_maps(scene: &GasScene, c: &Ctx, has_b: bool, s: &mut Value) -> Result<(Vec<f64>, AxisMaps)> {
+    let opts = c.opts;
     let mut fractions = vec![0.0; opts.thresholds.len()];
     let mut axes = Vec::new();
     let mut primary = None;
     for &axis in &opts.axes {
-        let geom = MapGeometry::new(axis, centre, frame.width, opts.pixels);
-        let m = axis_maps(&g, geom, &c, has_b, axis == opts.axis)?;
+        let geom = MapGeometry::new(axis, scene.frame.centre, scene.frame.width, opts.pixels);
+        let m = axis_maps(&scene.g, geom, c, has_b, axis == opts.axis)?;
         for (s, f) in fractions.iter_mut().zip(&m.fractions) {
             *s += f / opts.axes.len() as f64;
         }
@@ -1172,8 +1239,14 @@ pub fn analyse_snapshot(
     s["axes"] = json!(axes);
     s["primary_axis"] = json!(axis_name(opts.axis));
     s["thresholds_rad_m2"] = json!(opts.thresholds);
-    // mean n_e, B (volume weighted) for eq. (15) inside the radius r_X of the circle with the
-    // area of the 90% X-ray region (primary axis); path length L = 2 r_X
+    Ok((fractions, pm))
+}
+
+/// Mean n_e, B (volume weighted) for eq. (15) inside the radius r_X of the circle with the
+/// area of the 90% X-ray region of the primary axis (else R200, else half the map side), and
+/// the Alfvén-to-sound ratios there, into the summary; the path length is L = 2 r_X.
+fn core_summary(scene: &GasScene, pm: &AxisMaps, c: &Ctx, s: &mut Value) -> CoreMeans {
+    let (frame, lk) = (&scene.frame, c.lk);
     let r_x = (pm.xray_area_kpc2 / std::f64::consts::PI).sqrt() / lk;
     let r_avg = if r_x > 0.0 {
         r_x
@@ -1182,46 +1255,64 @@ pub fn analyse_snapshot(
     } else {
         0.5 * frame.width
     };
-    let (ne_bar, b_bar, va_cs) = core_means(&g, centre, r_avg, opts);
+    let (ne_bar, b_bar, va_cs) = core_means(&scene.g, frame.centre, r_avg, c.opts);
     s["xray_radius_kpc"] = json!(r_avg * lk);
     s["mean_ne_cm3_inside_xray_radius"] = json!(ne_bar);
     s["rms_b_ug_inside_xray_radius"] = json!(b_bar);
     s["alfven_over_sound_inside_xray_radius"] =
         json!({"p50": stats::percentile(&va_cs, 50.0), "p90": stats::percentile(&va_cs, 90.0)});
-    match (&pm.rm, has_b) {
-        (Some(rm), true) => {
-            res.fractions = fractions.clone();
-            s["excursion_fractions_mean_3_axes"] = json!(fractions);
-            s["excursion_axes"] = json!(opts.axes.iter().map(|&a| axis_name(a)).collect::<Vec<_>>());
-            let mut csv = String::from("threshold_rad_m2,F_mean_over_axes\n");
-            for (t, f) in opts.thresholds.iter().zip(&fractions) {
-                csv.push_str(&format!("{t},{f}\n"));
-            }
-            write(&dir.join("excursion.csv"), csv.as_bytes())?;
-            let l_coh = coherence_length(rm, &pm.xray_mask) * lk;
-            let big_l = 2.0 * r_avg * lk;
-            s["eq15"] = json!({
-                "coherence_length_kpc": l_coh, "path_length_kpc": big_l, "mean_ne_cm3": ne_bar, "mean_b_ug": b_bar,
-                "rms_rm_estimate": if l_coh > 0.0 { maps::rm_rms_estimate(l_coh, big_l, ne_bar, b_bar) } else { 0.0 },
-                "rms_rm_measured": maps::rms_in(rm, &pm.xray_mask),
-            });
-            write(&dir.join("rm_profile.csv"), rm_profile_csv(rm, lk).as_bytes())?;
-            beam_statistics(rm, &pm.xray_mask, &c, observed, &mut s, &mut res)?;
-            s["divb_h_over_b"] = divb_percentiles(p);
-            if frame.r200 > 0.0 {
-                s["table1_divb"] = json!(super::divb_table::virial_divb(p, &u, centre, frame.r200, opts.divb_grid));
-            }
-            bslice_png(&g, &rm.geom, &pm.xray_mask, &c)?;
-            s["emission"] = emission_check(&g, centre, r_avg, z, &opts.electrons);
-            radio_map(&g, &rm.geom, pm.xray_mask, &c)?;
-        }
-        _ => {
-            log::warn!("{name}: the snapshot has no MagneticField; RM maps, beams and RM statistics are skipped (density and X-ray maps were made)");
-            s["rm_skipped"] = json!("snapshot has no MagneticField");
-        }
+    CoreMeans { r_avg, ne_bar, b_bar }
+}
+
+/// The products that need a magnetic field: excursion sets, eq. (15), the RM profile, beams
+/// and their statistics, ∇·B, the |B| slice, the emission check and the radio map.
+fn field_products(
+    scene: &GasScene,
+    c: &Ctx,
+    f: FieldMaps,
+    core: &CoreMeans,
+    observed: Option<&Observed>,
+    out: &mut SnapOut,
+) -> Result<()> {
+    let (frame, opts) = (&scene.frame, c.opts);
+    excursion_products(&f.fractions, c, out)?;
+    out.summary["eq15"] = eq15(&f.rm, &f.mask, core, c.lk);
+    write(&c.dir.join("rm_profile.csv"), rm_profile_csv(&f.rm, c.lk).as_bytes())?;
+    beam_statistics(&f.rm, &f.mask, c, observed, &mut out.summary, &mut out.res)?;
+    out.summary["divb_h_over_b"] = divb_percentiles(scene.p);
+    if frame.r200 > 0.0 {
+        let divb = super::divb_table::virial_divb(scene.p, &scene.units, frame.centre, frame.r200, opts.divb_grid);
+        out.summary["table1_divb"] = json!(divb);
     }
-    write(&dir.join("summary.json"), serde_json::to_string_pretty(&s)?.as_bytes())?;
-    Ok((s, res, hcsv))
+    bslice_png(&scene.g, &f.rm.geom, &f.mask, c)?;
+    out.summary["emission"] = emission_check(&scene.g, frame.centre, core.r_avg, c.z, &opts.electrons);
+    radio_map(&scene.g, &f.rm.geom, f.mask, c)
+}
+
+/// The excursion fractions averaged over the axes: into the cross-snapshot results, the
+/// summary and `excursion.csv`.
+fn excursion_products(fractions: &[f64], c: &Ctx, out: &mut SnapOut) -> Result<()> {
+    out.res.fractions = fractions.to_vec();
+    out.summary["excursion_fractions_mean_3_axes"] = json!(fractions);
+    out.summary["excursion_axes"] = json!(c.opts.axes.iter().map(|&a| axis_name(a)).collect::<Vec<_>>());
+    let mut csv = String::from("threshold_rad_m2,F_mean_over_axes\n");
+    for (t, f) in c.opts.thresholds.iter().zip(fractions) {
+        csv.push_str(&format!("{t},{f}\n"));
+    }
+    write(&c.dir.join("excursion.csv"), csv.as_bytes())
+}
+
+/// Eq. (15): the rms RM estimated from the coherence length of the RM map inside the X-ray
+/// region, the path length 2 r_X and the core means, next to the measured rms.
+fn eq15(rm: &Map, mask: &[bool], core: &CoreMeans, lk: f64) -> Value {
+    let l_coh = coherence_length(rm, mask) * lk;
+    let big_l = 2.0 * core.r_avg * lk;
+    let (ne_bar, b_bar) = (core.ne_bar, core.b_bar);
+    json!({
+        "coherence_length_kpc": l_coh, "path_length_kpc": big_l, "mean_ne_cm3": ne_bar, "mean_b_ug": b_bar,
+        "rms_rm_estimate": if l_coh > 0.0 { maps::rm_rms_estimate(l_coh, big_l, ne_bar, b_bar) } else { 0.0 },
+        "rms_rm_measured": maps::rms_in(rm, mask),
+    })
 }
 
 /// σ_RM(r) in 20 annuli out to half the map width: `r_kpc,mean_rm,sigma_rm,n_pixels`.
