@@ -321,14 +321,63 @@ fn initial_state(
 pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunReport> {
     let began = Instant::now();
     let units = unit_system(cfg);
-    let out = &opts.out;
-    check_output_dir(out, cfg.output.force, opts.restart)?;
+    check_output_dir(&opts.out, cfg.output.force, opts.restart)?;
     let cosmo = if cfg.run.cosmological { Some(Cosmology::from_config(&cfg.cosmology)?) } else { None };
-
-    // Initial conditions (or the checkpoint).
-    let restart_dir = out.join("restart");
     // Periodic comoving box: cosmological file ICs with the TreePM solver.
     let periodic = cfg.run.cosmological && cfg.gravity.solver == crate::config::Solver::Treepm;
+    check_periodic(cfg, periodic)?;
+    // Initial conditions (or the checkpoint).
+    let restart_dir = opts.out.join("restart");
+    let saved = if opts.restart { Some(read_checkpoint(&opts.out, &restart_dir)?) } else { None };
+    let (mut particles, frame, box_size) = match &saved {
+        Some(s) => {
+            let p = s.integrator.record("particles").and_then(crate::io::checkpoint::particles_from_record);
+            (p.map_err(anyhow::Error::msg).context("reading the checkpoint's particles")?, s.frame, s.box_size)
+        }
+        None => initial_state(cfg, opts, &units, periodic)?,
+    };
+    if periodic && box_size <= 0.0 {
+        bail!("a periodic box needs its side: set gravity.box_size (comoving, code length units)");
+    }
+    crate::gravity::assign_softening_for_run(&mut particles, cfg);
+    let rc = RunCtx { cfg, opts, units, cosmo, periodic, frame, box_size, restart_dir };
+    let (t_start_run, t_end) = rc.time_span();
+    let outputs = output_times(cfg, rc.cosmo.as_ref(), &units, t_start_run, t_end)?;
+    // The potential of the starting state, so the first energies.csv row has it too. A
+    // checkpoint has it already.
+    let solver = rc.new_solver()?;
+    if saved.is_none() {
+        rc.initial_potential(&mut particles, solver, t_start_run);
+    }
+    let mut integ = rc.integrator(particles, t_start_run)?;
+    let (energies, next_output, resume_at) = match &saved {
+        Some(s) => {
+            integ.restore_state(&s.integrator)?;
+            let (k, at) = checkpoint::resume(&s.cursor, &outputs, integ.time());
+            log::info!("restarting from t = {} (step {}), next output {k}", integ.time(), integ.steps());
+            (s.energies.clone(), k, at)
+        }
+        None => (Vec::new(), 0, None),
+    };
+    let progress =
+        Progress::new(rc.progress_x(t_start_run), rc.progress_x(t_end), cfg.output.log_interval_s, opts.quiet)
+            .resume_at(rc.progress_x(integ.time()));
+    let mut st = LoopState {
+        energies,
+        next_output,
+        resume_at,
+        progress,
+        last_checkpoint: Instant::now(),
+        signals: signals::StopSignals::listen()?,
+        report: RunReport::default(),
+    };
+    rc.output_loop(&mut integ, &outputs, &mut st)?;
+    rc.finish(&integ, st, outputs.len(), began)
+}
+
+/// The combinations a periodic comoving run (run.cosmological with TreePM) cannot do:
+/// divergence cleaning, and generated (isolated-sphere) initial conditions.
+fn check_periodic(cfg: &Config, periodic: bool) -> Result<()> {
     if periodic && cfg.mhd.enabled && cfg.mhd.cleaning {
         bail!(
             "mhd.cleaning = true is not available in a periodic comoving run (run.cosmological = true with \
@@ -343,123 +392,174 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunReport> {
              generated cosmological ICs are isolated spheres: use solver = \"tree\" for them"
         );
     }
-    let saved = if opts.restart {
-        for d in [out.as_path(), restart_dir.as_path()] {
-            let n = io::remove_stale_temporaries(d);
-            if n > 0 {
-                log::info!("removed {n} temporary file(s) of an interrupted write in {}", d.display());
-            }
+    Ok(())
+}
+
+/// `run --restart`: remove the temporaries an interrupted write left in `out` and
+/// `restart_dir`, then read the checkpoint.
+fn read_checkpoint(out: &Path, restart_dir: &Path) -> Result<checkpoint::Saved> {
+    for d in [out, restart_dir] {
+        let n = io::remove_stale_temporaries(d);
+        if n > 0 {
+            log::info!("removed {n} temporary file(s) of an interrupted write in {}", d.display());
         }
-        Some(checkpoint::read(&restart_dir)?)
-    } else {
-        None
-    };
-    let (mut particles, frame, box_size) = match &saved {
-        Some(s) => {
-            let p = s.integrator.record("particles").and_then(crate::io::checkpoint::particles_from_record);
-            (p.map_err(anyhow::Error::msg).context("reading the checkpoint's particles")?, s.frame, s.box_size)
-        }
-        None => initial_state(cfg, opts, &units, periodic)?,
-    };
-    if periodic && box_size <= 0.0 {
-        bail!("a periodic box needs its side: set gravity.box_size (comoving, code length units)");
     }
-    crate::gravity::assign_softening_for_run(&mut particles, cfg);
-    let a_start = |t: f64| cosmo.as_ref().map(|c| c.a_of_time(t, &units)).unwrap_or(1.0);
-    let new_solver = || crate::gravity::solver_for_box(&cfg.gravity, units.g, box_size).map_err(anyhow::Error::msg);
-    let (t_start_run, t_end) = match &cosmo {
-        Some(c) => {
-            (c.time(1.0 / (1.0 + cfg.cosmology.z_init), &units), c.time(1.0 / (1.0 + cfg.cosmology.z_final), &units))
-        }
-        None => (cfg.run.t_begin, cfg.run.t_end),
-    };
-    let outputs = output_times(cfg, cosmo.as_ref(), &units, t_start_run, t_end)?;
-    // The potential of the starting state, so the first energies.csv row has it too (periodic:
-    // of the comoving positions, as the integrator computes it). A checkpoint has it already.
-    match new_solver()? {
-        Some(mut g) if saved.is_none() => {
-            if periodic {
-                let a = a_start(t_start_run);
-                let mut q = particles.clone();
-                let b = Boundary::periodic([box_size; 3]);
-                q.pos.iter_mut().for_each(|x| *x = b.wrap([x[0] / a, x[1] / a, x[2] / a]));
-                particles.pot = crate::gravity::compute_all(g.as_mut(), &q).1.iter().map(|f| f / a).collect();
-            } else {
-                particles.pot = crate::gravity::compute_all(g.as_mut(), &particles).1;
-            }
-        }
-        _ => {}
+    checkpoint::read(restart_dir)
+}
+
+/// What the pieces of a run share once its starting state is known: configuration, units,
+/// background cosmology (cosmological runs), frame and box.
+struct RunCtx<'a> {
+    cfg: &'a Config,
+    opts: &'a RunOptions,
+    units: UnitSystem,
+    cosmo: Option<Cosmology>,
+    /// A periodic comoving box (cosmological file ICs with TreePM).
+    periodic: bool,
+    /// The physical frame of an isolated cosmological sphere.
+    frame: Option<Frame>,
+    /// Periodic box side (comoving code units; 0 if not periodic).
+    box_size: f64,
+    restart_dir: PathBuf,
+}
+
+/// The output loop's state: what a checkpoint saves and what the loop reports.
+struct LoopState {
+    /// energies.csv rows so far.
+    energies: Vec<[f64; 7]>,
+    /// Index of the next snapshot.
+    next_output: usize,
+    /// Where a restarted run continues inside its first interval.
+    resume_at: Option<Cursor>,
+    progress: Progress,
+    /// When the last periodic checkpoint was written.
+    last_checkpoint: Instant,
+    signals: signals::StopSignals,
+    report: RunReport,
+}
+
+impl RunCtx<'_> {
+    /// Scale factor at time `t` (1 for non-cosmological runs).
+    fn scale_factor(&self, t: f64) -> f64 {
+        self.cosmo.as_ref().map(|c| c.a_of_time(t, &self.units)).unwrap_or(1.0)
     }
 
-    let mut cfg_run = cfg.clone();
-    cfg_run.run.t_begin = t_start_run;
-    let gravity = new_solver()?;
-    if let Some(g) = &gravity {
-        log::info!("gravity: {}", g.name());
-    }
-    let mut integ = Integrator::new(particles, &cfg_run, gravity, Boundary::open())?;
-    match &cosmo {
-        Some(c) if periodic => {
-            integ = integ.with_comoving(Comoving { cosmo: *c, h0: c.h0_code(&units), box_size })?;
-            log::info!("comoving integration in a periodic box of side {box_size} (code units, comoving)");
+    /// What the progress display counts in: ln a for cosmological runs, else time.
+    fn progress_x(&self, t: f64) -> f64 {
+        if self.cosmo.is_some() {
+            self.scale_factor(t).ln()
+        } else {
+            t
         }
-        Some(c) => {
-            if let (Some(f), true) = (&frame, cfg.cosmology.exact_hubble_flow) {
-                integ = integ.with_hubble_flow(HubbleFlow { cosmo: *c, h0: c.h0_code(&units), centre: f.centre })?;
-                log::info!("physical frame: the Hubble flow about the sphere's centre is taken out of the SPH sums");
-            }
-            if cfg.cosmology.omega_lambda != 0.0 {
-                integ = integ.with_lambda_acceleration(cfg.cosmology.omega_lambda, c.h0_code(&units));
-            }
-        }
-        None => {}
     }
-    if let Some(c) = &cosmo {
-        // blocks of Δln a ≤ max_dlna: dt = Δln a / H(a(t))
-        let (c, u, dlna) = (*c, units, cfg.timestep.max_dlna);
-        integ = integ.with_block_cap(Box::new(move |t| dlna / c.hubble_rate(c.a_of_time(t, &u), &u)));
-    }
-    log::info!("sph: {}", integ.params().describe());
-    let (mut energies, mut next_output, mut resume_at) = match &saved {
-        Some(s) => {
-            integ.restore_state(&s.integrator)?;
-            let (k, at) = checkpoint::resume(&s.cursor, &outputs, integ.time());
-            log::info!("restarting from t = {} (step {}), next output {k}", integ.time(), integ.steps());
-            (s.energies.clone(), k, at)
-        }
-        None => (Vec::new(), 0, None),
-    };
 
-    let scale_factor = |t: f64| cosmo.as_ref().map(|c| c.a_of_time(t, &units)).unwrap_or(1.0);
-    let meta_at = |t: f64| {
-        let mut m = snapshot_meta(cfg, cosmo.as_ref().map(|_| scale_factor(t)), t, frame.as_ref(), &opts.params_text);
-        if periodic {
-            m.box_size = box_size * cfg.cosmology.hubble;
+    /// Start and end time: t(z_init), t(z_final) of the background cosmology, else
+    /// `run.t_begin`, `run.t_end`.
+    fn time_span(&self) -> (f64, f64) {
+        let cfg = self.cfg;
+        match &self.cosmo {
+            Some(c) => (
+                c.time(1.0 / (1.0 + cfg.cosmology.z_init), &self.units),
+                c.time(1.0 / (1.0 + cfg.cosmology.z_final), &self.units),
+            ),
+            None => (cfg.run.t_begin, cfg.run.t_end),
+        }
+    }
+
+    /// A gravity solver as configured for the run's box (none for `gravity.solver = "none"`).
+    fn new_solver(&self) -> Result<Option<Box<dyn crate::gravity::GravitySolver>>> {
+        crate::gravity::solver_for_box(&self.cfg.gravity, self.units.g, self.box_size).map_err(anyhow::Error::msg)
+    }
+
+    /// The gravitational potential of the starting state (periodic: of the comoving positions,
+    /// as the integrator computes it), so the first energies.csv row has it too.
+    fn initial_potential(
+        &self,
+        particles: &mut Particles,
+        solver: Option<Box<dyn crate::gravity::GravitySolver>>,
+        t_start: f64,
+    ) {
+        let Some(mut g) = solver else { return };
+        if self.periodic {
+            let a = self.scale_factor(t_start);
+            let mut q = particles.clone();
+            let b = Boundary::periodic([self.box_size; 3]);
+            q.pos.iter_mut().for_each(|x| *x = b.wrap([x[0] / a, x[1] / a, x[2] / a]));
+            particles.pot = crate::gravity::compute_all(g.as_mut(), &q).1.iter().map(|f| f / a).collect();
+        } else {
+            particles.pot = crate::gravity::compute_all(g.as_mut(), particles).1;
+        }
+    }
+
+    /// The integrator of the run from `t_start`: comoving in a periodic box, else physical with
+    /// (optionally) the Hubble flow about the sphere's centre taken out of the SPH sums and the
+    /// Ω_Λ term; cosmological runs cap their blocks at Δln a ≤ `timestep.max_dlna`.
+    fn integrator(&self, particles: Particles, t_start: f64) -> Result<Integrator> {
+        let (cfg, units, box_size) = (self.cfg, self.units, self.box_size);
+        let mut cfg_run = cfg.clone();
+        cfg_run.run.t_begin = t_start;
+        let gravity = self.new_solver()?;
+        if let Some(g) = &gravity {
+            log::info!("gravity: {}", g.name());
+        }
+        let mut integ = Integrator::new(particles, &cfg_run, gravity, Boundary::open())?;
+        match &self.cosmo {
+            Some(c) if self.periodic => {
+                integ = integ.with_comoving(Comoving { cosmo: *c, h0: c.h0_code(&units), box_size })?;
+                log::info!("comoving integration in a periodic box of side {box_size} (code units, comoving)");
+            }
+            Some(c) => {
+                if let (Some(f), true) = (&self.frame, cfg.cosmology.exact_hubble_flow) {
+                    integ =
+                        integ.with_hubble_flow(HubbleFlow { cosmo: *c, h0: c.h0_code(&units), centre: f.centre })?;
+                    log::info!(
+                        "physical frame: the Hubble flow about the sphere's centre is taken out of the SPH sums"
+                    );
+                }
+                if cfg.cosmology.omega_lambda != 0.0 {
+                    integ = integ.with_lambda_acceleration(cfg.cosmology.omega_lambda, c.h0_code(&units));
+                }
+            }
+            None => {}
+        }
+        if let Some(c) = &self.cosmo {
+            // blocks of Δln a ≤ max_dlna: dt = Δln a / H(a(t))
+            let (c, u, dlna) = (*c, units, cfg.timestep.max_dlna);
+            integ = integ.with_block_cap(Box::new(move |t| dlna / c.hubble_rate(c.a_of_time(t, &u), &u)));
+        }
+        log::info!("sph: {}", integ.params().describe());
+        Ok(integ)
+    }
+
+    /// Snapshot metadata at time `t` (a periodic box carries its side in GADGET's h-units).
+    fn meta_at(&self, t: f64) -> SnapshotMeta {
+        let a = self.cosmo.as_ref().map(|_| self.scale_factor(t));
+        let mut m = snapshot_meta(self.cfg, a, t, self.frame.as_ref(), &self.opts.params_text);
+        if self.periodic {
+            m.box_size = self.box_size * self.cfg.cosmology.hubble;
         }
         m
-    };
-    let mut report = RunReport::default();
-    let write_snap = |integ: &Integrator, k: usize, report: &mut RunReport| -> Result<()> {
-        let t = integ.time();
-        let p = match (&cosmo, &frame) {
-            (Some(c), Some(f)) => {
-                snapshot_frame(integ.particles(), f, scale_factor(t), c.hubble_rate(scale_factor(t), &units))
-            }
+    }
+
+    /// Write snapshot `k` of the integrator's current state (isolated spheres: in the comoving
+    /// frame of [`snapshot_frame`]), its halo catalogue (cosmological runs) and, with
+    /// `analysis.on_the_fly`, its analysis.
+    fn write_snapshot(&self, integ: &Integrator, k: usize, report: &mut RunReport) -> Result<()> {
+        let (cfg, out, t) = (self.cfg, &self.opts.out, integ.time());
+        let p = match (&self.cosmo, &self.frame) {
+            (Some(c), Some(f)) => snapshot_frame(
+                integ.particles(),
+                f,
+                self.scale_factor(t),
+                c.hubble_rate(self.scale_factor(t), &self.units),
+            ),
             _ => integ.physical_particles(),
         };
         let path = snapshot_name(out, k);
-        let meta = meta_at(t);
+        let meta = self.meta_at(t);
         io::write_snapshot(&path, &p, &meta)?;
-        if cosmo.is_some() {
-            // The halo catalogue of every cosmological snapshot (DESIGN.md), physical kpc and M☉.
-            let halos = crate::analysis::pipeline::snapshot_halos(&p, &meta, cfg.analysis.fof_linking_length);
-            let msun = units.mass_g / crate::units::cgs::M_SUN;
-            let csv = crate::analysis::halos::halos_csv(&halos, units.length_cm / crate::units::cgs::KPC, msun);
-            io::atomic_write(&out.join(format!("halos_{k:03}.csv")), csv.as_bytes())?;
-            let limit = cfg.analysis.max_boundary_frac;
-            if let Some(w) = crate::analysis::halos::contamination_warning(&halos, limit, msun) {
-                log::warn!("halos_{k:03}.csv (z = {:.3}): {w}", 1.0 / scale_factor(t) - 1.0);
-            }
+        if self.cosmo.is_some() {
+            self.snapshot_halos(&p, &meta, k, t)?;
         }
         if cfg.analysis.on_the_fly {
             let opts = crate::analysis::pipeline::AnalyseOptions::from_config(cfg)?;
@@ -472,87 +572,126 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunReport> {
         log::info!(
             "wrote {} (t = {t:.6e}{})",
             path.display(),
-            if cosmo.is_some() { format!(", z = {:.3}", 1.0 / scale_factor(t) - 1.0) } else { String::new() }
+            if self.cosmo.is_some() { format!(", z = {:.3}", 1.0 / self.scale_factor(t) - 1.0) } else { String::new() }
         );
         report.snapshots.push(path);
         Ok(())
-    };
+    }
 
-    let progress_x = |t: f64| if cosmo.is_some() { scale_factor(t).ln() } else { t };
-    let mut progress = Progress::new(progress_x(t_start_run), progress_x(t_end), cfg.output.log_interval_s, opts.quiet)
-        .resume_at(progress_x(integ.time()));
-    let mut last_checkpoint = Instant::now();
-    let signals = signals::StopSignals::listen()?;
-    let save = |integ: &Integrator, cursor: Cursor, energies: &[[f64; 7]]| {
-        checkpoint::write(&restart_dir, integ, cursor, frame, box_size, energies)
-    };
-    if next_output == 0 {
-        write_snap(&integ, 0, &mut report)?;
-        energies.push(energy_row_array(&integ.energies(), scale_factor(integ.time())));
-        next_output = 1;
-    }
-    while next_output < outputs.len() {
-        let t_next = outputs[next_output];
-        // The interval's start and first sub-target; a restart continues the saved ones, so
-        // the sub-targets (and with them the blocks) are those of an uninterrupted run.
-        let (t_prev, first) = match resume_at.take() {
-            Some(c) => (c.t_prev, c.substep),
-            None => (outputs[next_output - 1].max(integ.time()), 1),
-        };
-        for s in first..=SUBSTEPS {
-            let target = t_prev + (t_next - t_prev) * s as f64 / SUBSTEPS as f64;
-            if target <= integ.time() {
-                continue;
-            }
-            let reached = match integ.advance_to_unless(target, &|| signals.received().is_some()) {
-                Ok(reached) => reached,
-                Err(IntegrateError::StepLimit(..)) => false,
-                Err(e) => {
-                    let _ = write_energies(out, &energies, cosmo.is_some());
-                    bail!(
-                        "{e}; the last good snapshot is {}",
-                        report.snapshots.last().map(|p| p.display().to_string()).unwrap_or_else(|| "(none)".into())
-                    )
-                }
-            };
-            if !reached {
-                let cursor = Cursor { next_output, t_prev, t_next, substep: s };
-                let file = save(&integ, cursor, &energies)?;
-                write_energies(out, &energies, cosmo.is_some())?;
-                progress.finish("stopped");
-                let stopped =
-                    Stopped { signal: signals.received(), time: integ.time(), steps: integ.steps(), checkpoint: file };
-                return Err(stopped.into());
-            }
-            energies.push(energy_row_array(&integ.energies(), scale_factor(target)));
-            let msg = match &cosmo {
-                Some(_) => format!("step {} z={:.3}", integ.steps(), 1.0 / scale_factor(target) - 1.0),
-                None => format!("step {} t={target:.4}", integ.steps()),
-            };
-            progress.update(progress_x(target), &msg);
-            if last_checkpoint.elapsed().as_secs_f64() > 60.0 * cfg.output.checkpoint_minutes {
-                save(&integ, Cursor { next_output, t_prev, t_next, substep: s + 1 }, &energies)?;
-                last_checkpoint = Instant::now();
-            }
+    /// The halo catalogue of cosmological snapshot `k` (DESIGN.md), physical kpc and M☉, with a
+    /// warning when the main halo holds too much boundary mass.
+    fn snapshot_halos(&self, p: &Particles, meta: &SnapshotMeta, k: usize, t: f64) -> Result<()> {
+        let (cfg, units) = (self.cfg, &self.units);
+        let halos = crate::analysis::pipeline::snapshot_halos(p, meta, cfg.analysis.fof_linking_length);
+        let msun = units.mass_g / crate::units::cgs::M_SUN;
+        let csv = crate::analysis::halos::halos_csv(&halos, units.length_cm / crate::units::cgs::KPC, msun);
+        io::atomic_write(&self.opts.out.join(format!("halos_{k:03}.csv")), csv.as_bytes())?;
+        let limit = cfg.analysis.max_boundary_frac;
+        if let Some(w) = crate::analysis::halos::contamination_warning(&halos, limit, msun) {
+            log::warn!("halos_{k:03}.csv (z = {:.3}): {w}", 1.0 / self.scale_factor(t) - 1.0);
         }
-        write_snap(&integ, next_output, &mut report)?;
-        write_energies(out, &energies, cosmo.is_some())?;
-        next_output += 1;
+        Ok(())
     }
-    write_energies(out, &energies, cosmo.is_some())?;
-    save(&integ, Cursor { next_output, t_prev: integ.time(), t_next: f64::NAN, substep: 0 }, &energies)?;
-    report.steps = integ.steps();
-    report.wall_s = began.elapsed().as_secs_f64();
-    progress.finish(&format!("{} steps, {} snapshots", report.steps, report.snapshots.len()));
-    log::info!("{} steps, {} particle force evaluations", integ.steps(), integ.force_evaluations());
-    if cfg.analysis.after_run && cosmo.is_some() && integ.particles().n_gas() > 0 {
-        analyse_run(cfg, out, outputs.len())?;
+
+    /// Write the checkpoint of the integrator and the output loop at `cursor`.
+    fn save(&self, integ: &Integrator, cursor: Cursor, energies: &[[f64; 7]]) -> Result<PathBuf> {
+        checkpoint::write(&self.restart_dir, integ, cursor, self.frame, self.box_size, energies)
     }
-    report.energies = energies
-        .iter()
-        .map(|r| EnergyRow { t: r[0], kinetic: r[1], thermal: r[2], potential: r[3], magnetic: r[4] })
-        .collect();
-    Ok(report)
+
+    /// Write energies.csv.
+    fn write_energies(&self, energies: &[[f64; 7]]) -> Result<()> {
+        write_energies(&self.opts.out, energies, self.cosmo.is_some())
+    }
+
+    /// The snapshots from `st.next_output` on (snapshot 0 and its energies row first, unless
+    /// restarting past it), each after the interval that ends at its time.
+    fn output_loop(&self, integ: &mut Integrator, outputs: &[f64], st: &mut LoopState) -> Result<()> {
+        if st.next_output == 0 {
+            self.write_snapshot(integ, 0, &mut st.report)?;
+            st.energies.push(energy_row_array(&integ.energies(), self.scale_factor(integ.time())));
+            st.next_output = 1;
+        }
+        while st.next_output < outputs.len() {
+            let t_next = outputs[st.next_output];
+            // The interval's start and first sub-target; a restart continues the saved ones, so
+            // the sub-targets (and with them the blocks) are those of an uninterrupted run.
+            let (t_prev, first) = match st.resume_at.take() {
+                Some(c) => (c.t_prev, c.substep),
+                None => (outputs[st.next_output - 1].max(integ.time()), 1),
+            };
+            for s in first..=SUBSTEPS {
+                self.substep(integ, st, Cursor { next_output: st.next_output, t_prev, t_next, substep: s })?;
+            }
+            self.write_snapshot(integ, st.next_output, &mut st.report)?;
+            self.write_energies(&st.energies)?;
+            st.next_output += 1;
+        }
+        Ok(())
+    }
+
+    /// Advance to sub-target `at.substep` of the interval (`at.t_prev`, `at.t_next`]: an
+    /// energies row, progress, and a checkpoint every `output.checkpoint_minutes`. A signal or
+    /// `run.max_steps` stops the run with a checkpoint ([`Stopped`]); an integration error
+    /// ends it naming the last good snapshot.
+    fn substep(&self, integ: &mut Integrator, st: &mut LoopState, at: Cursor) -> Result<()> {
+        let target = at.t_prev + (at.t_next - at.t_prev) * at.substep as f64 / SUBSTEPS as f64;
+        if target <= integ.time() {
+            return Ok(());
+        }
+        let signals = &st.signals;
+        let reached = match integ.advance_to_unless(target, &|| signals.received().is_some()) {
+            Ok(reached) => reached,
+            Err(IntegrateError::StepLimit(..)) => false,
+            Err(e) => {
+                let _ = self.write_energies(&st.energies);
+                bail!(
+                    "{e}; the last good snapshot is {}",
+                    st.report.snapshots.last().map(|p| p.display().to_string()).unwrap_or_else(|| "(none)".into())
+                )
+            }
+        };
+        if !reached {
+            let file = self.save(integ, at, &st.energies)?;
+            self.write_energies(&st.energies)?;
+            st.progress.finish("stopped");
+            let stopped =
+                Stopped { signal: st.signals.received(), time: integ.time(), steps: integ.steps(), checkpoint: file };
+            return Err(stopped.into());
+        }
+        st.energies.push(energy_row_array(&integ.energies(), self.scale_factor(target)));
+        let msg = match &self.cosmo {
+            Some(_) => format!("step {} z={:.3}", integ.steps(), 1.0 / self.scale_factor(target) - 1.0),
+            None => format!("step {} t={target:.4}", integ.steps()),
+        };
+        st.progress.update(self.progress_x(target), &msg);
+        if st.last_checkpoint.elapsed().as_secs_f64() > 60.0 * self.cfg.output.checkpoint_minutes {
+            self.save(integ, Cursor { substep: at.substep + 1, ..at }, &st.energies)?;
+            st.last_checkpoint = Instant::now();
+        }
+        Ok(())
+    }
+
+    /// The end of a run: energies.csv, the final checkpoint, the report, and with
+    /// `analysis.after_run` the analysis of every snapshot of a cosmological run with gas.
+    fn finish(&self, integ: &Integrator, st: LoopState, n_outputs: usize, began: Instant) -> Result<RunReport> {
+        self.write_energies(&st.energies)?;
+        let cursor = Cursor { next_output: st.next_output, t_prev: integ.time(), t_next: f64::NAN, substep: 0 };
+        self.save(integ, cursor, &st.energies)?;
+        let mut report = st.report;
+        report.steps = integ.steps();
+        report.wall_s = began.elapsed().as_secs_f64();
+        st.progress.finish(&format!("{} steps, {} snapshots", report.steps, report.snapshots.len()));
+        log::info!("{} steps, {} particle force evaluations", integ.steps(), integ.force_evaluations());
+        if self.cfg.analysis.after_run && self.cosmo.is_some() && integ.particles().n_gas() > 0 {
+            analyse_run(self.cfg, &self.opts.out, n_outputs)?;
+        }
+        report.energies = st
+            .energies
+            .iter()
+            .map(|r| EnergyRow { t: r[0], kinetic: r[1], thermal: r[2], potential: r[3], magnetic: r[4] })
+            .collect();
+        Ok(report)
+    }
 }
 
 /// `analysis.after_run`: every snapshot of the run (also those of a run before a restart),
