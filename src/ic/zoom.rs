@@ -286,104 +286,208 @@ pub fn generate(cfg: &Config) -> anyhow::Result<(Particles, IcInfo)> {
     let power = PowerSpectrum::from_config(&cfg.cosmology)?;
     let mut warnings = Vec::new();
     let lay = plan(cfg, &cosmo, &mut warnings)?;
-    let z = cfg.cosmology.z_init;
-    let a = 1.0 / (1.0 + z);
+    let a = 1.0 / (1.0 + cfg.cosmology.z_init);
     let grid = Grid::new(lay.grid, lay.box_mpc);
-    let seed = cfg.run.seed;
-    let p = |k: f64| power.p(k);
-
     let (field_centre, peak_nu, site) = resim_site(cfg, &lay, &cosmo, &power)?;
-
-    // High-resolution linear field (z = 0 normalisation) and displacements.
-    let spec = field::gaussian_scalar_spectrum(&grid, seed, p, 0.0, f64::INFINITY);
-    let r8 = 8.0 / cfg.cosmology.hubble;
-    let sigma8_measured = field::sigma2_tophat_of_spectrum(&spec, &grid, r8).sqrt();
-    let sigma8_grid = field::expected_mean_square(
-        &grid,
-        |k| {
-            let w = crate::cosmology::power::top_hat_window(k * r8);
-            power.p(k) * w * w
-        },
-        0.0,
-        f64::INFINITY,
-    )
-    .sqrt();
-    let psi1 = field::zeldovich_displacement(&spec, &grid);
-    let psi2 = if ic.lpt_order == 2 { Some(field::second_order_gradient(&spec, &grid)) } else { None };
-    drop(spec);
-    let d1 = cosmo.growth(a);
-    let f1 = cosmo.growth_rate(a);
-    let om_a = cosmo.omega_m_at(a);
-    let d2 = -3.0 / 7.0 * d1 * d1 * om_a.powf(-1.0 / 143.0);
-    let f2 = 2.0 * om_a.powf(6.0 / 11.0);
-
-    // Lagrangian positions relative to the sphere centre (comoving Mpc).
-    let quarter = 0.25 * lay.spacing;
-    let dm_q: Vec<[f64; 3]> = lattice_shell(lay.spacing, 0.0, 0.0, lay.r_high)
-        .into_iter()
-        .map(|q| [q[0] - quarter, q[1] - quarter, q[2] - quarter])
-        .collect();
-    let gas_q: Vec<[f64; 3]> =
-        dm_q.iter().map(|q| [q[0] + 2.0 * quarter, q[1] + 2.0 * quarter, q[2] + 2.0 * quarter]).collect();
-    let mut shells: Vec<(Vec<[f64; 3]>, f64, f64)> = Vec::new(); // (points, spacing, mass M☉)
-    for (j, &s) in lay.shell_spacing.iter().enumerate() {
-        let pts = lattice_shell(s, 0.5, lay.shell_radii[j], lay.shell_radii[j + 1]);
-        if pts.is_empty() {
-            anyhow::bail!(
-                "ic.n_boundary = {}: shell {j} received no lattice points; use fewer ic.n_shells",
-                ic.n_boundary
-            );
-        }
-        shells.push((pts, s, lay.rho_mean * s * s * s));
+    let field = LinearField::new(cfg, &grid, &power, &cosmo, a);
+    let lag = Lagrangian::new(&lay, ic.n_boundary)?;
+    let mover = Mover { field: &field, grid: &grid, centre: field_centre, a, h_rate: cosmo.hubble_rate(a, &units) };
+    let moved = mover.move_all(&lay, &lag);
+    let (psi_rms, delta_rms) = displacement_check(&mover, &lag, &power, cfg.cosmology.z_init, &mut warnings);
+    let (mut parts, box_size, centre, m_bnd) = assemble(&lay, &moved, &lag.shells);
+    crate::gravity::assign_softening_for_run(&mut parts, cfg);
+    let (t_gas, d_phys) = set_gas_state(&mut parts, cfg, &lay, a, &units);
+    let seed = seed_field(&mut parts, cfg, centre, d_phys, a, &units)?;
+    parts.validate().map_err(|e| anyhow::anyhow!("generated ICs are invalid: {e}"))?;
+    for w in &warnings {
+        log::warn!("ic: {w}");
     }
+    let notes = Notes {
+        field: &field,
+        h_rate: mover.h_rate,
+        psi_rms,
+        delta_rms,
+        peak_nu,
+        site,
+        m_bnd,
+        d_phys,
+        box_size,
+        centre,
+        t_gas,
+        seed,
+        warnings,
+    };
+    let info = ic_info(cfg, &lay, &cosmo, &units, &parts, notes);
+    Ok((parts, info))
+}
 
-    // Displacement ψ_tot = D ψ1 + D2 ψ2 and velocity factor D f ψ1 + D2 f2 ψ2 at Lagrangian q,
-    // averaged over `sub`³ points of a cube of side `s` (sub = 1: plain CIC).
-    let disp = |q: [f64; 3], s: f64, sub: usize| -> ([f64; 3], [f64; 3]) {
+/// The high-resolution linear field (z = 0 normalisation) as displacements, with the growth
+/// factors that scale them to z_init and the measured and expected σ8 of the realisation.
+struct LinearField {
+    /// First-order (Zel'dovich) displacement field, per component.
+    psi1: [Vec<f64>; 3],
+    /// Second-order displacement field (`ic.lpt_order = 2`).
+    psi2: Option<[Vec<f64>; 3]>,
+    /// Growth factor D and rate f at z_init.
+    d1: f64,
+    f1: f64,
+    /// Second-order growth D2 ≈ −3/7 D² Ω_m^(−1/143) and its rate f2 ≈ 2 Ω_m^(6/11).
+    d2: f64,
+    f2: f64,
+    /// σ8 of the realisation and its expectation on this grid.
+    sigma8_measured: f64,
+    sigma8_grid: f64,
+}
+
+impl LinearField {
+    /// The realisation of `run.seed` on `grid` and its displacements at scale factor `a`.
+    fn new(cfg: &Config, grid: &Grid, power: &PowerSpectrum, cosmo: &Cosmology, a: f64) -> Self {
+        let spec = field::gaussian_scalar_spectrum(grid, cfg.run.seed, |k: f64| power.p(k), 0.0, f64::INFINITY);
+        let r8 = 8.0 / cfg.cosmology.hubble;
+        let sigma8_measured = field::sigma2_tophat_of_spectrum(&spec, grid, r8).sqrt();
+        let sigma8_grid = field::expected_mean_square(
+            grid,
+            |k| {
+                let w = crate::cosmology::power::top_hat_window(k * r8);
+                power.p(k) * w * w
+            },
+            0.0,
+            f64::INFINITY,
+        )
+        .sqrt();
+        let psi1 = field::zeldovich_displacement(&spec, grid);
+        let psi2 = if cfg.ic.lpt_order == 2 { Some(field::second_order_gradient(&spec, grid)) } else { None };
+        drop(spec);
+        let d1 = cosmo.growth(a);
+        let om_a = cosmo.omega_m_at(a);
+        LinearField {
+            psi1,
+            psi2,
+            d1,
+            f1: cosmo.growth_rate(a),
+            d2: -3.0 / 7.0 * d1 * d1 * om_a.powf(-1.0 / 143.0),
+            f2: 2.0 * om_a.powf(6.0 / 11.0),
+            sigma8_measured,
+            sigma8_grid,
+        }
+    }
+}
+
+/// Lagrangian positions relative to the sphere centre (comoving Mpc): the high-resolution DM
+/// and gas lattices (offset by ±¼ spacing) and the boundary shells.
+struct Lagrangian {
+    dm: Vec<[f64; 3]>,
+    gas: Vec<[f64; 3]>,
+    /// Per shell: (points, lattice spacing, particle mass M☉).
+    shells: Vec<(Vec<[f64; 3]>, f64, f64)>,
+}
+
+impl Lagrangian {
+    /// The lattices of `lay`; a shell without lattice points is an error naming `ic.n_boundary`.
+    fn new(lay: &ZoomLayout, n_boundary: usize) -> anyhow::Result<Self> {
+        let quarter = 0.25 * lay.spacing;
+        let dm: Vec<[f64; 3]> = lattice_shell(lay.spacing, 0.0, 0.0, lay.r_high)
+            .into_iter()
+            .map(|q| [q[0] - quarter, q[1] - quarter, q[2] - quarter])
+            .collect();
+        let gas = dm.iter().map(|q| [q[0] + 2.0 * quarter, q[1] + 2.0 * quarter, q[2] + 2.0 * quarter]).collect();
+        let mut shells = Vec::new();
+        for (j, &s) in lay.shell_spacing.iter().enumerate() {
+            let pts = lattice_shell(s, 0.5, lay.shell_radii[j], lay.shell_radii[j + 1]);
+            if pts.is_empty() {
+                anyhow::bail!(
+                    "ic.n_boundary = {n_boundary}: shell {j} received no lattice points; use fewer ic.n_shells"
+                );
+            }
+            shells.push((pts, s, lay.rho_mean * s * s * s));
+        }
+        Ok(Lagrangian { dm, gas, shells })
+    }
+}
+
+/// Moves Lagrangian points to their physical positions and velocities at z_init.
+struct Mover<'a> {
+    field: &'a LinearField,
+    grid: &'a Grid,
+    /// Sphere centre in the parent box (comoving Mpc).
+    centre: [f64; 3],
+    /// Scale factor and Hubble rate (code units) at z_init.
+    a: f64,
+    h_rate: f64,
+}
+
+/// Comoving Mpc → kpc.
+const MPC_KPC: f64 = 1000.0;
+
+/// (physical position, velocity) of every particle: gas, DM, and per boundary shell.
+type Moved = (Vec<([f64; 3], [f64; 3])>, Vec<([f64; 3], [f64; 3])>, Vec<Vec<([f64; 3], [f64; 3])>>);
+
+impl Mover<'_> {
+    /// Displacement ψ_tot = D ψ1 + D2 ψ2 and velocity factor D f ψ1 + D2 f2 ψ2 at Lagrangian q,
+    /// averaged over `sub`³ points of a cube of side `s` (sub = 1: plain CIC).
+    fn disp(&self, q: [f64; 3], s: f64, sub: usize) -> ([f64; 3], [f64; 3]) {
+        let (lf, grid) = (self.field, self.grid);
         let mut x = [0.0; 3];
         let mut v = [0.0; 3];
         for i in 0..sub {
             for j in 0..sub {
                 for k in 0..sub {
                     let o = [i, j, k].map(|t| ((t as f64 + 0.5) / sub as f64 - 0.5) * s);
-                    let at = [0, 1, 2].map(|c| field_centre[c] + q[c] + o[c]);
+                    let at = [0, 1, 2].map(|c| self.centre[c] + q[c] + o[c]);
                     for c in 0..3 {
-                        let p1 = field::sample_cic(&psi1[c], &grid, at);
-                        let p2 = psi2.as_ref().map_or(0.0, |f| field::sample_cic(&f[c], &grid, at));
-                        x[c] += d1 * p1 + d2 * p2;
-                        v[c] += d1 * f1 * p1 + d2 * f2 * p2;
+                        let p1 = field::sample_cic(&lf.psi1[c], grid, at);
+                        let p2 = lf.psi2.as_ref().map_or(0.0, |f| field::sample_cic(&f[c], grid, at));
+                        x[c] += lf.d1 * p1 + lf.d2 * p2;
+                        v[c] += lf.d1 * lf.f1 * p1 + lf.d2 * lf.f2 * p2;
                     }
                 }
             }
         }
         let w = 1.0 / (sub * sub * sub) as f64;
         (x.map(|t| t * w), v.map(|t| t * w))
-    };
-    let h_rate = cosmo.hubble_rate(a, &units);
-    let mpc = 1000.0; // comoving Mpc → kpc
-    let phys = |q: &[f64; 3], s: f64, sub: usize| -> ([f64; 3], [f64; 3]) {
-        let (dx, dv) = disp(*q, s, sub);
-        let r = [0, 1, 2].map(|c| a * (q[c] + dx[c]) * mpc);
-        let v = [0, 1, 2].map(|c| h_rate * r[c] + a * h_rate * dv[c] * mpc);
-        (r, v)
-    };
-    let gas: Vec<_> = gas_q.par_iter().map(|q| phys(q, lay.spacing, 1)).collect();
-    let dm: Vec<_> = dm_q.par_iter().map(|q| phys(q, lay.spacing, 1)).collect();
-    let cell = grid.cell();
-    let bnd: Vec<Vec<_>> = shells
-        .iter()
-        .map(|(pts, s, _)| {
-            let sub = ((s / cell).ceil() as usize).clamp(1, 6);
-            pts.par_iter().map(|q| phys(q, *s, sub)).collect()
-        })
-        .collect();
+    }
 
-    // rms displacement relative to the lattice spacing (information: dominated by bulk flows) and
-    // rms linear density contrast on the grid scale at z_init (shell-crossing warning).
-    let psi_rms = (dm_q.iter().map(|q| disp(*q, 0.0, 1).0.iter().map(|c| c * c).sum::<f64>()).sum::<f64>()
+    /// Physical position (kpc about the sphere centre) and velocity, Hubble flow + peculiar.
+    fn phys(&self, q: &[f64; 3], s: f64, sub: usize) -> ([f64; 3], [f64; 3]) {
+        let (a, h_rate) = (self.a, self.h_rate);
+        let (dx, dv) = self.disp(*q, s, sub);
+        let r = [0, 1, 2].map(|c| a * (q[c] + dx[c]) * MPC_KPC);
+        let v = [0, 1, 2].map(|c| h_rate * r[c] + a * h_rate * dv[c] * MPC_KPC);
+        (r, v)
+    }
+
+    /// Every particle moved; boundary particles get the displacement averaged over their
+    /// lattice cell (up to 6³ samples), so the large-scale tidal field is kept.
+    fn move_all(&self, lay: &ZoomLayout, lag: &Lagrangian) -> Moved {
+        let gas = lag.gas.par_iter().map(|q| self.phys(q, lay.spacing, 1)).collect();
+        let dm = lag.dm.par_iter().map(|q| self.phys(q, lay.spacing, 1)).collect();
+        let cell = self.grid.cell();
+        let bnd = lag
+            .shells
+            .iter()
+            .map(|(pts, s, _)| {
+                let sub = ((s / cell).ceil() as usize).clamp(1, 6);
+                pts.par_iter().map(|q| self.phys(q, *s, sub)).collect()
+            })
+            .collect();
+        (gas, dm, bnd)
+    }
+}
+
+/// rms displacement of the DM lattice (information: dominated by bulk flows) and rms linear
+/// density contrast on the grid scale at z_init, with a shell-crossing warning above 0.5.
+fn displacement_check(
+    mover: &Mover,
+    lag: &Lagrangian,
+    power: &PowerSpectrum,
+    z: f64,
+    warnings: &mut Vec<String>,
+) -> (f64, f64) {
+    let (dm_q, grid) = (&lag.dm, mover.grid);
+    let psi_rms = (dm_q.iter().map(|q| mover.disp(*q, 0.0, 1).0.iter().map(|c| c * c).sum::<f64>()).sum::<f64>()
         / dm_q.len() as f64)
         .sqrt();
-    let delta_rms = d1 * field::expected_mean_square(&grid, p, 0.0, f64::INFINITY).sqrt();
+    let delta_rms = mover.field.d1 * field::expected_mean_square(grid, |k: f64| power.p(k), 0.0, f64::INFINITY).sqrt();
     if delta_rms > 0.5 {
         warnings.push(format!(
             "rms linear density contrast {delta_rms:.3} on the grid scale ({:.3} comoving Mpc) at z_init = {z}: \
@@ -391,100 +495,151 @@ pub fn generate(cfg: &Config) -> anyhow::Result<(Particles, IcInfo)> {
             grid.cell()
         ));
     }
-    // Place the sphere centre at the middle of a box holding every particle.
+    (psi_rms, delta_rms)
+}
+
+/// The particles (gas, DM, boundary; ids from 1, masses in code units) with the sphere centre
+/// placed at the middle of a box holding every particle. Returns them, the box side, the
+/// centre and the (min, max) boundary particle mass [M☉] ((∞, 0) without boundary).
+fn assemble(
+    lay: &ZoomLayout,
+    moved: &Moved,
+    shells: &[(Vec<[f64; 3]>, f64, f64)],
+) -> (Particles, f64, [f64; 3], (f64, f64)) {
+    let (gas, dm, bnd) = moved;
     let extent = gas
         .iter()
-        .chain(&dm)
+        .chain(dm)
         .chain(bnd.iter().flatten())
         .map(|(r, _)| r.iter().fold(0.0f64, |m, c| m.max(c.abs())))
         .fold(0.0, f64::max);
     let box_size = (2.0 * extent * 1.02).ceil();
     let c = [0.5 * box_size; 3];
-
     let mut parts = Particles::new(3);
     let mut id = 1u64;
-    let m_code = |m_msun: f64| m_msun / 1e10;
-    for (r, v) in &gas {
-        parts.push(Kind::Gas, id, m_code(lay.m_gas), [r[0] + c[0], r[1] + c[1], r[2] + c[2]], *v);
+    let mut push = |parts: &mut Particles, kind: Kind, m_msun: f64, (r, v): &([f64; 3], [f64; 3])| {
+        parts.push(kind, id, m_code(m_msun), [r[0] + c[0], r[1] + c[1], r[2] + c[2]], *v);
         id += 1;
-    }
-    for (r, v) in &dm {
-        parts.push(Kind::DarkMatter, id, m_code(lay.m_dm), [r[0] + c[0], r[1] + c[1], r[2] + c[2]], *v);
-        id += 1;
-    }
+    };
+    gas.iter().for_each(|x| push(&mut parts, Kind::Gas, lay.m_gas, x));
+    dm.iter().for_each(|x| push(&mut parts, Kind::DarkMatter, lay.m_dm, x));
     let mut m_bnd = (f64::INFINITY, 0.0f64);
-    for (sh, (_, _, m)) in bnd.iter().zip(&shells) {
+    for (sh, (_, _, m)) in bnd.iter().zip(shells) {
         m_bnd = (m_bnd.0.min(*m), m_bnd.1.max(*m));
-        for (r, v) in sh {
-            parts.push(Kind::Boundary, id, m_code(*m), [r[0] + c[0], r[1] + c[1], r[2] + c[2]], *v);
-            id += 1;
-        }
+        sh.iter().for_each(|x| push(&mut parts, Kind::Boundary, *m, x));
     }
-    crate::gravity::assign_softening_for_run(&mut parts, cfg);
+    (parts, box_size, c, m_bnd)
+}
 
-    // Gas thermal state and first guesses of ρ and h.
+/// M☉ → code mass (10¹⁰ M☉).
+fn m_code(m_msun: f64) -> f64 {
+    m_msun / 1e10
+}
+
+/// Gas thermal state (`ic.t_init_k`, else the adiabatic temperature at z_init, neutral) and
+/// first guesses of ρ and h from the lattice spacing. Returns the temperature [K] and the
+/// physical spacing [kpc].
+fn set_gas_state(parts: &mut Particles, cfg: &Config, lay: &ZoomLayout, a: f64, units: &UnitSystem) -> (f64, f64) {
+    let ic = &cfg.ic;
+    let z = cfg.cosmology.z_init;
     let t_gas =
         if ic.t_init_k > 0.0 { ic.t_init_k } else { gas_temperature(z, cfg.cosmology.omega_b, cfg.cosmology.hubble) };
-    let u = u_neutral(t_gas, cfg.sph.gamma, &units);
-    let d_phys = a * lay.spacing * mpc;
+    let u = u_neutral(t_gas, cfg.sph.gamma, units);
+    let d_phys = a * lay.spacing * MPC_KPC;
     let rho_gas = m_code(lay.m_gas) / d_phys.powi(3);
     let h_guess = 0.5 * (3.0 * cfg.sph.n_neighbours / (4.0 * PI)).cbrt() * d_phys;
-    let ng = parts.n_gas();
     parts.gas.u.iter_mut().for_each(|x| *x = u);
     parts.gas.rho.iter_mut().for_each(|x| *x = rho_gas);
     parts.gas.h.iter_mut().for_each(|x| *x = h_guess);
+    (t_gas, d_phys)
+}
 
-    // Seed magnetic field.
-    let gas = seed::GasSample { pos: &parts.pos[..ng], mass: &parts.mass[..ng], centre: c, spacing: d_phys, a };
+/// The seed magnetic field of the gas (`ic.b_kind`), from its own seed stream.
+fn seed_field(
+    parts: &mut Particles,
+    cfg: &Config,
+    centre: [f64; 3],
+    spacing: f64,
+    a: f64,
+    units: &UnitSystem,
+) -> anyhow::Result<seed::SeedInfo> {
+    let ng = parts.n_gas();
+    let gas = seed::GasSample { pos: &parts.pos[..ng], mass: &parts.mass[..ng], centre, spacing, a };
     let sph = crate::sph::SphParams::from_config(&cfg.sph, 3);
-    let (b, seed_info) = seed::seed_gas(ic, &sph, seed ^ 0xB0B0_B0B0, &gas, &units)?;
+    let (b, seed_info) = seed::seed_gas(&cfg.ic, &sph, cfg.run.seed ^ 0xB0B0_B0B0, &gas, units)?;
     parts.gas.b = b;
-    parts.validate().map_err(|e| anyhow::anyhow!("generated ICs are invalid: {e}"))?;
-    for w in &warnings {
-        log::warn!("ic: {w}");
-    }
+    Ok(seed_info)
+}
 
-    let info = IcInfo {
+/// What the IC summary reports beyond the layout and the particles.
+struct Notes<'a> {
+    field: &'a LinearField,
+    h_rate: f64,
+    psi_rms: f64,
+    delta_rms: f64,
+    peak_nu: Option<f64>,
+    site: Option<site::Site>,
+    m_bnd: (f64, f64),
+    d_phys: f64,
+    box_size: f64,
+    centre: [f64; 3],
+    t_gas: f64,
+    seed: seed::SeedInfo,
+    warnings: Vec<String>,
+}
+
+/// The IC summary (`frozenflux info`, the run log) of generated zoom ICs.
+fn ic_info(
+    cfg: &Config,
+    lay: &ZoomLayout,
+    cosmo: &Cosmology,
+    units: &UnitSystem,
+    parts: &Particles,
+    n: Notes,
+) -> IcInfo {
+    let ic = &cfg.ic;
+    let z = cfg.cosmology.z_init;
+    let a = 1.0 / (1.0 + z);
+    IcInfo {
         kind: if ic.kind == IcKind::Demo { "demo".into() } else { "zoom".into() },
-        n_gas: ng,
+        n_gas: parts.n_gas(),
         n_dm: parts.count(Kind::DarkMatter),
         n_boundary: parts.count(Kind::Boundary),
         mass_gas: m_code(lay.m_gas),
         mass_dm: m_code(lay.m_dm),
-        mass_boundary: if m_bnd.1 > 0.0 { Some((m_code(m_bnd.0), m_code(m_bnd.1))) } else { None },
-        mean_spacing: d_phys,
-        mean_spacing_comoving: Some(lay.spacing * mpc),
-        box_size,
-        centre: c,
+        mass_boundary: if n.m_bnd.1 > 0.0 { Some((m_code(n.m_bnd.0), m_code(n.m_bnd.1))) } else { None },
+        mean_spacing: n.d_phys,
+        mean_spacing_comoving: Some(lay.spacing * MPC_KPC),
+        box_size: n.box_size,
+        centre: n.centre,
         redshift: Some(z),
         scale_factor: Some(a),
-        time: Some(cosmo.time(a, &units)),
-        hubble_rate: Some(h_rate),
+        time: Some(cosmo.time(a, units)),
+        hubble_rate: Some(n.h_rate),
         hubble: Some(cfg.cosmology.hubble),
         sigma8_input: Some(cfg.cosmology.sigma8),
-        sigma8_measured: Some(sigma8_measured),
-        sigma8_grid_expected: Some(sigma8_grid),
-        growth_factor: Some(d1),
-        displacement_rms_over_spacing: Some(psi_rms / lay.spacing),
-        delta_rms_grid: Some(delta_rms),
+        sigma8_measured: Some(n.field.sigma8_measured),
+        sigma8_grid_expected: Some(n.field.sigma8_grid),
+        growth_factor: Some(n.field.d1),
+        displacement_rms_over_spacing: Some(n.psi_rms / lay.spacing),
+        delta_rms_grid: Some(n.delta_rms),
         r_high_comoving_mpc: Some(lay.r_high),
         r_outer_comoving_mpc: Some(lay.r_outer),
         boundary_growth: Some(lay.growth),
         grid: Some(lay.grid),
         box_mpc: Some(lay.box_mpc),
-        peak_height_sigma: peak_nu,
-        site_mass_msun: site.as_ref().map(|s| s.mass),
-        site_lagrangian_radius_mpc: site.as_ref().map(|s| s.r_lagrangian),
+        peak_height_sigma: n.peak_nu,
+        site_mass_msun: n.site.as_ref().map(|s| s.mass),
+        site_lagrangian_radius_mpc: n.site.as_ref().map(|s| s.r_lagrangian),
         target_mass_msun: lay.target_mass,
-        gas_temperature_k: t_gas,
+        gas_temperature_k: n.t_gas,
         b_kind: format!("{:?}", ic.b_kind).to_lowercase(),
         b_convention: if ic.b_comoving {
             "b_rms_gauss read as comoving B a^2; gas B is physical (x (1+z)^2)".into()
         } else {
             "b_rms_gauss read as physical".into()
         },
-        seed: seed_info,
-        warnings,
-    };
-    Ok((parts, info))
+        seed: n.seed,
+        warnings: n.warnings,
+    }
 }
