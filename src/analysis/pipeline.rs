@@ -605,7 +605,7 @@ fn analyse_file(
 
 /// Line style of snapshot `k` in the cross-snapshot figures (alternating solid and dashed).
 fn snapshot_style(k: usize) -> Style {
-    if k % 2 == 0 {
+    if k.is_multiple_of(2) {
         Style::Line
     } else {
         Style::Dashed
