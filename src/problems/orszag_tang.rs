@@ -174,6 +174,51 @@ fn draw_map(path: &Path, data: &[f64], m: usize, title: &str, label: &str, lo: f
 /// Run the problem and write the output contract.
 pub fn run(args: &ProblemArgs) -> anyhow::Result<Summary> {
     let start = Instant::now();
+    let (cfg, n, t_end) = configure(args)?;
+    let par = SphParams::from_config(&cfg.sph, 2);
+    std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
+    let ev = evolve(args, &cfg, &par, n, t_end)?;
+    let pressure = ev.integ.pressure();
+    let parts = ev.integ.particles();
+    write_final_csv(&args.out, parts, &pressure, 1.0 / s4pi())?;
+    write_energies(&args.out, &ev.rows)?;
+    crate::io::atomic_write(&args.out.join("divb.csv"), ev.divb_csv.as_bytes())?;
+    let sph_wall = start.elapsed().as_secs_f64();
+
+    // grid reference
+    let t_ref = Instant::now();
+    let cells = reference_cells(n);
+    let grid = reference(cells, t_end)?;
+    let ref_wall = t_ref.elapsed().as_secs_f64();
+    log::info!("orszag-tang: grid reference {cells}² in {ref_wall:.1} s ({} steps)", grid.steps());
+
+    let cmp =
+        Comparison { out: &args.out, parts, kernel: par.kernel, pressure: &pressure, grid: &grid, cells, n, t_end };
+    let map = cmp.whole_map();
+    let mut norms = BTreeMap::new();
+    norms.insert("L1_map".to_string(), map.l1);
+    cmp.cuts(&mut norms)?;
+    cmp.maps(&map.sph, &map.refq)?;
+    let summary = Summary {
+        problem: "orszag-tang".into(),
+        n_particles: parts.n_gas(),
+        t_end: ev.integ.time(),
+        wall_s: start.elapsed().as_secs_f64(),
+        norms,
+        extra: summary_extra(&ev, &grid, &par, n, cells, ref_wall, sph_wall),
+    };
+    summary.write(&args.out)?;
+    Ok(summary)
+}
+
+/// √(4π): a Heaviside–Lorentz field × √(4π) is the code's Gaussian field.
+fn s4pi() -> f64 {
+    (4.0 * PI).sqrt()
+}
+
+/// The configuration (problem defaults + `--set`), particles per side and end time, checked:
+/// 2D, γ = 5/3, n ≥ 8, t_end > 0 (a run without MHD is warned about).
+fn configure(args: &ProblemArgs) -> anyhow::Result<(Config, usize, f64)> {
     let cfg = Config::from_str_with(DEFAULTS, "<problem orszag-tang defaults>", &args.sets)?;
     let n = args.n.unwrap_or(DEFAULT_N);
     anyhow::ensure!(n >= 8, "--n (particles per side) must be at least 8");
@@ -184,168 +229,187 @@ pub fn run(args: &ProblemArgs) -> anyhow::Result<Summary> {
     }
     let t_end = args.t_end.unwrap_or(cfg.run.t_end);
     anyhow::ensure!(t_end > 0.0 && t_end.is_finite(), "t_end must be positive (got {t_end})");
-    let par = SphParams::from_config(&cfg.sph, 2);
-    let s4pi = (4.0 * PI).sqrt();
-    std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
-    let mut integ = Integrator::new(setup(n), &cfg, None, Boundary::periodic([1.0, 1.0, 1.0]))?;
+    Ok((cfg, n, t_end))
+}
+
+/// The SPMHD run: the integrator at t_end, its energies at each of the `N_OUT` outputs (and
+/// t = 0), and the particles' h|∇·B|/|B| at each output (CSV text and (t, mean) series).
+struct Evolved {
+    integ: Integrator,
+    rows: Vec<crate::integrate::EnergyRow>,
+    divb_csv: String,
+    divb_series: Vec<[f64; 2]>,
+}
+
+/// Integrate the `n × n` lattice to `t_end` in `N_OUT` outputs, recording energies and ∇·B at
+/// each, and drawing the SPH density map at t = 0.25 on the way.
+fn evolve(args: &ProblemArgs, cfg: &Config, par: &SphParams, n: usize, t_end: f64) -> anyhow::Result<Evolved> {
+    let integ = Integrator::new(setup(n), cfg, None, Boundary::periodic([1.0, 1.0, 1.0]))?;
     log::info!(
         "orszag-tang: {n}² particles, {}; {}",
         par.describe(),
         integ.mhd_params().map(|m| m.describe()).unwrap_or_default()
     );
-    let mut rows = vec![integ.energies()];
-    let mut divb = String::from("t,mean_h_divb_over_b,median_h_divb_over_b,max_h_divb_over_b\n");
-    let mut divb_series = Vec::new();
-    let mut record = |integ: &Integrator, divb: &mut String| {
+    let mut ev = Evolved {
+        rows: vec![integ.energies()],
+        divb_csv: String::from("t,mean_h_divb_over_b,median_h_divb_over_b,max_h_divb_over_b\n"),
+        divb_series: Vec::new(),
+        integ,
+    };
+    let map_m = 256;
+    for k in 1..=N_OUT {
+        let t = t_end * k as f64 / N_OUT as f64;
+        ev.integ.advance_to(t)?;
+        ev.rows.push(ev.integ.energies());
+        ev.record_divb();
+        if (t - 0.25).abs() < 1e-12 && k < N_OUT {
+            let integ = &ev.integ;
+            let d = interpolate(integ.particles(), par.kernel, &integ.pressure(), 1.0 / s4pi(), &grid_points(map_m));
+            let rho: Vec<f64> = d.iter().map(|q| q[0]).collect();
+            let title = format!("SPMHD density, {n}², t = 0.25");
+            draw_map(&args.out.join("density_sph_t0.25.png"), &rho, map_m, &title, "ρ", 0.05, 0.5)?;
+        }
+    }
+    Ok(ev)
+}
+
+impl Evolved {
+    /// The particles' mean, median and max h|∇·B|/|B| now, into `divb.csv` and the series.
+    fn record_divb(&mut self) {
+        let integ = &self.integ;
         let st = crate::mhd::divb::particle_stats(integ.particles(), None);
         let _ = writeln!(
-            divb,
+            self.divb_csv,
             "{},{},{},{}",
             integ.time(),
             st.mean_h_div_b_over_b,
             st.h_div_b_over_b[1],
             st.max_h_div_b_over_b
         );
-        divb_series.push([integ.time(), st.mean_h_div_b_over_b]);
-    };
-    let map_m = 256;
-    for k in 1..=N_OUT {
-        let t = t_end * k as f64 / N_OUT as f64;
-        integ.advance_to(t)?;
-        rows.push(integ.energies());
-        record(&integ, &mut divb);
-        if (t - 0.25).abs() < 1e-12 && k < N_OUT {
-            let d = interpolate(integ.particles(), par.kernel, &integ.pressure(), 1.0 / s4pi, &grid_points(map_m));
-            let rho: Vec<f64> = d.iter().map(|q| q[0]).collect();
-            draw_map(
-                &args.out.join("density_sph_t0.25.png"),
-                &rho,
-                map_m,
-                &format!("SPMHD density, {n}², t = 0.25"),
-                "ρ",
-                0.05,
-                0.5,
-            )?;
-        }
+        self.divb_series.push([integ.time(), st.mean_h_div_b_over_b]);
     }
-    let pressure = integ.pressure();
-    let parts = integ.particles();
-    write_final_csv(&args.out, parts, &pressure, 1.0 / s4pi)?;
-    write_energies(&args.out, &rows)?;
-    crate::io::atomic_write(&args.out.join("divb.csv"), divb.as_bytes())?;
-    let sph_wall = start.elapsed().as_secs_f64();
+}
 
-    // grid reference
-    let t_ref = Instant::now();
-    let cells = reference_cells(n);
-    let grid = reference(cells, t_end)?;
-    let ref_wall = t_ref.elapsed().as_secs_f64();
-    log::info!("orszag-tang: grid reference {cells}² in {ref_wall:.1} s ({} steps)", grid.steps());
+/// The SPMHD end state against the grid reference: what the comparisons share.
+struct Comparison<'a> {
+    out: &'a Path,
+    parts: &'a Particles,
+    kernel: Kernel,
+    pressure: &'a [f64],
+    grid: &'a Solver,
+    /// Reference cells per side; particles per side.
+    cells: usize,
+    n: usize,
+    t_end: f64,
+}
 
-    // whole-map comparison at the reference's cell centres
-    let pts = grid_points(cells);
-    let sph = interpolate(parts, par.kernel, &pressure, 1.0 / s4pi, &pts);
-    let refq: Vec<[f64; 3]> = (0..cells * cells)
-        .map(|c| {
-            let w = grid.cell(c % cells, c / cells);
-            [w.rho, w.p, (w.b[0] * w.b[0] + w.b[1] * w.b[1] + w.b[2] * w.b[2]).sqrt()]
-        })
-        .collect();
-    let mut l1_map = BTreeMap::new();
-    for (k, name) in ["rho", "p", "bmag"].iter().enumerate() {
-        let e = sph.iter().zip(&refq).map(|(a, b)| (a[k] - b[k]).abs()).sum::<f64>() / (cells * cells) as f64;
-        l1_map.insert(name.to_string(), e);
-    }
-    let mut norms = BTreeMap::new();
-    norms.insert("L1_map".to_string(), l1_map);
+/// (ρ, p, |B|) at the reference's cell centres: SPH-interpolated and the reference's, and the
+/// L1 norms of their differences.
+struct WholeMap {
+    sph: Vec<[f64; 3]>,
+    refq: Vec<[f64; 3]>,
+    l1: BTreeMap<String, f64>,
+}
 
-    // cuts
-    let mut csv = String::from("y,x,rho_sph,p_sph,bmag_sph,rho_grid,p_grid,bmag_grid\n");
-    let mut panels = Vec::new();
-    for &yc in &CUTS {
-        let xs: Vec<f64> = (0..cells).map(|i| (i as f64 + 0.5) / cells as f64).collect();
-        let line: Vec<[f64; 2]> = xs.iter().map(|&x| [x, yc]).collect();
-        let s = interpolate(parts, par.kernel, &pressure, 1.0 / s4pi, &line);
-        let r: Vec<State> = xs.iter().map(|&x| grid.sample(x, yc)).collect();
-        let bm = |w: &State| (w.b[0] * w.b[0] + w.b[1] * w.b[1] + w.b[2] * w.b[2]).sqrt();
-        for i in 0..cells {
-            let _ = writeln!(
-                csv,
-                "{yc},{},{},{},{},{},{},{}",
-                xs[i],
-                s[i][0],
-                s[i][1],
-                s[i][2],
-                r[i].rho,
-                r[i].p,
-                bm(&r[i])
-            );
+/// |B| of a grid state.
+fn b_magnitude(w: &State) -> f64 {
+    (w.b[0] * w.b[0] + w.b[1] * w.b[1] + w.b[2] * w.b[2]).sqrt()
+}
+
+impl Comparison<'_> {
+    /// SPH-interpolated (ρ, p, |B|) at the reference's cell centres, the reference's own, and
+    /// the L1 norms of their differences over the whole map.
+    fn whole_map(&self) -> WholeMap {
+        let cells = self.cells;
+        let pts = grid_points(cells);
+        let sph = interpolate(self.parts, self.kernel, self.pressure, 1.0 / s4pi(), &pts);
+        let refq: Vec<[f64; 3]> = (0..cells * cells)
+            .map(|c| {
+                let w = self.grid.cell(c % cells, c / cells);
+                [w.rho, w.p, b_magnitude(&w)]
+            })
+            .collect();
+        let mut l1_map = BTreeMap::new();
+        for (k, name) in ["rho", "p", "bmag"].iter().enumerate() {
+            let e = sph.iter().zip(&refq).map(|(a, b)| (a[k] - b[k]).abs()).sum::<f64>() / (cells * cells) as f64;
+            l1_map.insert(name.to_string(), e);
         }
-        let mut l1 = BTreeMap::new();
-        l1.insert("rho".to_string(), (0..cells).map(|i| (s[i][0] - r[i].rho).abs()).sum::<f64>() / cells as f64);
-        l1.insert("p".to_string(), (0..cells).map(|i| (s[i][1] - r[i].p).abs()).sum::<f64>() / cells as f64);
-        norms.insert(format!("L1_cut_{yc}"), l1);
-        for (k, name) in ["density", "pressure"].iter().enumerate() {
-            panels.push(Panel {
-                name: format!("{name} at y = {yc}"),
-                points: (0..cells).step_by((cells / 256).max(1)).map(|i| (xs[i], s[i][k])).collect(),
-                reference: (0..cells).map(|i| (xs[i], if k == 0 { r[i].rho } else { r[i].p })).collect(),
-            });
-        }
+        WholeMap { sph, refq, l1: l1_map }
     }
-    crate::io::atomic_write(&args.out.join("cuts.csv"), csv.as_bytes())?;
-    plot_panels(
-        &args.out.join("cuts.png"),
-        &format!("Orszag-Tang t = {t_end}: SPMHD {n}² (points) vs grid {cells}² (line)"),
-        &panels,
-    )?;
-    let col = |q: &[[f64; 3]], k: usize| q.iter().map(|v| v[k]).collect::<Vec<f64>>();
-    draw_map(
-        &args.out.join("density_sph.png"),
-        &col(&sph, 0),
-        cells,
-        &format!("SPMHD density, {n}², t = {t_end}"),
-        "ρ",
-        0.05,
-        0.5,
-    )?;
-    draw_map(
-        &args.out.join("density_grid.png"),
-        &col(&refq, 0),
-        cells,
-        &format!("grid density, {cells}², t = {t_end}"),
-        "ρ",
-        0.05,
-        0.5,
-    )?;
-    draw_map(
-        &args.out.join("pressure_sph.png"),
-        &col(&sph, 1),
-        cells,
-        &format!("SPMHD pressure, {n}², t = {t_end}"),
-        "p",
-        0.0,
-        0.7,
-    )?;
-    draw_map(
-        &args.out.join("pressure_grid.png"),
-        &col(&refq, 1),
-        cells,
-        &format!("grid pressure, {cells}², t = {t_end}"),
-        "p",
-        0.0,
-        0.7,
-    )?;
-    draw_map(
-        &args.out.join("bmag_sph.png"),
-        &col(&sph, 2),
-        cells,
-        &format!("SPMHD |B|, {n}², t = {t_end}"),
-        "|B|",
-        0.0,
-        0.7,
-    )?;
 
+    /// The standard cuts y = const ([`CUTS`]): `cuts.csv`, `cuts.png` and the L1 norms of ρ and
+    /// p along each (into `norms`).
+    fn cuts(&self, norms: &mut BTreeMap<String, BTreeMap<String, f64>>) -> anyhow::Result<()> {
+        let cells = self.cells;
+        let mut csv = String::from("y,x,rho_sph,p_sph,bmag_sph,rho_grid,p_grid,bmag_grid\n");
+        let mut panels = Vec::new();
+        for &yc in &CUTS {
+            let xs: Vec<f64> = (0..cells).map(|i| (i as f64 + 0.5) / cells as f64).collect();
+            let line: Vec<[f64; 2]> = xs.iter().map(|&x| [x, yc]).collect();
+            let s = interpolate(self.parts, self.kernel, self.pressure, 1.0 / s4pi(), &line);
+            let r: Vec<State> = xs.iter().map(|&x| self.grid.sample(x, yc)).collect();
+            for i in 0..cells {
+                let (si, ri) = (s[i], &r[i]);
+                let _ = writeln!(
+                    csv,
+                    "{yc},{},{},{},{},{},{},{}",
+                    xs[i],
+                    si[0],
+                    si[1],
+                    si[2],
+                    ri.rho,
+                    ri.p,
+                    b_magnitude(ri)
+                );
+            }
+            let mut l1 = BTreeMap::new();
+            l1.insert("rho".to_string(), (0..cells).map(|i| (s[i][0] - r[i].rho).abs()).sum::<f64>() / cells as f64);
+            l1.insert("p".to_string(), (0..cells).map(|i| (s[i][1] - r[i].p).abs()).sum::<f64>() / cells as f64);
+            norms.insert(format!("L1_cut_{yc}"), l1);
+            for (k, name) in ["density", "pressure"].iter().enumerate() {
+                panels.push(Panel {
+                    name: format!("{name} at y = {yc}"),
+                    points: (0..cells).step_by((cells / 256).max(1)).map(|i| (xs[i], s[i][k])).collect(),
+                    reference: (0..cells).map(|i| (xs[i], if k == 0 { r[i].rho } else { r[i].p })).collect(),
+                });
+            }
+        }
+        crate::io::atomic_write(&self.out.join("cuts.csv"), csv.as_bytes())?;
+        let (n, t_end) = (self.n, self.t_end);
+        let title = format!("Orszag-Tang t = {t_end}: SPMHD {n}² (points) vs grid {cells}² (line)");
+        plot_panels(&self.out.join("cuts.png"), &title, &panels)
+    }
+
+    /// The maps at t_end: density and pressure of SPMHD and grid, SPMHD |B|.
+    fn maps(&self, sph: &[[f64; 3]], refq: &[[f64; 3]]) -> anyhow::Result<()> {
+        let (n, cells, t_end) = (self.n, self.cells, self.t_end);
+        let col = |q: &[[f64; 3]], k: usize| q.iter().map(|v| v[k]).collect::<Vec<f64>>();
+        let maps = [
+            ("density_sph.png", col(sph, 0), format!("SPMHD density, {n}², t = {t_end}"), "ρ", 0.05, 0.5),
+            ("density_grid.png", col(refq, 0), format!("grid density, {cells}², t = {t_end}"), "ρ", 0.05, 0.5),
+            ("pressure_sph.png", col(sph, 1), format!("SPMHD pressure, {n}², t = {t_end}"), "p", 0.0, 0.7),
+            ("pressure_grid.png", col(refq, 1), format!("grid pressure, {cells}², t = {t_end}"), "p", 0.0, 0.7),
+            ("bmag_sph.png", col(sph, 2), format!("SPMHD |B|, {n}², t = {t_end}"), "|B|", 0.0, 0.7),
+        ];
+        for (file, data, title, label, lo, hi) in &maps {
+            draw_map(&self.out.join(file), data, cells, title, label, *lo, *hi)?;
+        }
+        Ok(())
+    }
+}
+
+/// The problem-specific part of summary.json: energy conservation, final energies of SPMHD and
+/// grid, ∇·B of both, the reference's size and cost, and the schemes.
+fn summary_extra(
+    ev: &Evolved,
+    grid: &Solver,
+    par: &SphParams,
+    n: usize,
+    cells: usize,
+    ref_wall: f64,
+    sph_wall: f64,
+) -> serde_json::Map<String, serde_json::Value> {
+    let (rows, integ) = (&ev.rows, &ev.integ);
     let e0 = rows[0].total();
     let e1 = rows[rows.len() - 1].total();
     let ge = grid.energies();
@@ -361,7 +425,7 @@ pub fn run(args: &ProblemArgs) -> anyhow::Result<Summary> {
         "grid_energies_final".into(),
         serde_json::json!({"kinetic": ge.kinetic, "thermal": ge.thermal, "magnetic": ge.magnetic}),
     );
-    extra.insert("mean_h_divb_over_b".into(), serde_json::json!(divb_series));
+    extra.insert("mean_h_divb_over_b".into(), serde_json::json!(ev.divb_series));
     extra.insert("grid_mean_dx_divb_over_b".into(), grid.mean_div_b_rel().into());
     extra.insert("reference_cells".into(), cells.into());
     extra.insert("reference_steps".into(), grid.steps().into());
@@ -369,16 +433,7 @@ pub fn run(args: &ProblemArgs) -> anyhow::Result<Summary> {
     extra.insert("sph_wall_s".into(), sph_wall.into());
     extra.insert("scheme".into(), par.describe().into());
     extra.insert("mhd_scheme".into(), integ.mhd_params().map(|m| m.describe()).unwrap_or_default().into());
-    let summary = Summary {
-        problem: "orszag-tang".into(),
-        n_particles: parts.n_gas(),
-        t_end: integ.time(),
-        wall_s: start.elapsed().as_secs_f64(),
-        norms,
-        extra,
-    };
-    summary.write(&args.out)?;
-    Ok(summary)
+    extra
 }
 
 #[cfg(test)]
