@@ -22,10 +22,11 @@
 
 use super::mhd_reference::{self as fv, Flux, Limiter, Profile};
 use super::output::Summary;
-use super::shock_tube::{l1, plot_panels, setup, Panel, State, TubeSpec};
+use super::shock_tube::{l1, plot_panels, setup, Panel, State, Tube, TubeSpec};
 use super::ProblemArgs;
 use crate::config::Config;
 use crate::integrate::{Boundary, Integrator};
+use crate::particles::Particles;
 use crate::sph::SphParams;
 use anyhow::Context;
 use std::collections::BTreeMap;
@@ -109,6 +110,72 @@ pub fn step_position(xq: &[(f64, f64)], lo: f64, hi: f64, q_lo: f64, q_hi: f64) 
 /// Run problem `name` with set-up `t` and write the output contract.
 pub fn run_tube(t: &MhdTube, args: &ProblemArgs, defaults: &str) -> anyhow::Result<Summary> {
     let start = Instant::now();
+    let (cfg, n, t_end) = configure(t, args, defaults)?;
+    let par = SphParams::from_config(&cfg.sph, 1);
+    let tube = tube_particles(t, n, &par, cfg.sph.gamma);
+    let fixed = tube.fixed.clone();
+    let n_fixed = fixed.iter().filter(|f| **f).count();
+    std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
+    let mut integ = Integrator::new(tube.particles, &cfg, None, Boundary::open())?.with_fixed(fixed.clone())?;
+    log::info!(
+        "{}: {} particles ({} fixed), {}; {}",
+        t.name,
+        integ.particles().len(),
+        n_fixed,
+        par.describe(),
+        integ.mhd_params().map(|m| m.describe()).unwrap_or_default()
+    );
+    let rows = super::evolve_and_write(&mut integ, t_end, 20, &args.out, 1.0 / s4pi())?;
+    let pressure = integ.pressure();
+    let parts = integ.particles();
+
+    // reference
+    let cells = (25 * n).min(10_000);
+    let reference: Profile = fv::solve(&t.tube, cells, t_end, Flux::Hlld, Limiter::Mc, 0.5)
+        .with_context(|| format!("finite-volume reference of {}", t.name))?;
+    let end = EndState::new(parts, &pressure, &fixed, reference);
+    let mut norms = BTreeMap::new();
+    norms.insert("L1".to_string(), end.l1_norms());
+    let title = format!("{}, n = {n}, t = {t_end}", t.name);
+    plot_panels(&args.out.join("profiles.png"), &title, &end.profile_panels(&t.tube))?;
+
+    let e0 = rows[0].total();
+    let e1 = rows[rows.len() - 1].total();
+    let mut extra = serde_json::Map::new();
+    extra.insert("gamma".into(), cfg.sph.gamma.into());
+    extra.insert("n_dense".into(), (n * t.dense_per_n).into());
+    extra.insert("n_fixed".into(), n_fixed.into());
+    extra.insert("steps".into(), integ.steps().into());
+    extra.insert("energy_rel_change".into(), ((e1 - e0) / e0).into());
+    extra.insert(
+        "magnetic_energy_rel_change".into(),
+        ((rows[rows.len() - 1].magnetic - rows[0].magnetic) / rows[0].magnetic).into(),
+    );
+    extra.insert("reference_cells".into(), cells.into());
+    extra.insert("waves".into(), end.wave_positions(&t.waves).into());
+    extra.insert("oscillation".into(), end.plateau_oscillation(t.plateau).into());
+    extra.insert("scheme".into(), par.describe().into());
+    extra.insert("mhd_scheme".into(), integ.mhd_params().map(|m| m.describe()).unwrap_or_default().into());
+    let summary = Summary {
+        problem: t.name.into(),
+        n_particles: parts.len() - n_fixed,
+        t_end: integ.time(),
+        wall_s: start.elapsed().as_secs_f64(),
+        norms,
+        extra,
+    };
+    summary.write(&args.out)?;
+    Ok(summary)
+}
+
+/// √(4π): a Heaviside–Lorentz field × √(4π) is the code's Gaussian field.
+fn s4pi() -> f64 {
+    (4.0 * std::f64::consts::PI).sqrt()
+}
+
+/// The configuration (`defaults` + `--set`), dense-half resolution and end time, checked: 1D,
+/// the tube's γ, MHD on, n ≥ 16.
+fn configure(t: &MhdTube, args: &ProblemArgs, defaults: &str) -> anyhow::Result<(Config, usize, f64)> {
     let cfg = Config::from_str_with(defaults, &format!("<problem {} defaults>", t.name), &args.sets)?;
     let n = args.n.unwrap_or(DEFAULT_N);
     anyhow::ensure!(n >= 16, "--n must be at least 16");
@@ -122,9 +189,14 @@ pub fn run_tube(t: &MhdTube, args: &ProblemArgs, defaults: &str) -> anyhow::Resu
         cfg.sph.gamma
     );
     anyhow::ensure!(cfg.mhd.enabled, "{} needs mhd.enabled = true", t.name);
-    let gamma = cfg.sph.gamma;
-    let par = SphParams::from_config(&cfg.sph, 1);
-    let s4pi = (4.0 * std::f64::consts::PI).sqrt();
+    Ok((cfg, n, t_end))
+}
+
+/// The particles of tube `t` (Gaussian field) with `n × dense_per_n` in the dense half; the
+/// moving particles start with the lattice density too (setup gives it to the fixed ones;
+/// P = (γ−1) u ρ_lattice = P_nominal), so the initial energies include their field energy.
+fn tube_particles(t: &MhdTube, n: usize, par: &SphParams, gamma: f64) -> Tube {
+    let s4pi = s4pi();
     let st = |w: &fv::Prim| State {
         rho: w.rho,
         v: [w.vx, w.vy, w.vz],
@@ -141,127 +213,123 @@ pub fn run_tube(t: &MhdTube, args: &ProblemArgs, defaults: &str) -> anyhow::Resu
         n_dense: n * t.dense_per_n,
         n_fixed: 8,
     };
-    let mut tube = setup(&spec, &par);
-    // moving particles start with the lattice density too (setup gives it to the fixed ones;
-    // P = (γ−1) u ρ_lattice = P_nominal), so the initial energies include their field energy
+    let mut tube = setup(&spec, par);
     for i in 0..tube.particles.n_gas() {
         if tube.particles.gas.rho[i] <= 0.0 {
             let p_nom = if tube.particles.pos[i][0] < spec.xc { spec.left.p } else { spec.right.p };
             tube.particles.gas.rho[i] = p_nom / ((gamma - 1.0) * tube.particles.gas.u[i]);
         }
     }
-    let fixed = tube.fixed.clone();
-    let n_fixed = fixed.iter().filter(|f| **f).count();
-    std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
-    let mut integ = Integrator::new(tube.particles, &cfg, None, Boundary::open())?.with_fixed(fixed.clone())?;
-    log::info!(
-        "{}: {} particles ({} fixed), {}; {}",
-        t.name,
-        integ.particles().len(),
-        n_fixed,
-        par.describe(),
-        integ.mhd_params().map(|m| m.describe()).unwrap_or_default()
-    );
-    let rows = super::evolve_and_write(&mut integ, t_end, 20, &args.out, 1.0 / s4pi)?;
-    let pressure = integ.pressure();
-    let parts = integ.particles();
+    tube
+}
 
-    // reference
-    let cells = (25 * n).min(10_000);
-    let reference: Profile = fv::solve(&t.tube, cells, t_end, Flux::Hlld, Limiter::Mc, 0.5)
-        .with_context(|| format!("finite-volume reference of {}", t.name))?;
-    let xs: Vec<f64> = parts.pos.iter().map(|x| x[0]).collect();
-    let g = &parts.gas;
-    let qs: [Vec<f64>; 5] = [
-        g.rho.clone(),
-        parts.vel.iter().map(|v| v[0]).collect(),
-        parts.vel.iter().map(|v| v[1]).collect(),
-        g.b.iter().map(|b| b[1] / s4pi).collect(),
-        pressure.clone(),
-    ];
-    let names = ["rho", "vx", "vy", "By", "p"];
-    let mut l1n = BTreeMap::new();
-    for (k, name) in names.iter().enumerate() {
-        l1n.insert(name.to_string(), l1(&xs, &qs[k], &fixed, 0.05, 0.95, |x| quantity(&reference.sample(x), k)));
-    }
-    let mut norms = BTreeMap::new();
-    norms.insert("L1".to_string(), l1n);
+/// Names (summary.json) of the compared quantities, in [`quantity`]'s order.
+const NAMES: [&str; 5] = ["rho", "vx", "vy", "By", "p"];
 
-    // wave positions
-    let moving: Vec<usize> = (0..xs.len()).filter(|&i| !fixed[i]).collect();
-    let mut waves = serde_json::Map::new();
-    for w in &t.waves {
-        let q_lo = quantity(&reference.sample(w.lo), w.q);
-        let q_hi = quantity(&reference.sample(w.hi), w.q);
-        let ref_pts: Vec<(f64, f64)> =
-            reference.x.iter().zip(&reference.w).map(|(x, p)| (*x, quantity(p, w.q))).collect();
-        let sph_pts: Vec<(f64, f64)> = moving.iter().map(|&i| (xs[i], qs[w.q][i])).collect();
-        let xr = step_position(&ref_pts, w.lo, w.hi, q_lo, q_hi);
-        let xsph = step_position(&sph_pts, w.lo, w.hi, q_lo, q_hi);
-        let near = moving.iter().min_by(|&&i, &&j| (xs[i] - xr).abs().total_cmp(&(xs[j] - xr).abs()));
-        let h = near.map(|&i| g.h[i]).unwrap_or(f64::NAN);
-        waves.insert(
-            w.name.into(),
-            serde_json::json!({"x_ref": xr, "x_sph": xsph, "dx": xsph - xr, "dx_over_h": (xsph - xr) / h, "h": h}),
-        );
-    }
-    // oscillation behind the slow shock: deviation of v_y, v_x, ρ, B_y on the plateau
-    let mut osc = serde_json::Map::new();
-    let on_plateau: Vec<usize> =
-        moving.iter().copied().filter(|&i| xs[i] >= t.plateau.0 && xs[i] <= t.plateau.1).collect();
-    for (k, name) in names.iter().enumerate() {
-        let d: Vec<f64> =
-            on_plateau.iter().map(|&i| (qs[k][i] - quantity(&reference.sample(xs[i]), k)).abs()).collect();
-        let max = d.iter().copied().fold(0.0, f64::max);
-        let rms = (d.iter().map(|x| x * x).sum::<f64>() / d.len().max(1) as f64).sqrt();
-        osc.insert(name.to_string(), serde_json::json!({"max": max, "rms": rms}));
+/// The particles at t_end next to the finite-volume reference: what the comparisons share.
+struct EndState<'a> {
+    /// Positions and (ρ, v_x, v_y, B_y, p) of every particle (field in Heaviside–Lorentz units).
+    xs: Vec<f64>,
+    qs: [Vec<f64>; 5],
+    fixed: &'a [bool],
+    /// Indices of the moving particles.
+    moving: Vec<usize>,
+    parts: &'a Particles,
+    reference: Profile,
+}
+
+impl<'a> EndState<'a> {
+    /// The compared quantities of `parts` (with their `pressure`) and the `reference`.
+    fn new(parts: &'a Particles, pressure: &[f64], fixed: &'a [bool], reference: Profile) -> Self {
+        let xs: Vec<f64> = parts.pos.iter().map(|x| x[0]).collect();
+        let g = &parts.gas;
+        let qs: [Vec<f64>; 5] = [
+            g.rho.clone(),
+            parts.vel.iter().map(|v| v[0]).collect(),
+            parts.vel.iter().map(|v| v[1]).collect(),
+            g.b.iter().map(|b| b[1] / s4pi()).collect(),
+            pressure.to_vec(),
+        ];
+        let moving: Vec<usize> = (0..xs.len()).filter(|&i| !fixed[i]).collect();
+        EndState { xs, qs, fixed, moving, parts, reference }
     }
 
-    // profiles
-    let xr: Vec<f64> = (0..=2000).map(|i| t.tube.x0 + (t.tube.x1 - t.tube.x0) * i as f64 / 2000.0).collect();
-    let sel: Vec<usize> = moving.iter().copied().filter(|&i| xs[i] >= t.tube.x0 && xs[i] <= t.tube.x1).collect();
-    let labels = ["density", "velocity x", "velocity y", "B_y", "pressure"];
-    let panels: Vec<Panel> = (0..5)
-        .map(|k| Panel {
-            name: labels[k].to_string(),
-            points: sel.iter().map(|&i| (xs[i], qs[k][i])).collect(),
-            reference: xr.iter().map(|&x| (x, quantity(&reference.sample(x), k))).collect(),
-        })
-        .chain(std::iter::once(Panel {
-            name: "B_z".into(),
-            points: sel.iter().map(|&i| (xs[i], g.b[i][2] / s4pi)).collect(),
-            reference: xr.iter().map(|&x| (x, reference.sample(x).bz)).collect(),
-        }))
-        .collect();
-    plot_panels(&args.out.join("profiles.png"), &format!("{}, n = {n}, t = {t_end}", t.name), &panels)?;
+    /// The reference's quantity `k` at `x`.
+    fn reference_at(&self, x: f64, k: usize) -> f64 {
+        quantity(&self.reference.sample(x), k)
+    }
 
-    let e0 = rows[0].total();
-    let e1 = rows[rows.len() - 1].total();
-    let mut extra = serde_json::Map::new();
-    extra.insert("gamma".into(), gamma.into());
-    extra.insert("n_dense".into(), (n * t.dense_per_n).into());
-    extra.insert("n_fixed".into(), n_fixed.into());
-    extra.insert("steps".into(), integ.steps().into());
-    extra.insert("energy_rel_change".into(), ((e1 - e0) / e0).into());
-    extra.insert(
-        "magnetic_energy_rel_change".into(),
-        ((rows[rows.len() - 1].magnetic - rows[0].magnetic) / rows[0].magnetic).into(),
-    );
-    extra.insert("reference_cells".into(), cells.into());
-    extra.insert("waves".into(), waves.into());
-    extra.insert("oscillation".into(), osc.into());
-    extra.insert("scheme".into(), par.describe().into());
-    extra.insert("mhd_scheme".into(), integ.mhd_params().map(|m| m.describe()).unwrap_or_default().into());
-    let summary = Summary {
-        problem: t.name.into(),
-        n_particles: parts.len() - n_fixed,
-        t_end: integ.time(),
-        wall_s: start.elapsed().as_secs_f64(),
-        norms,
-        extra,
-    };
-    summary.write(&args.out)?;
-    Ok(summary)
+    /// L1 norm of each quantity over the moving particles in [0.05, 0.95].
+    fn l1_norms(&self) -> BTreeMap<String, f64> {
+        let mut l1n = BTreeMap::new();
+        for (k, name) in NAMES.iter().enumerate() {
+            l1n.insert(
+                name.to_string(),
+                l1(&self.xs, &self.qs[k], self.fixed, 0.05, 0.95, |x| self.reference_at(x, k)),
+            );
+        }
+        l1n
+    }
+
+    /// The equivalent-step position of each wave in SPH and reference, their offset in units
+    /// of the local smoothing length.
+    fn wave_positions(&self, waves: &[Wave]) -> serde_json::Map<String, serde_json::Value> {
+        let (xs, moving) = (&self.xs, &self.moving);
+        let mut out = serde_json::Map::new();
+        for w in waves {
+            let q_lo = self.reference_at(w.lo, w.q);
+            let q_hi = self.reference_at(w.hi, w.q);
+            let ref_pts: Vec<(f64, f64)> =
+                self.reference.x.iter().zip(&self.reference.w).map(|(x, p)| (*x, quantity(p, w.q))).collect();
+            let sph_pts: Vec<(f64, f64)> = moving.iter().map(|&i| (xs[i], self.qs[w.q][i])).collect();
+            let xr = step_position(&ref_pts, w.lo, w.hi, q_lo, q_hi);
+            let xsph = step_position(&sph_pts, w.lo, w.hi, q_lo, q_hi);
+            let near = moving.iter().min_by(|&&i, &&j| (xs[i] - xr).abs().total_cmp(&(xs[j] - xr).abs()));
+            let h = near.map(|&i| self.parts.gas.h[i]).unwrap_or(f64::NAN);
+            out.insert(
+                w.name.into(),
+                serde_json::json!({"x_ref": xr, "x_sph": xsph, "dx": xsph - xr, "dx_over_h": (xsph - xr) / h, "h": h}),
+            );
+        }
+        out
+    }
+
+    /// Oscillation behind the slow shock: max and rms deviation of each quantity from the
+    /// reference on the post-shock `plateau`.
+    fn plateau_oscillation(&self, plateau: (f64, f64)) -> serde_json::Map<String, serde_json::Value> {
+        let xs = &self.xs;
+        let mut osc = serde_json::Map::new();
+        let on_plateau: Vec<usize> =
+            self.moving.iter().copied().filter(|&i| xs[i] >= plateau.0 && xs[i] <= plateau.1).collect();
+        for (k, name) in NAMES.iter().enumerate() {
+            let d: Vec<f64> = on_plateau.iter().map(|&i| (self.qs[k][i] - self.reference_at(xs[i], k)).abs()).collect();
+            let max = d.iter().copied().fold(0.0, f64::max);
+            let rms = (d.iter().map(|x| x * x).sum::<f64>() / d.len().max(1) as f64).sqrt();
+            osc.insert(name.to_string(), serde_json::json!({"max": max, "rms": rms}));
+        }
+        osc
+    }
+
+    /// `profiles.png`'s panels: each quantity and B_z of the moving particles inside the tube,
+    /// against the reference sampled at 2001 points.
+    fn profile_panels(&self, tube: &fv::Tube) -> Vec<Panel> {
+        let xs = &self.xs;
+        let xr: Vec<f64> = (0..=2000).map(|i| tube.x0 + (tube.x1 - tube.x0) * i as f64 / 2000.0).collect();
+        let sel: Vec<usize> = self.moving.iter().copied().filter(|&i| xs[i] >= tube.x0 && xs[i] <= tube.x1).collect();
+        let labels = ["density", "velocity x", "velocity y", "B_y", "pressure"];
+        (0..5)
+            .map(|k| Panel {
+                name: labels[k].to_string(),
+                points: sel.iter().map(|&i| (xs[i], self.qs[k][i])).collect(),
+                reference: xr.iter().map(|&x| (x, self.reference_at(x, k))).collect(),
+            })
+            .chain(std::iter::once(Panel {
+                name: "B_z".into(),
+                points: sel.iter().map(|&i| (xs[i], self.parts.gas.b[i][2] / s4pi())).collect(),
+                reference: xr.iter().map(|&x| (x, self.reference.sample(x).bz)).collect(),
+            }))
+            .collect()
+    }
 }
 
 /// Run Brio–Wu and write the output contract.
