@@ -476,10 +476,41 @@ fn observed_from(t: observe::RmTable) -> Observed {
     }
 }
 
+/// Line colours of the cross-snapshot figures, cycled over the snapshots.
+const SNAPSHOT_COLOURS: [RGBColor; 5] =
+    [RGBColor(0, 0, 0), RGBColor(200, 30, 30), RGBColor(30, 30, 200), RGBColor(0, 140, 0), RGBColor(160, 0, 160)];
+
 /// Run the whole analysis on `snapshots`, writing into `out`; returns the summary.
 pub fn analyse(snapshots: &[PathBuf], out: &Path, opts: &AnalyseOptions) -> Result<Value> {
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
-    let observed = match &opts.observed {
+    let observed = load_observed(&opts.observed)?;
+    let all = analyse_each(snapshots, out, opts, observed.as_ref())?;
+    if snapshots.len() > 1 {
+        write(&out.join("halos.csv"), all.halos_csv.as_bytes())?;
+    }
+    let results = &all.results;
+    let mut summary = json!({ "snapshots": all.summaries });
+    fig5_excursion(out, results, opts)?;
+    summary["ks_between_snapshots"] = ks_between_snapshots(results);
+    fig6_cumulative(out, results, observed.as_ref())?;
+    fig7_rm_vs_kpc(out, results)?;
+    if let Some(o) = &observed {
+        summary["observed"] = fig8_profile(out, results, o, opts)?;
+    }
+    if let (Some(first), Some(last)) = (&all.first, &all.last) {
+        let (key, value) = fig2_growth(out, first, last, opts)?;
+        if let Some(key) = key {
+            summary[key] = value;
+        }
+    }
+    write(&out.join("summary.json"), serde_json::to_string_pretty(&summary)?.as_bytes())?;
+    Ok(summary)
+}
+
+/// The observed RM sample the options compare with: a CSV file, the built-in Clarke et al.
+/// (2001) table, or none.
+fn load_observed(which: &Observation) -> Result<Option<Observed>> {
+    Ok(match which {
         Observation::File(p) => Some(read_observed(p)?),
         Observation::Clarke2001 => Some(observed_from(observe::parse_rm_csv(
             CLARKE_2001_CSV,
@@ -487,71 +518,130 @@ pub fn analyse(snapshots: &[PathBuf], out: &Path, opts: &AnalyseOptions) -> Resu
             &["rm_rad_m2", "r_over_abell_h50"],
         )?)),
         Observation::None => None,
+    })
+}
+
+/// A snapshot as written (not re-read at z = 0): its particles, scale factor and time, for the
+/// growth figure.
+struct Written {
+    p: Particles,
+    a: f64,
+    time: f64,
+}
+
+/// What the per-snapshot analyses hand to the cross-snapshot figures and the summary.
+struct PerSnapshot {
+    /// Each snapshot's summary.
+    summaries: Vec<Value>,
+    /// Each snapshot's results for the figures.
+    results: Vec<SnapResult>,
+    /// The halo catalogues of all snapshots, with a `snapshot` column.
+    halos_csv: String,
+    /// The first snapshot and (when there are several) the last.
+    first: Option<Written>,
+    last: Option<Written>,
+}
+
+/// Analyse every snapshot into its own folder (`out` itself for a single one), collecting what
+/// the cross-snapshot products need.
+fn analyse_each(
+    snapshots: &[PathBuf],
+    out: &Path,
+    opts: &AnalyseOptions,
+    observed: Option<&Observed>,
+) -> Result<PerSnapshot> {
+    let mut all = PerSnapshot {
+        summaries: Vec::new(),
+        results: Vec::new(),
+        halos_csv: format!("{},snapshot\n", halos::HALOS_CSV_HEADER),
+        first: None,
+        last: None,
     };
-    let mut per_snap = Vec::new();
-    let mut results: Vec<SnapResult> = Vec::new();
-    let mut all_halos = format!("{},snapshot\n", halos::HALOS_CSV_HEADER);
-    let mut first: Option<(Particles, f64, f64)> = None;
-    let mut last: Option<(Particles, f64, f64)> = None;
     let names = snapshot_labels(snapshots);
     for (path, stem) in snapshots.iter().zip(names) {
         let dir = if snapshots.len() == 1 { out.to_path_buf() } else { out.join(&stem) };
         std::fs::create_dir_all(&dir)?;
-        let (p, meta_read, has_b) = read(path)?;
-        let (meta, reread) = match opts.as_z0 {
-            true => {
-                let (m, info) = as_z0(&meta_read).with_context(|| path.display().to_string())?;
-                (m, Some(info))
-            }
-            false => (meta_read.clone(), None),
-        };
-        let (mut summary, res, hcsv) = analyse_snapshot(&p, &meta, has_b, &dir, &stem, opts, observed.as_ref())?;
-        if let Some(info) = reread {
-            summary["as_z0"] = info;
-            write(&dir.join("summary.json"), serde_json::to_string_pretty(&summary)?.as_bytes())?;
-        }
+        let (summary, res, hcsv, written) = analyse_file(path, &dir, &stem, opts, observed)?;
         for line in hcsv.lines().skip(1) {
-            all_halos.push_str(&format!("{line},{stem}\n"));
+            all.halos_csv.push_str(&format!("{line},{stem}\n"));
         }
-        per_snap.push(summary);
-        results.push(res);
-        // the growth figure compares the snapshots as written (also under --as-z0)
-        let a = meta_read.scale_factor();
-        if first.is_none() {
-            first = Some((p, a, meta_read.time));
+        all.summaries.push(summary);
+        all.results.push(res);
+        if all.first.is_none() {
+            all.first = Some(written);
         } else {
-            last = Some((p, a, meta_read.time));
+            all.last = Some(written);
         }
     }
-    if snapshots.len() > 1 {
-        write(&out.join("halos.csv"), all_halos.as_bytes())?;
+    Ok(all)
+}
+
+/// Read one snapshot (re-read at z = 0 under `as_z0`, which its summary then records) and
+/// analyse it into `dir`; also returns the snapshot as written, since the growth figure
+/// compares the snapshots as written (also under `--as-z0`).
+fn analyse_file(
+    path: &Path,
+    dir: &Path,
+    stem: &str,
+    opts: &AnalyseOptions,
+    observed: Option<&Observed>,
+) -> Result<(Value, SnapResult, String, Written)> {
+    let (p, meta_read, has_b) = read(path)?;
+    let (meta, reread) = match opts.as_z0 {
+        true => {
+            let (m, info) = as_z0(&meta_read).with_context(|| path.display().to_string())?;
+            (m, Some(info))
+        }
+        false => (meta_read.clone(), None),
+    };
+    let (mut summary, res, hcsv) = analyse_snapshot(&p, &meta, has_b, dir, stem, opts, observed)?;
+    if let Some(info) = reread {
+        summary["as_z0"] = info;
+        write(&dir.join("summary.json"), serde_json::to_string_pretty(&summary)?.as_bytes())?;
     }
-    let mut summary = json!({ "snapshots": per_snap });
-    // Fig. 5: excursion sets of every snapshot
-    let cols =
-        [RGBColor(0, 0, 0), RGBColor(200, 30, 30), RGBColor(30, 30, 200), RGBColor(0, 140, 0), RGBColor(160, 0, 160)];
-    if results.iter().any(|r| !r.fractions.is_empty()) {
-        let series = results
-            .iter()
-            .enumerate()
-            .map(|(k, r)| Series {
-                label: r.name.clone(),
-                points: opts.thresholds.iter().cloned().zip(r.fractions.iter().cloned()).collect(),
-                color: cols[k % cols.len()],
-                style: if k % 2 == 0 { Style::Line } else { Style::Dashed },
-            })
-            .collect();
-        let lp = LinePlot {
-            title: "Excursion sets: area fraction with |RM| > threshold (3 axes)".into(),
-            xlabel: "threshold [rad/m^2]".into(),
-            ylabel: "F".into(),
-            logx: true,
-            logy: true,
-            series,
-        };
-        plot::line_png(&out.join("fig5_excursion.png"), &lp).map_err(anyhow::Error::msg)?;
+    let written = Written { p, a: meta_read.scale_factor(), time: meta_read.time };
+    Ok((summary, res, hcsv, written))
+}
+
+/// Line style of snapshot `k` in the cross-snapshot figures (alternating solid and dashed).
+fn snapshot_style(k: usize) -> Style {
+    if k.is_multiple_of(2) {
+        Style::Line
+    } else {
+        Style::Dashed
     }
-    // Fig. 6: cumulative beam distributions, KS between snapshots and vs observation
+}
+
+/// Fig. 5: the excursion sets (area fraction above each |RM| threshold) of every snapshot,
+/// when any snapshot has them.
+fn fig5_excursion(out: &Path, results: &[SnapResult], opts: &AnalyseOptions) -> Result<()> {
+    if !results.iter().any(|r| !r.fractions.is_empty()) {
+        return Ok(());
+    }
+    let cols = SNAPSHOT_COLOURS;
+    let series = results
+        .iter()
+        .enumerate()
+        .map(|(k, r)| Series {
+            label: r.name.clone(),
+            points: opts.thresholds.iter().cloned().zip(r.fractions.iter().cloned()).collect(),
+            color: cols[k % cols.len()],
+            style: snapshot_style(k),
+        })
+        .collect();
+    let lp = LinePlot {
+        title: "Excursion sets: area fraction with |RM| > threshold (3 axes)".into(),
+        xlabel: "threshold [rad/m^2]".into(),
+        ylabel: "F".into(),
+        logx: true,
+        logy: true,
+        series,
+    };
+    plot::line_png(&out.join("fig5_excursion.png"), &lp).map_err(anyhow::Error::msg)
+}
+
+/// Fig. 6's statistics: the two-sample KS test of the beam RMs of every pair of snapshots.
+fn ks_between_snapshots(results: &[SnapResult]) -> Value {
     let mut ks = Vec::new();
     for i in 0..results.len() {
         for j in i + 1..results.len() {
@@ -560,212 +650,228 @@ pub fn analyse(snapshots: &[PathBuf], out: &Path, opts: &AnalyseOptions) -> Resu
             }
         }
     }
-    summary["ks_between_snapshots"] = json!(ks);
+    json!(ks)
+}
+
+/// The empirical cumulative distribution of `values` (sorted in place) as plot points.
+fn cumulative_points(values: &mut [f64]) -> Vec<(f64, f64)> {
+    values.sort_by(f64::total_cmp);
+    let n = values.len() as f64;
+    values.iter().enumerate().map(|(i, v)| (*v, (i + 1) as f64 / n)).collect()
+}
+
+/// Fig. 6: cumulative distributions of the beam RMs of every snapshot, and of the observed RMs
+/// inside one Abell radius (raw and control-corrected).
+fn fig6_cumulative(out: &Path, results: &[SnapResult], observed: Option<&Observed>) -> Result<()> {
+    let cols = SNAPSHOT_COLOURS;
     let mut cum_series = Vec::new();
     for (k, r) in results.iter().enumerate() {
         if r.beams.is_empty() {
             continue;
         }
-        let mut s = r.beams.clone();
-        s.sort_by(f64::total_cmp);
-        let n = s.len() as f64;
         cum_series.push(Series {
             label: r.name.clone(),
-            points: s.iter().enumerate().map(|(i, v)| (*v, (i + 1) as f64 / n)).collect(),
+            points: cumulative_points(&mut r.beams.clone()),
             color: cols[k % cols.len()],
-            style: if k % 2 == 0 { Style::Line } else { Style::Dashed },
+            style: snapshot_style(k),
         });
     }
-    if let Some(o) = &observed {
+    if let Some(o) = observed {
         let (corr, _) = observe::control_corrected(&o.rm, &o.r_abell, &o.cluster, 1.0);
         for (lab, vals, col) in [
             ("observed r<1 A", &o.rm, RGBColor(230, 120, 0)),
             ("observed, control-corrected", &corr, RGBColor(160, 0, 160)),
         ] {
             let mut s: Vec<f64> = vals.iter().zip(&o.r_abell).filter(|(_, r)| **r < 1.0).map(|(v, _)| *v).collect();
-            s.sort_by(f64::total_cmp);
-            let n = s.len() as f64;
             cum_series.push(Series {
                 label: lab.into(),
-                points: s.iter().enumerate().map(|(i, v)| (*v, (i + 1) as f64 / n)).collect(),
+                points: cumulative_points(&mut s),
                 color: col,
                 style: Style::Points,
             });
         }
     }
-    if !cum_series.is_empty() {
-        let lp = LinePlot {
-            title: "Cumulative RM distribution of beams".into(),
-            xlabel: "RM [rad/m^2]".into(),
-            ylabel: "N(<RM)/N".into(),
-            logx: false,
-            logy: false,
-            series: cum_series,
-        };
-        plot::line_png(&out.join("fig6_cumulative_rm.png"), &lp).map_err(anyhow::Error::msg)?;
+    if cum_series.is_empty() {
+        return Ok(());
     }
-    // Fig. 7: |RM| against projected radius in kpc — Coma and the simulated radial beams
-    {
-        let coma =
-            observe::parse_rm_csv(COMA_CSV, "coma_a1656_rmtable_rms.csv (built in)", &["rm_rad_m2", "r_kpc_h50_eds"])?;
-        let mut series = vec![Series {
-            label: "Coma (RMTable), H0=50".into(),
-            points: coma
-                .col("r_kpc_h50_eds")
-                .iter()
-                .cloned()
-                .zip(coma.col("rm_rad_m2").iter().map(|v| v.abs()))
-                .collect(),
-            color: RGBColor(0, 0, 0),
-            style: Style::Points,
-        }];
-        for (k, r) in results.iter().enumerate() {
-            if !r.radial_beams.is_empty() {
-                series.push(Series {
-                    label: r.name.clone(),
-                    points: r.radial_beams.iter().take(2000).map(|&(ra, v)| (ra * r.abell_kpc, v.abs())).collect(),
-                    color: cols[(k + 1) % cols.len()],
-                    style: Style::Points,
-                });
-            }
-        }
-        if series.len() > 1 {
-            let lp = LinePlot {
-                title: "|RM| vs projected radius: simulated beams and Coma".into(),
-                xlabel: "r [kpc]".into(),
-                ylabel: "|RM| [rad/m^2]".into(),
-                logx: true,
-                logy: true,
-                series,
-            };
-            plot::line_png(&out.join("fig7_rm_vs_r_kpc.png"), &lp).map_err(anyhow::Error::msg)?;
-        }
-    }
-    // Fig. 8: cluster sample vs simulated medians
-    if let Some(o) = &observed {
-        let prof = observe::radial_profile(&o.r_abell, &o.rm, opts.per_bin);
-        let (corr, offsets) = observe::control_corrected(&o.rm, &o.r_abell, &o.cluster, 1.0);
-        let prof_c = observe::radial_profile(&o.r_abell, &corr, opts.per_bin);
-        let mut csv = String::from("sample,r_min,r_max,r_median,n,mean,median,p25,p75\n");
-        for (lab, pr) in [("observed", &prof), ("observed_control_corrected", &prof_c)] {
-            for b in pr.iter() {
-                csv.push_str(&format!(
-                    "{lab},{},{},{},{},{},{},{},{}\n",
-                    b.r_min, b.r_max, b.r_median, b.n, b.mean, b.median, b.p25, b.p75
-                ));
-            }
-        }
-        let mut series = vec![
-            Series {
-                label: "observed |RM|".into(),
-                points: o.r_abell.iter().cloned().zip(o.rm.iter().map(|v| v.abs())).collect(),
-                color: RGBColor(100, 100, 100),
-                style: Style::Points,
-            },
-            Series {
-                label: "observed median".into(),
-                points: prof.iter().map(|b| (b.r_median, b.median)).collect(),
-                color: RGBColor(0, 0, 0),
-                style: Style::Line,
-            },
-            Series {
-                label: "25/75 percentiles".into(),
-                points: prof.iter().map(|b| (b.r_median, b.p25)).collect(),
-                color: RGBColor(0, 0, 0),
-                style: Style::Dashed,
-            },
-            Series {
-                label: "".into(),
-                points: prof.iter().map(|b| (b.r_median, b.p75)).collect(),
-                color: RGBColor(0, 0, 0),
-                style: Style::Dashed,
-            },
-        ];
-        for (k, r) in results.iter().enumerate() {
-            if r.radial_beams.is_empty() {
-                continue;
-            }
-            let (rr, vv): (Vec<f64>, Vec<f64>) = r.radial_beams.iter().cloned().unzip();
-            let sp = observe::radial_profile(&rr, &vv, opts.per_bin.max(rr.len() / 20));
-            for b in &sp {
-                csv.push_str(&format!(
-                    "sim_{},{},{},{},{},{},{},{},{}\n",
-                    r.name, b.r_min, b.r_max, b.r_median, b.n, b.mean, b.median, b.p25, b.p75
-                ));
-            }
+    let lp = LinePlot {
+        title: "Cumulative RM distribution of beams".into(),
+        xlabel: "RM [rad/m^2]".into(),
+        ylabel: "N(<RM)/N".into(),
+        logx: false,
+        logy: false,
+        series: cum_series,
+    };
+    plot::line_png(&out.join("fig6_cumulative_rm.png"), &lp).map_err(anyhow::Error::msg)
+}
+
+/// Fig. 7: |RM| against projected radius in kpc — Coma (built-in RMTable sample) and the
+/// simulated radial beams; drawn only when some snapshot has radial beams.
+fn fig7_rm_vs_kpc(out: &Path, results: &[SnapResult]) -> Result<()> {
+    let cols = SNAPSHOT_COLOURS;
+    let coma =
+        observe::parse_rm_csv(COMA_CSV, "coma_a1656_rmtable_rms.csv (built in)", &["rm_rad_m2", "r_kpc_h50_eds"])?;
+    let mut series = vec![Series {
+        label: "Coma (RMTable), H0=50".into(),
+        points: coma.col("r_kpc_h50_eds").iter().cloned().zip(coma.col("rm_rad_m2").iter().map(|v| v.abs())).collect(),
+        color: RGBColor(0, 0, 0),
+        style: Style::Points,
+    }];
+    for (k, r) in results.iter().enumerate() {
+        if !r.radial_beams.is_empty() {
             series.push(Series {
-                label: format!("median {}", r.name),
-                points: sp.iter().map(|b| (b.r_median, b.median)).collect(),
+                label: r.name.clone(),
+                points: r.radial_beams.iter().take(2000).map(|&(ra, v)| (ra * r.abell_kpc, v.abs())).collect(),
                 color: cols[(k + 1) % cols.len()],
-                style: Style::Dashed,
+                style: Style::Points,
             });
         }
-        write(&out.join("fig8_profile.csv"), csv.as_bytes())?;
-        let lp = LinePlot {
-            title: "|RM| vs radius: observed cluster sample and simulations".into(),
-            xlabel: "r / r_Abell".into(),
-            ylabel: "|RM| [rad/m^2]".into(),
-            logx: true,
-            logy: true,
-            series,
-        };
-        plot::line_png(&out.join("fig8_rm_vs_radius.png"), &lp).map_err(anyhow::Error::msg)?;
-        summary["observed"] = json!({
-            "file": match &opts.observed { Observation::File(p) => p.display().to_string(), _ => "data/faraday/clarke2001_cluster_rms.csv".into() },
-            "n": o.rm.len(),
-            "profile": prof,
-            "profile_control_corrected": prof_c,
-            "control_offsets_rad_m2": offsets,
+    }
+    if series.len() <= 1 {
+        return Ok(());
+    }
+    let lp = LinePlot {
+        title: "|RM| vs projected radius: simulated beams and Coma".into(),
+        xlabel: "r [kpc]".into(),
+        ylabel: "|RM| [rad/m^2]".into(),
+        logx: true,
+        logy: true,
+        series,
+    };
+    plot::line_png(&out.join("fig7_rm_vs_r_kpc.png"), &lp).map_err(anyhow::Error::msg)
+}
+
+/// One `fig8_profile.csv` row per radial bin of `profile`, labelled `sample`.
+fn profile_rows(csv: &mut String, sample: &str, profile: &[observe::ProfileBin]) {
+    for b in profile {
+        csv.push_str(&format!(
+            "{sample},{},{},{},{},{},{},{},{}\n",
+            b.r_min, b.r_max, b.r_median, b.n, b.mean, b.median, b.p25, b.p75
+        ));
+    }
+}
+
+/// Fig. 8's observed series: every measured |RM|, and the median and 25/75 percentiles of the
+/// radial profile `prof`.
+fn observed_profile_series(o: &Observed, prof: &[observe::ProfileBin]) -> Vec<Series> {
+    let black = RGBColor(0, 0, 0);
+    let along =
+        |f: fn(&observe::ProfileBin) -> f64| -> Vec<(f64, f64)> { prof.iter().map(|b| (b.r_median, f(b))).collect() };
+    vec![
+        Series {
+            label: "observed |RM|".into(),
+            points: o.r_abell.iter().cloned().zip(o.rm.iter().map(|v| v.abs())).collect(),
+            color: RGBColor(100, 100, 100),
+            style: Style::Points,
+        },
+        Series { label: "observed median".into(), points: along(|b| b.median), color: black, style: Style::Line },
+        Series { label: "25/75 percentiles".into(), points: along(|b| b.p25), color: black, style: Style::Dashed },
+        Series { label: "".into(), points: along(|b| b.p75), color: black, style: Style::Dashed },
+    ]
+}
+
+/// Fig. 8: the observed cluster sample's radial |RM| profile (raw and control-corrected)
+/// against the simulated medians, as CSV and PNG; returns the summary's `observed` entry.
+fn fig8_profile(out: &Path, results: &[SnapResult], o: &Observed, opts: &AnalyseOptions) -> Result<Value> {
+    let cols = SNAPSHOT_COLOURS;
+    let prof = observe::radial_profile(&o.r_abell, &o.rm, opts.per_bin);
+    let (corr, offsets) = observe::control_corrected(&o.rm, &o.r_abell, &o.cluster, 1.0);
+    let prof_c = observe::radial_profile(&o.r_abell, &corr, opts.per_bin);
+    let mut csv = String::from("sample,r_min,r_max,r_median,n,mean,median,p25,p75\n");
+    profile_rows(&mut csv, "observed", &prof);
+    profile_rows(&mut csv, "observed_control_corrected", &prof_c);
+    let mut series = observed_profile_series(o, &prof);
+    for (k, r) in results.iter().enumerate() {
+        if r.radial_beams.is_empty() {
+            continue;
+        }
+        let (rr, vv): (Vec<f64>, Vec<f64>) = r.radial_beams.iter().cloned().unzip();
+        let sp = observe::radial_profile(&rr, &vv, opts.per_bin.max(rr.len() / 20));
+        profile_rows(&mut csv, &format!("sim_{}", r.name), &sp);
+        series.push(Series {
+            label: format!("median {}", r.name),
+            points: sp.iter().map(|b| (b.r_median, b.median)).collect(),
+            color: cols[(k + 1) % cols.len()],
+            style: Style::Dashed,
         });
     }
-    // Fig. 2: growth between the first and last snapshot, when they are two times of one run
-    if let (Some((p0, a0, t0)), Some((p1, a1, t1))) = (&first, &last) {
-        if t1 <= t0 {
-            log::info!("field growth skipped: the last snapshot is not later than the first (time {t1} vs {t0})");
-            summary["growth_skipped"] = json!("the snapshots are not successive times of one run");
-        } else {
-            let g = growth::field_growth(p0, *a0, p1, *a1, opts.gamma);
-            if g.density_ratio.is_empty() {
-                log::warn!("field growth: no gas particle with a field matched by id between first and last snapshot");
-            } else {
-                let slope = growth::growth_slope(&g);
-                let (lo, hi) = g.density_ratio.iter().fold((f64::INFINITY, 0.0f64), |a, &d| (a.0.min(d), a.1.max(d)));
-                let line = Series {
-                    label: "(ρ/ρ0)^(2/3)".into(),
-                    points: (0..=50)
-                        .map(|k| lo * (hi / lo).powf(k as f64 / 50.0))
-                        .map(|d| (d, d.powf(2.0 / 3.0)))
-                        .collect(),
-                    color: RGBColor(0, 200, 255),
-                    style: Style::Line,
-                };
-                plot::hist2d_png(
-                    &out.join("fig2_growth.png"),
-                    "|B|/|B_init| vs ρ/ρ_init (comoving)",
-                    ("ρ/ρ_init", "|B|/|B_init|"),
-                    &g.density_ratio,
-                    &g.field_ratio,
-                    &[line],
-                )
-                .map_err(anyhow::Error::msg)?;
-                let mut csv = String::from("density_ratio,field_ratio,alfven_over_sound\n");
-                for k in 0..g.density_ratio.len() {
-                    csv.push_str(&format!("{},{},{}\n", g.density_ratio[k], g.field_ratio[k], g.alfven_over_sound[k]));
-                }
-                write(&out.join("growth.csv"), csv.as_bytes())?;
-                let va: Vec<f64> = g.alfven_over_sound.iter().cloned().filter(|v| v.is_finite()).collect();
-                summary["growth"] = json!({
-                    "n_matched": g.density_ratio.len(),
-                    "slope_dlnB_dlnrho": slope,
-                    "alfven_over_sound_median": stats::percentile(&va, 50.0),
-                    "alfven_over_sound_p90": stats::percentile(&va, 90.0),
-                    "medians": growth::growth_summary(&g),
-                });
-            }
-        }
+    write(&out.join("fig8_profile.csv"), csv.as_bytes())?;
+    let lp = LinePlot {
+        title: "|RM| vs radius: observed cluster sample and simulations".into(),
+        xlabel: "r / r_Abell".into(),
+        ylabel: "|RM| [rad/m^2]".into(),
+        logx: true,
+        logy: true,
+        series,
+    };
+    plot::line_png(&out.join("fig8_rm_vs_radius.png"), &lp).map_err(anyhow::Error::msg)?;
+    Ok(json!({
+        "file": match &opts.observed { Observation::File(p) => p.display().to_string(), _ => "data/faraday/clarke2001_cluster_rms.csv".into() },
+        "n": o.rm.len(),
+        "profile": prof,
+        "profile_control_corrected": prof_c,
+        "control_offsets_rad_m2": offsets,
+    }))
+}
+
+/// Fig. 2: growth of |B| against density between the first and last snapshot, when they are
+/// two times of one run. Returns the summary key (`growth` or `growth_skipped`; none when no
+/// gas particle with a field matches) and its value.
+fn fig2_growth(
+    out: &Path,
+    first: &Written,
+    last: &Written,
+    opts: &AnalyseOptions,
+) -> Result<(Option<&'static str>, Value)> {
+    let (t0, t1) = (first.time, last.time);
+    if t1 <= t0 {
+        log::info!("field growth skipped: the last snapshot is not later than the first (time {t1} vs {t0})");
+        return Ok((Some("growth_skipped"), json!("the snapshots are not successive times of one run")));
     }
-    write(&out.join("summary.json"), serde_json::to_string_pretty(&summary)?.as_bytes())?;
-    Ok(summary)
+    let g = growth::field_growth(&first.p, first.a, &last.p, last.a, opts.gamma);
+    if g.density_ratio.is_empty() {
+        log::warn!("field growth: no gas particle with a field matched by id between first and last snapshot");
+        return Ok((None, Value::Null));
+    }
+    let slope = growth::growth_slope(&g);
+    growth_png(&out.join("fig2_growth.png"), &g)?;
+    let mut csv = String::from("density_ratio,field_ratio,alfven_over_sound\n");
+    for k in 0..g.density_ratio.len() {
+        csv.push_str(&format!("{},{},{}\n", g.density_ratio[k], g.field_ratio[k], g.alfven_over_sound[k]));
+    }
+    write(&out.join("growth.csv"), csv.as_bytes())?;
+    let va: Vec<f64> = g.alfven_over_sound.iter().cloned().filter(|v| v.is_finite()).collect();
+    Ok((
+        Some("growth"),
+        json!({
+            "n_matched": g.density_ratio.len(),
+            "slope_dlnB_dlnrho": slope,
+            "alfven_over_sound_median": stats::percentile(&va, 50.0),
+            "alfven_over_sound_p90": stats::percentile(&va, 90.0),
+            "medians": growth::growth_summary(&g),
+        }),
+    ))
+}
+
+/// Fig. 2's image: the 2-D histogram of |B|/|B_init| against ρ/ρ_init with the isotropic
+/// compression line (ρ/ρ0)^(2/3) across the density range.
+fn growth_png(path: &Path, g: &growth::Growth) -> Result<()> {
+    let (lo, hi) = g.density_ratio.iter().fold((f64::INFINITY, 0.0f64), |a, &d| (a.0.min(d), a.1.max(d)));
+    let line = Series {
+        label: "(ρ/ρ0)^(2/3)".into(),
+        points: (0..=50).map(|k| lo * (hi / lo).powf(k as f64 / 50.0)).map(|d| (d, d.powf(2.0 / 3.0))).collect(),
+        color: RGBColor(0, 200, 255),
+        style: Style::Line,
+    };
+    plot::hist2d_png(
+        path,
+        "|B|/|B_init| vs ρ/ρ_init (comoving)",
+        ("ρ/ρ_init", "|B|/|B_init|"),
+        &g.density_ratio,
+        &g.field_ratio,
+        &[line],
+    )
+    .map_err(anyhow::Error::msg)
 }
 
 /// One label per snapshot for its output folder and legends: the file stem, or, when stems
@@ -1002,19 +1108,76 @@ pub fn analyse_snapshot(
     let u = meta.units;
     let lk = u.length_cm / cgs::KPC;
     let msun = u.mass_g / cgs::M_SUN;
-    let z = meta.redshift;
     let hal = snapshot_halos(p, meta, opts.fof_b);
     let hcsv = halos::halos_csv(&hal, lk, msun);
     write(&dir.join("halos.csv"), hcsv.as_bytes())?;
-    let contamination = halos::contamination_warning(&hal, opts.max_boundary_frac, msun);
-    if let Some(w) = &contamination {
-        log::warn!("{name}: {w}");
-    }
     let abell_kpc = halos::abell_radius_kpc(meta.hubble);
-    let c = Ctx { dir, name, z, lk, msun, abell_kpc, opts };
+    let c = Ctx { dir, name, z: meta.redshift, lk, msun, abell_kpc, opts };
+    let mut out = SnapOut {
+        summary: halo_summary(p, meta, has_b, &hal, &c),
+        res: SnapResult { name: name.into(), abell_kpc, ..Default::default() },
+    };
+    let frame = map_frame(p, &hal, &c)?;
+    let centre = frame.centre;
+    out.summary["map_centre_kpc"] = json!([centre[0] * lk, centre[1] * lk, centre[2] * lk]);
+    out.summary["map_width_kpc"] = json!(frame.width * lk);
+    out.summary["map_width_rule"] = json!(frame.rule);
+    dm_map(p, MapGeometry::new(opts.axis, centre, frame.width, opts.pixels), &c)?;
+    if p.n_gas() == 0 {
+        log::warn!("{name}: no gas particles: halo catalogue and dark-matter map only (gas maps, RM, emission and the slice need gas)");
+        out.summary["gas_products_skipped"] = json!("the snapshot has no gas particles");
+    } else {
+        let scene = GasScene { p, g: gas_physics(p, &u, opts.hydrogen_fraction, opts.gamma), units: u, frame };
+        gas_products(&scene, &c, has_b, observed, &mut out)?;
+    }
+    write(&dir.join("summary.json"), serde_json::to_string_pretty(&out.summary)?.as_bytes())?;
+    Ok((out.summary, out.res, hcsv))
+}
+
+/// What the analysis of one snapshot builds: its summary.json and the results the
+/// cross-snapshot figures need.
+struct SnapOut {
+    summary: Value,
+    res: SnapResult,
+}
+
+/// The gas of one snapshot and where the maps look, shared by all its gas products.
+struct GasScene<'a> {
+    p: &'a Particles,
+    g: GasPhysics,
+    units: crate::units::UnitSystem,
+    frame: Frame,
+}
+
+/// The volume-weighted means of the core (inside the X-ray radius `r_avg`) for eq. (15).
+struct CoreMeans {
+    /// Averaging radius (code units).
+    r_avg: f64,
+    /// Mean n_e [cm⁻³].
+    ne_bar: f64,
+    /// rms |B| [μG].
+    b_bar: f64,
+}
+
+/// The primary axis's RM map, its 90% X-ray mask and the excursion fractions averaged over
+/// the axes: what the magnetic products start from.
+struct FieldMaps {
+    rm: Map,
+    mask: Vec<bool>,
+    fractions: Vec<f64>,
+}
+
+/// The snapshot summary's counts and halo catalogue, and the framing halo's mass, radius,
+/// centre and boundary contamination (warned about when above `max_boundary_frac`).
+fn halo_summary(p: &Particles, meta: &SnapshotMeta, has_b: bool, hal: &[Halo], c: &Ctx) -> Value {
+    let (lk, msun, opts) = (c.lk, c.msun, c.opts);
+    let contamination = halos::contamination_warning(hal, opts.max_boundary_frac, msun);
+    if let Some(w) = &contamination {
+        log::warn!("{}: {w}", c.name);
+    }
     let mut s = json!({
-        "snapshot": name,
-        "redshift": z,
+        "snapshot": c.name,
+        "redshift": c.z,
         "has_magnetic_field": has_b,
         "n_gas": p.n_gas(),
         "n_dark_matter": p.count(Kind::DarkMatter),
@@ -1023,7 +1186,7 @@ pub fn analyse_snapshot(
             "id": h.id, "centre_kpc": [h.centre[0]*lk, h.centre[1]*lk, h.centre[2]*lk],
             "r200_kpc": h.r200*lk, "m200_msun": h.m200*msun, "n_particles": h.n_particles,
             "m200_boundary_frac": h.boundary_frac})).collect::<Vec<_>>(),
-        "abell_radius_kpc": abell_kpc,
+        "abell_radius_kpc": c.abell_kpc,
         "rho_crit_code": rho_crit(meta),
     });
     if let Some(h) = hal.get(opts.halo) {
@@ -1034,26 +1197,36 @@ pub fn analyse_snapshot(
         s["m200_boundary_frac"] = json!(h.boundary_frac);
         s["contamination_warning"] = json!(contamination);
     }
-    let mut res = SnapResult { name: name.into(), abell_kpc, ..Default::default() };
-    let frame = map_frame(p, &hal, &c)?;
-    let centre = frame.centre;
-    s["map_centre_kpc"] = json!([centre[0] * lk, centre[1] * lk, centre[2] * lk]);
-    s["map_width_kpc"] = json!(frame.width * lk);
-    s["map_width_rule"] = json!(frame.rule);
-    dm_map(p, MapGeometry::new(opts.axis, centre, frame.width, opts.pixels), &c)?;
-    if p.n_gas() == 0 {
-        log::warn!("{name}: no gas particles: halo catalogue and dark-matter map only (gas maps, RM, emission and the slice need gas)");
-        s["gas_products_skipped"] = json!("the snapshot has no gas particles");
-        write(&dir.join("summary.json"), serde_json::to_string_pretty(&s)?.as_bytes())?;
-        return Ok((s, res, hcsv));
+    s
+}
+
+/// Everything made from the gas: the maps of every axis, the core means, and with a magnetic
+/// field the RM products (else the summary says why they are missing).
+fn gas_products(scene: &GasScene, c: &Ctx, has_b: bool, observed: Option<&Observed>, out: &mut SnapOut) -> Result<()> {
+    let (fractions, pm) = all_axis_maps(scene, c, has_b, &mut out.summary)?;
+    let core = core_summary(scene, &pm, c, &mut out.summary);
+    match pm.rm {
+        Some(rm) if has_b => {
+            field_products(scene, c, FieldMaps { rm, mask: pm.xray_mask, fractions }, &core, observed, out)
+        }
+        _ => {
+            log::warn!("{}: the snapshot has no MagneticField; RM maps, beams and RM statistics are skipped (density and X-ray maps were made)", c.name);
+            out.summary["rm_skipped"] = json!("snapshot has no MagneticField");
+            Ok(())
+        }
     }
-    let g = gas_physics(p, &u, opts.hydrogen_fraction, opts.gamma);
+}
+
+/// The maps of every line of sight in `analysis.axes` (recorded in the summary); returns the
+/// excursion fractions averaged over the axes and the maps of the primary axis.
+fn all_axis_maps(scene: &GasScene, c: &Ctx, has_b: bool, s: &mut Value) -> Result<(Vec<f64>, AxisMaps)> {
+    let opts = c.opts;
     let mut fractions = vec![0.0; opts.thresholds.len()];
     let mut axes = Vec::new();
     let mut primary = None;
     for &axis in &opts.axes {
-        let geom = MapGeometry::new(axis, centre, frame.width, opts.pixels);
-        let m = axis_maps(&g, geom, &c, has_b, axis == opts.axis)?;
+        let geom = MapGeometry::new(axis, scene.frame.centre, scene.frame.width, opts.pixels);
+        let m = axis_maps(&scene.g, geom, c, has_b, axis == opts.axis)?;
         for (s, f) in fractions.iter_mut().zip(&m.fractions) {
             *s += f / opts.axes.len() as f64;
         }
@@ -1066,8 +1239,14 @@ pub fn analyse_snapshot(
     s["axes"] = json!(axes);
     s["primary_axis"] = json!(axis_name(opts.axis));
     s["thresholds_rad_m2"] = json!(opts.thresholds);
-    // mean n_e, B (volume weighted) for eq. (15) inside the radius r_X of the circle with the
-    // area of the 90% X-ray region (primary axis); path length L = 2 r_X
+    Ok((fractions, pm))
+}
+
+/// Mean n_e, B (volume weighted) for eq. (15) inside the radius r_X of the circle with the
+/// area of the 90% X-ray region of the primary axis (else R200, else half the map side), and
+/// the Alfvén-to-sound ratios there, into the summary; the path length is L = 2 r_X.
+fn core_summary(scene: &GasScene, pm: &AxisMaps, c: &Ctx, s: &mut Value) -> CoreMeans {
+    let (frame, lk) = (&scene.frame, c.lk);
     let r_x = (pm.xray_area_kpc2 / std::f64::consts::PI).sqrt() / lk;
     let r_avg = if r_x > 0.0 {
         r_x
@@ -1076,46 +1255,64 @@ pub fn analyse_snapshot(
     } else {
         0.5 * frame.width
     };
-    let (ne_bar, b_bar, va_cs) = core_means(&g, centre, r_avg, opts);
+    let (ne_bar, b_bar, va_cs) = core_means(&scene.g, frame.centre, r_avg, c.opts);
     s["xray_radius_kpc"] = json!(r_avg * lk);
     s["mean_ne_cm3_inside_xray_radius"] = json!(ne_bar);
     s["rms_b_ug_inside_xray_radius"] = json!(b_bar);
     s["alfven_over_sound_inside_xray_radius"] =
         json!({"p50": stats::percentile(&va_cs, 50.0), "p90": stats::percentile(&va_cs, 90.0)});
-    match (&pm.rm, has_b) {
-        (Some(rm), true) => {
-            res.fractions = fractions.clone();
-            s["excursion_fractions_mean_3_axes"] = json!(fractions);
-            s["excursion_axes"] = json!(opts.axes.iter().map(|&a| axis_name(a)).collect::<Vec<_>>());
-            let mut csv = String::from("threshold_rad_m2,F_mean_over_axes\n");
-            for (t, f) in opts.thresholds.iter().zip(&fractions) {
-                csv.push_str(&format!("{t},{f}\n"));
-            }
-            write(&dir.join("excursion.csv"), csv.as_bytes())?;
-            let l_coh = coherence_length(rm, &pm.xray_mask) * lk;
-            let big_l = 2.0 * r_avg * lk;
-            s["eq15"] = json!({
-                "coherence_length_kpc": l_coh, "path_length_kpc": big_l, "mean_ne_cm3": ne_bar, "mean_b_ug": b_bar,
-                "rms_rm_estimate": if l_coh > 0.0 { maps::rm_rms_estimate(l_coh, big_l, ne_bar, b_bar) } else { 0.0 },
-                "rms_rm_measured": maps::rms_in(rm, &pm.xray_mask),
-            });
-            write(&dir.join("rm_profile.csv"), rm_profile_csv(rm, lk).as_bytes())?;
-            beam_statistics(rm, &pm.xray_mask, &c, observed, &mut s, &mut res)?;
-            s["divb_h_over_b"] = divb_percentiles(p);
-            if frame.r200 > 0.0 {
-                s["table1_divb"] = json!(super::divb_table::virial_divb(p, &u, centre, frame.r200, opts.divb_grid));
-            }
-            bslice_png(&g, &rm.geom, &pm.xray_mask, &c)?;
-            s["emission"] = emission_check(&g, centre, r_avg, z, &opts.electrons);
-            radio_map(&g, &rm.geom, pm.xray_mask, &c)?;
-        }
-        _ => {
-            log::warn!("{name}: the snapshot has no MagneticField; RM maps, beams and RM statistics are skipped (density and X-ray maps were made)");
-            s["rm_skipped"] = json!("snapshot has no MagneticField");
-        }
+    CoreMeans { r_avg, ne_bar, b_bar }
+}
+
+/// The products that need a magnetic field: excursion sets, eq. (15), the RM profile, beams
+/// and their statistics, ∇·B, the |B| slice, the emission check and the radio map.
+fn field_products(
+    scene: &GasScene,
+    c: &Ctx,
+    f: FieldMaps,
+    core: &CoreMeans,
+    observed: Option<&Observed>,
+    out: &mut SnapOut,
+) -> Result<()> {
+    let (frame, opts) = (&scene.frame, c.opts);
+    excursion_products(&f.fractions, c, out)?;
+    out.summary["eq15"] = eq15(&f.rm, &f.mask, core, c.lk);
+    write(&c.dir.join("rm_profile.csv"), rm_profile_csv(&f.rm, c.lk).as_bytes())?;
+    beam_statistics(&f.rm, &f.mask, c, observed, &mut out.summary, &mut out.res)?;
+    out.summary["divb_h_over_b"] = divb_percentiles(scene.p);
+    if frame.r200 > 0.0 {
+        let divb = super::divb_table::virial_divb(scene.p, &scene.units, frame.centre, frame.r200, opts.divb_grid);
+        out.summary["table1_divb"] = json!(divb);
     }
-    write(&dir.join("summary.json"), serde_json::to_string_pretty(&s)?.as_bytes())?;
-    Ok((s, res, hcsv))
+    bslice_png(&scene.g, &f.rm.geom, &f.mask, c)?;
+    out.summary["emission"] = emission_check(&scene.g, frame.centre, core.r_avg, c.z, &opts.electrons);
+    radio_map(&scene.g, &f.rm.geom, f.mask, c)
+}
+
+/// The excursion fractions averaged over the axes: into the cross-snapshot results, the
+/// summary and `excursion.csv`.
+fn excursion_products(fractions: &[f64], c: &Ctx, out: &mut SnapOut) -> Result<()> {
+    out.res.fractions = fractions.to_vec();
+    out.summary["excursion_fractions_mean_3_axes"] = json!(fractions);
+    out.summary["excursion_axes"] = json!(c.opts.axes.iter().map(|&a| axis_name(a)).collect::<Vec<_>>());
+    let mut csv = String::from("threshold_rad_m2,F_mean_over_axes\n");
+    for (t, f) in c.opts.thresholds.iter().zip(fractions) {
+        csv.push_str(&format!("{t},{f}\n"));
+    }
+    write(&c.dir.join("excursion.csv"), csv.as_bytes())
+}
+
+/// Eq. (15): the rms RM estimated from the coherence length of the RM map inside the X-ray
+/// region, the path length 2 r_X and the core means, next to the measured rms.
+fn eq15(rm: &Map, mask: &[bool], core: &CoreMeans, lk: f64) -> Value {
+    let l_coh = coherence_length(rm, mask) * lk;
+    let big_l = 2.0 * core.r_avg * lk;
+    let (ne_bar, b_bar) = (core.ne_bar, core.b_bar);
+    json!({
+        "coherence_length_kpc": l_coh, "path_length_kpc": big_l, "mean_ne_cm3": ne_bar, "mean_b_ug": b_bar,
+        "rms_rm_estimate": if l_coh > 0.0 { maps::rm_rms_estimate(l_coh, big_l, ne_bar, b_bar) } else { 0.0 },
+        "rms_rm_measured": maps::rms_in(rm, mask),
+    })
 }
 
 /// σ_RM(r) in 20 annuli out to half the map width: `r_kpc,mean_rm,sigma_rm,n_pixels`.
