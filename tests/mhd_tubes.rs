@@ -17,12 +17,12 @@ fn run(name: &str, n: usize, sets: &[&str]) -> (frozenflux::problems::output::Su
 fn brio_wu_small_n_norms_waves_and_outputs() {
     let (s, dir) = run("brio-wu", 100, &[]);
     let l1 = &s.norms["L1"];
-    // measured at n = 100 (docs/validation/mhd.md): ρ 0.023, B_y 0.037, p 0.037 (the light
+    // measured at n = 100 (docs/validation/mhd.md): ρ 0.022, B_y 0.035, p 0.036 (the light
     // side holds only 13 particles); without resistivity B_y is 0.14, with a broken drift 0.3
     assert!(l1["rho"] < 0.03, "L1 rho {}", l1["rho"]);
     assert!(l1["By"] < 0.05, "L1 By {}", l1["By"]);
     assert!(l1["p"] < 0.045, "L1 p {}", l1["p"]);
-    // every wave within two smoothing lengths of the reference (measured ≤ 1.25 h)
+    // every wave within two smoothing lengths of the reference (measured ≤ 1.31 h)
     for w in ["fast_rarefaction_left", "compound", "contact", "slow_shock", "fast_rarefaction_right"] {
         let d = s.extra["waves"][w]["dx_over_h"].as_f64().unwrap();
         assert!(d.abs() < 2.0, "{w} off by {d} h");

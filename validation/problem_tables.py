@@ -22,6 +22,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "validation" / "results"
 BIN = ROOT / "target" / "release" / "frozenflux"
+SHARED_LOAD = ("Shared machine (load average ≈ 6 on the 2 cores from other jobs during the measurement): wall "
+               "times are inflated; user CPU seconds are the better cost measure.")
 SHARED = ("Shared machine: two long physics runs occupied both cores during the measurement, so wall "
           "times are inflated; user CPU seconds are the better cost measure.")
 
@@ -150,6 +152,21 @@ def gresho(out):
         rows.append(["50²", label, s["L1"]["vphi"], s["energy_rel_change"], s["steps"]])
     write("sph_gresho", cmd("gresho"),
           [("n²", ""), ("scheme", ""), ("L1(v_φ), r<0.5", ".3f"), ("ΔE/E", ".1e"), ("steps", "d")], rows)
+
+
+def kelvin_helmholtz(out):
+    rows = []
+    for label, sets in (("paper (α=1, Balsara), N_ngb,2D = 32 (default)", []),
+                        ("+ conductivity α_u = 1 (`--set sph.conductivity=1`)", ["sph.conductivity=1"]),
+                        ("N_ngb,2D = 19.3 (`--set sph.n_neighbours_2d=0`)", ["sph.n_neighbours_2d=0"]),
+                        ("N_ngb,2D = 19.3 + conductivity", ["sph.n_neighbours_2d=0", "sph.conductivity=1"])):
+        s = run(out, "kelvin-helmholtz", 64, sets)
+        g = s["growth"]
+        rows.append(["64²", label, g["sigma"], g["ratio"], s["energy_rel_change"], s["steps"], s["wall_s"]])
+    write("sph_kelvin_helmholtz", cmd("kelvin-helmholtz"),
+          [("n²", ""), ("scheme", ""), ("σ measured", ".2f"), ("σ / σ_linear", ".2f"), ("ΔE/E (t = 0.5)", ".0e"),
+           ("steps", "d"), ("wall s", ".0f")], rows,
+          f"σ_linear = {g['sigma_linear']:.2f}; fit of exp(σt) over t ∈ [0.1, 0.35]. " + SHARED_LOAD)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -281,7 +298,115 @@ def orszag_tang(out):
           "L1 against the in-run grid; the Børve correction is on in every row unless stated.")
 
 
-TABLES = {"sod": sod, "sedov": sedov, "gresho": gresho, "field-loop": field_loop, "orszag-tang": orszag_tang}
+# ---------------------------------------------------------------------------------------------
+# MHD shock tubes (docs/validation/mhd.md §3, §4)
+
+BW_N = (100, 200, 400, 800, 1600)
+BW_WAVES = ("fast_rarefaction_left", "compound", "contact", "slow_shock", "fast_rarefaction_right")
+BW_CONFIGS = (
+    ("paper", "paper: Lorentz eq. (9), no resistivity (`mhd.resistivity=false`)", ["mhd.resistivity=false"]),
+    ("tensor", "tensor eq. (13), no resistivity (`mhd.force=tensor mhd.resistivity=false`)",
+     ['mhd.force="tensor"', "mhd.resistivity=false"]),
+    ("tensor_res", "tensor + resistivity", ['mhd.force="tensor"']),
+    ("tensor_res_ac", "tensor + resistivity + conductivity α_u = 1 (`sph.conductivity=1`)",
+     ['mhd.force="tensor"', "sph.conductivity=1"]),
+    ("default", "**Lorentz + resistivity (default)**", []),
+    ("grad_h", "default + grad-h (`sph.grad_h=true`)", ["sph.grad_h=true"]),
+)
+BW_OSC = (("paper (Lorentz, no resistivity), n = 400", 400, "paper"),
+          ("tensor, no resistivity, n = 400", 400, "tensor"),
+          ("default, n = 100", 100, "default"), ("default, n = 400", 400, "default"),
+          ("default, n = 1600", 1600, "default"))
+# literature scale quoted in mhd.md §3: plain SPMHD (α = α_B = 1, conductivity, grad-h) at n = 400 / 800
+BW_PLAIN = {400: {"rho": 0.016, "By": 0.028}, 800: {"rho": 0.010, "By": 0.017}}
+
+
+def tube_rows(out, problem, ns):
+    rows, prev, runs = [], {}, {}
+    for n in ns:
+        s = runs[n] = run(out, problem, n)
+        l1 = s["L1"]
+        orders = [order(prev.get(q), l1[q]) for q in ("rho", "By")]
+        prev = l1
+        rows.append([n, s["n_particles"], l1["rho"], l1["vx"], l1["vy"], l1["By"], l1["p"], *orders,
+                     s["energy_rel_change"], s["steps"], s["user_cpu_s"], s["wall_s"]])
+    return rows, runs
+
+
+TUBE_COLS = [("n", "d"), ("moving particles", "d"), ("L1 ρ", ".4f"), ("L1 v_x", ".4f"), ("L1 v_y", ".4f"),
+             ("L1 B_y", ".4f"), ("L1 p", ".4f"), ("order ρ", ".2f"), ("order B_y", ".2f"), ("ΔE/E", "+.1e"),
+             ("steps", "d"), ("CPU (user) s", ".0f"), ("wall s", ".0f")]
+
+
+def brio_wu(out, ns=BW_N):
+    import math
+    rows, runs = tube_rows(out, "brio-wu", ns)
+    lo, hi = (400, ns[-1]) if 400 in ns and ns[-1] > 400 else (None, None)
+    over = ""
+    if lo:
+        r = {q: math.log2(runs[lo]["L1"][q] / runs[hi]["L1"][q]) / math.log2(hi / lo) for q in ("rho", "By")}
+        over = f" Mean order {lo}→{hi}: ρ {r['rho']:.2f}, B_y {r['By']:.2f}."
+    scale = []
+    for n, ref in BW_PLAIN.items():
+        if n in runs:
+            l1 = runs[n]["L1"]
+            verdict = "lower" if l1["rho"] < ref["rho"] and l1["By"] < ref["By"] else "not lower in both"
+            scale.append(f"n = {n}: ρ {l1['rho']:.4f} vs {ref['rho']}, B_y {l1['By']:.4f} vs {ref['By']} ({verdict})")
+    write("mhd_brio_wu", cmd("brio-wu"), TUBE_COLS, rows,
+          "Default scheme; order = log2(L1(n/2)/L1(n))." + over
+          + (" Against plain SPMHD (α = α_B = 1, conductivity, grad-h): " + "; ".join(scale) + "." if scale else "")
+          + " " + SHARED_LOAD)
+    conf = {}
+    rows = []
+    for key, label, sets in BW_CONFIGS:
+        s = conf[key] = run(out, "brio-wu", 400, sets)
+        l1 = s["L1"]
+        rows.append([label, l1["rho"], l1["vy"], l1["By"], s["energy_rel_change"]])
+    write("mhd_brio_wu_configurations", cmd("brio-wu"),
+          [("configuration", ""), ("L1 ρ", ".4f"), ("L1 v_y", ".3f"), ("L1 B_y", ".3f"), ("ΔE/E", "+.1e")], rows,
+          "n = 400; `--set …` as given; defaults: Lorentz force eq. (9), resistivity α_B = 1.")
+    rows = []
+    for n in [n for n in ns if n != 200]:
+        w = runs[n]["waves"]
+        rows.append([n, *(w[k]["dx_over_h"] for k in BW_WAVES), w["contact"]["dx"], w["slow_shock"]["dx"]])
+    w0 = runs[400 if 400 in runs else ns[-1]]["waves"]  # 10⁴-cell reference from n = 400
+    write("mhd_brio_wu_waves", cmd("brio-wu"),
+          [("n", "d"), ("left fast rarefaction [h]", "+.2f"), ("compound [h]", "+.2f"), ("contact [h]", "+.2f"),
+           ("slow shock [h]", "+.2f"), ("right fast rarefaction [h]", "+.2f"), ("contact Δx", "+.4f"),
+           ("slow shock Δx", "+.4f")], rows,
+          "SPH − reference equivalent-step position, in units of the local h (absolute in the last two columns); "
+          "reference positions " + ", ".join(f"{w0[k]['x_ref']:.4f}" for k in BW_WAVES) + ".")
+    rows = []
+    for label, n, key in BW_OSC:
+        if n not in ns:
+            continue
+        s = conf[key] if n == 400 else runs[n]
+        o = s["oscillation"]
+        rows.append([label, *(f"{o[q]['max']:.2g} / {o[q]['rms']:.2g}" for q in ("vx", "vy", "By", "rho"))])
+    write("mhd_brio_wu_oscillation", cmd("brio-wu"),
+          [("configuration", ""), ("v_x", ""), ("v_y", ""), ("B_y", ""), ("ρ", "")], rows,
+          "max / RMS of |q − q_ref| over the particles on the post-shock plateau x ∈ [0.67, 0.82].")
+
+
+RJ_N = (100, 200, 400)
+RJ_WAVES = ("fast_shock_left", "contact", "slow_shock_right", "fast_shock_right")
+
+
+def ryu_jones(out):
+    rows, runs = tube_rows(out, "ryu-jones-2a", RJ_N)
+    write("mhd_ryu_jones", cmd("ryu-jones"), TUBE_COLS, rows,
+          "Tensor force, no resistivity (the problem's defaults); order = log2(L1(n/2)/L1(n)). " + SHARED_LOAD)
+    rows = [[n, *(runs[n]["waves"][k]["dx_over_h"] for k in RJ_WAVES)] for n in RJ_N]
+    write("mhd_ryu_jones_waves", cmd("ryu-jones"),
+          [("n", "d"), ("left fast shock [h]", "+.2f"), ("contact [h]", "+.2f"), ("right slow shock [h]", "+.2f"),
+           ("right fast shock [h]", "+.2f")], rows,
+          "SPH − reference equivalent-step position in units of the local h; reference positions "
+          + ", ".join(f"{runs[RJ_N[0]]['waves'][k]['x_ref']:.4f}" for k in RJ_WAVES) + ".")
+
+
+TABLES = {"sod": sod, "sedov": sedov, "gresho": gresho, "field-loop": field_loop, "orszag-tang": orszag_tang,
+          "brio-wu": brio_wu, "ryu-jones": ryu_jones,
+          "kelvin-helmholtz": kelvin_helmholtz}
 
 
 def main(argv):
