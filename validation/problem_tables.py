@@ -162,10 +162,11 @@ def kelvin_helmholtz(out):
                         ("N_ngb,2D = 19.3 + conductivity", ["sph.n_neighbours_2d=0", "sph.conductivity=1"])):
         s = run(out, "kelvin-helmholtz", 64, sets)
         g = s["growth"]
-        rows.append(["64²", label, g["sigma"], g["ratio"], s["energy_rel_change"], s["steps"], s["wall_s"]])
+        rows.append(["64²", label, g["sigma"], g["ratio"], s["energy_rel_change"], s["steps"], s["user_cpu_s"],
+                     s["wall_s"]])
     write("sph_kelvin_helmholtz", cmd("kelvin-helmholtz"),
           [("n²", ""), ("scheme", ""), ("σ measured", ".2f"), ("σ / σ_linear", ".2f"), ("ΔE/E (t = 0.5)", ".0e"),
-           ("steps", "d"), ("wall s", ".0f")], rows,
+           ("steps", "d"), ("CPU (user) s", ".0f"), ("wall s", ".0f")], rows,
           f"σ_linear = {g['sigma_linear']:.2f}; fit of exp(σt) over t ∈ [0.1, 0.35]. " + SHARED_LOAD)
 
 
