@@ -16,8 +16,7 @@ import re
 import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-RESULTS = ROOT / "validation" / "results"
+from results_io import time_log_stats, write_results
 MSUN_PER_1E10 = 1e10
 # the paper's Table 1: 25/50/75 percentiles of |div B| in G/cm, homogeneous seed, one cluster
 PAPER_TABLE1 = {1.7: (1.6e-36, 2.1e-35, 2.9e-34), 0.9: (1.1e-35, 1.4e-34, 2.1e-33), 0.0: (1.2e-34, 1.7e-33, 2.3e-32)}
@@ -32,17 +31,7 @@ def log_stats(log):
     """(steps, wall s, user s, peak MB) from a run log under /usr/bin/time -v (None if absent)."""
     if not log or not Path(log).exists():
         return None, None, None, None
-    text = Path(log).read_text(errors="replace")
-    steps = re.search(r"run finished: (\d+) steps", text)
-    wall = re.search(r"Elapsed \(wall clock\) time \(h:mm:ss or m:ss\): ([\d:.]+)", text)
-    user = re.search(r"User time \(seconds\): ([\d.]+)", text)
-    rss = re.search(r"Maximum resident set size \(kbytes\): (\d+)", text)
-    secs = None
-    if wall:
-        parts = [float(x) for x in wall.group(1).split(":")]
-        secs = sum(p * 60 ** (len(parts) - 1 - k) for k, p in enumerate(parts))
-    return (int(steps.group(1)) if steps else None, secs, float(user.group(1)) if user else None,
-            int(rss.group(1)) / 1024 if rss else None)
+    return time_log_stats(Path(log).read_text(errors="replace"))
 
 
 def energy_drift(run):
@@ -61,10 +50,7 @@ def snaps_by_z(run):
 
 
 def table(name, command, columns, rows, notes, commit):
-    data = {"command": command, "columns": columns, "rows": rows, "notes": notes, "commit": commit,
-            "date": __import__("datetime").date.today().isoformat()}
-    (RESULTS / f"{name}.json").write_text(json.dumps(data, indent=2, ensure_ascii=False) + "\n")
-    print(f"wrote {RESULTS / (name + '.json')}")
+    write_results(name, command, columns, rows, notes, commit_id=commit)
 
 
 def credentials(runs, command, commit):

@@ -21,47 +21,14 @@ import sys
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-RESULTS = ROOT / "validation" / "results"
-BIN = ROOT / "target" / "release" / "frozenflux"
+from results_io import BIN, ROOT, time_log_stats as log_stats, write_results
 COMMAND = "cargo build --release && python3 validation/demo_run.py"
 SHARED = ("Shared machine: two long physics runs occupied both cores during the measurement, so the wall "
           "time is inflated; user CPU seconds are the better cost measure.")
 
 
-def git(*args):
-    try:
-        return subprocess.run(["git", "-C", str(ROOT), *args], capture_output=True, text=True, check=True).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return None
-
-
-def commit():
-    c = git("rev-parse", "HEAD")
-    if c and git("status", "--porcelain", "--untracked-files=no"):
-        c += "+dirty"
-    return c
-
-
 def write(name, columns, rows, notes=""):
-    data = {"command": COMMAND, "commit": commit(), "date": time.strftime("%Y-%m-%d", time.gmtime()),
-            "columns": [{"name": c, "format": f} for c, f in columns], "rows": rows, "notes": notes}
-    path = RESULTS / f"{name}.json"
-    path.write_text(json.dumps(data, indent=2, ensure_ascii=False) + "\n")
-    print(f"wrote {path}")
-
-
-def log_stats(text):
-    steps = re.search(r"run finished: (\d+) steps", text)
-    wall = re.search(r"Elapsed \(wall clock\) time \(h:mm:ss or m:ss\): ([\d:.]+)", text)
-    user = re.search(r"User time \(seconds\): ([\d.]+)", text)
-    rss = re.search(r"Maximum resident set size \(kbytes\): (\d+)", text)
-    secs = None
-    if wall:
-        parts = [float(x) for x in wall.group(1).split(":")]
-        secs = sum(p * 60 ** (len(parts) - 1 - k) for k, p in enumerate(parts))
-    return (int(steps.group(1)) if steps else None, secs, float(user.group(1)) if user else None,
-            int(rss.group(1)) / 1024 if rss else None)
+    write_results(name, COMMAND, columns, rows, notes)
 
 
 def main(argv):

@@ -19,27 +19,11 @@ import sys
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-RESULTS = ROOT / "validation" / "results"
-BIN = ROOT / "target" / "release" / "frozenflux"
+from results_io import BIN, ROOT, write_results
 SHARED_LOAD = ("Shared machine (load average ≈ 6 on the 2 cores from other jobs during the measurement): wall "
                "times are inflated; user CPU seconds are the better cost measure.")
 SHARED = ("Shared machine: two long physics runs occupied both cores during the measurement, so wall "
           "times are inflated; user CPU seconds are the better cost measure.")
-
-
-def git(*args):
-    try:
-        return subprocess.run(["git", "-C", str(ROOT), *args], capture_output=True, text=True, check=True).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return None
-
-
-def commit():
-    c = git("rev-parse", "HEAD")
-    if c and git("status", "--porcelain", "--untracked-files=no"):
-        c += "+dirty"
-    return c
 
 
 def run(out_root, problem, n, sets=(), t_end=None):
@@ -71,11 +55,7 @@ def run(out_root, problem, n, sets=(), t_end=None):
 
 
 def write(name, command, columns, rows, notes=""):
-    data = {"command": command, "commit": commit(), "date": time.strftime("%Y-%m-%d", time.gmtime()),
-            "columns": [{"name": c, "format": f} for c, f in columns], "rows": rows, "notes": notes}
-    path = RESULTS / f"{name}.json"
-    path.write_text(json.dumps(data, indent=2, ensure_ascii=False) + "\n")
-    print(f"wrote {path}")
+    write_results(name, command, columns, rows, notes)
 
 
 def order(prev, cur):
