@@ -167,10 +167,10 @@ fn problem_help(name: Option<&str>) -> Result<()> {
     let sub = cmd.find_subcommand_mut("problem").expect("problem subcommand");
     let generic = sub.clone().bin_name("frozenflux problem").render_long_help();
     match name {
-        None => println!("{generic}\nProblems: {}\n", frozenflux::problems::NAMES.join(", ")),
-        Some(n) => match frozenflux::problems::help(n) {
+        None => println!("{generic}\nProblems: {}\n", frozenflux::problems::names()),
+        Some(n) => match frozenflux::problems::find(n) {
             Some(h) => println!("{}\n{generic}", h.text()),
-            None => anyhow::bail!("unknown problem '{n}'; known problems: {}", frozenflux::problems::NAMES.join(", ")),
+            None => anyhow::bail!("unknown problem '{n}'; known problems: {}", frozenflux::problems::names()),
         },
     }
     Ok(())
@@ -289,7 +289,7 @@ fn dispatch(cmd: Cmd, quiet: bool) -> Result<()> {
         Cmd::Problem { help: true, name, .. } => problem_help(name.as_deref()),
         Cmd::Problem { name: None, .. } => anyhow::bail!(
             "problem needs a NAME; known problems: {} (`frozenflux problem NAME --help` describes one)",
-            frozenflux::problems::NAMES.join(", ")
+            frozenflux::problems::names()
         ),
         Cmd::Problem { name: Some(name), n, t_end, out, sets, help: false } => {
             set_threads(threads_from_sets(&sets)?);

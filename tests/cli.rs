@@ -178,7 +178,7 @@ fn problem_help_is_the_problems_own() {
     }
     let all = bin().args(["problem", "--help"]).output().unwrap();
     let all = String::from_utf8(all.stdout).unwrap();
-    for name in frozenflux::problems::NAMES {
+    for name in frozenflux::problems::PROBLEMS.iter().map(|p| p.name) {
         assert!(all.contains(name), "{name} missing in\n{all}");
     }
     let bad = bin().args(["problem", "nope", "--help"]).output().unwrap();

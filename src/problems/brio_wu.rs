@@ -145,7 +145,6 @@ pub fn run_tube(t: &MhdTube, args: &ProblemArgs, defaults: &str) -> anyhow::Resu
     extra.insert("gamma".into(), cfg.sph.gamma.into());
     extra.insert("n_dense".into(), (n * t.dense_per_n).into());
     extra.insert("n_fixed".into(), n_fixed.into());
-    extra.insert("steps".into(), integ.steps().into());
     extra.insert("energy_rel_change".into(), ((e1 - e0) / e0).into());
     extra.insert(
         "magnetic_energy_rel_change".into(),
@@ -156,16 +155,9 @@ pub fn run_tube(t: &MhdTube, args: &ProblemArgs, defaults: &str) -> anyhow::Resu
     extra.insert("oscillation".into(), end.plateau_oscillation(t.plateau).into());
     extra.insert("scheme".into(), par.describe().into());
     extra.insert("mhd_scheme".into(), integ.mhd_params().map(|m| m.describe()).unwrap_or_default().into());
-    let summary = Summary {
-        problem: t.name.into(),
-        n_particles: parts.len() - n_fixed,
-        t_end: integ.time(),
-        wall_s: start.elapsed().as_secs_f64(),
-        norms,
-        extra,
-    };
-    summary.write(&args.out)?;
-    Ok(summary)
+    let summary =
+        Summary { problem: t.name.into(), n_particles: parts.len() - n_fixed, norms, extra, ..Default::default() };
+    Ok(summary.finish(integ.time(), integ.steps(), start, &args.out)?)
 }
 
 /// √(4π): a Heaviside–Lorentz field × √(4π) is the code's Gaussian field.

@@ -63,19 +63,16 @@ pub fn run(args: &super::ProblemArgs) -> anyhow::Result<Summary> {
     let e0 = rows[0].total();
     let drift = rows.iter().map(|r| (r.total() - e0).abs()).fold(0.0, f64::max) / e0.abs();
     let peak = rows.iter().fold(rows[0], |a, r| if r.potential < a.potential { *r } else { a });
-    let mut s = Summary { problem: "evrard".into(), n_particles: n, t_end: cfg.run.t_end, ..Default::default() };
+    let mut s = Summary { problem: "evrard".into(), n_particles: n, ..Default::default() };
     let x = &mut s.extra;
     x.insert("energy_first_output".into(), e0.into());
     x.insert("energy_max_rel_drift".into(), drift.into());
     x.insert("max_compression_t".into(), peak.t.into());
     x.insert("max_compression_potential".into(), peak.potential.into());
     x.insert("max_compression_thermal".into(), peak.thermal.into());
-    x.insert("steps".into(), integ.steps().into());
     x.insert(
         "gadget2_gassphere".into(),
         serde_json::json!({"E0": -0.602164, "max_compression_t": 1.15, "potential": -1.993, "thermal": 1.279, "drift": 0.027}),
     );
-    s.wall_s = t0.elapsed().as_secs_f64();
-    s.write(&args.out)?;
-    Ok(s)
+    Ok(s.finish(cfg.run.t_end, integ.steps(), t0, &args.out)?)
 }

@@ -365,7 +365,6 @@ pub fn run(args: &ProblemArgs) -> anyhow::Result<Summary> {
     extra.insert("n_per_length".into(), n.into());
     extra.insert("curl".into(), format!("{:?}", opts.curl).to_lowercase().into());
     extra.insert("lattice".into(), format!("{:?}", opts.lattice).to_lowercase().into());
-    extra.insert("steps".into(), integ.steps().into());
     extra.insert("magnetic_energy_ratio".into(), (last.e_b / e_b0).into());
     extra.insert("cleaning_energy_ratio".into(), (last.e_psi / e_b0).into());
     extra.insert("h_div_b_over_b_mean_t0".into(), series[0].mean.into());
@@ -379,16 +378,8 @@ pub fn run(args: &ProblemArgs) -> anyhow::Result<Summary> {
     extra.insert("series".into(), serde_json::to_value(&series)?);
     extra.insert("scheme".into(), par.describe().into());
     extra.insert("mhd_scheme".into(), integ.mhd_params().map(|m| m.describe()).unwrap_or_default().into());
-    let summary = Summary {
-        problem: "field-loop".into(),
-        n_particles: ng,
-        t_end: tf,
-        wall_s: start.elapsed().as_secs_f64(),
-        norms,
-        extra,
-    };
-    summary.write(&args.out)?;
-    Ok(summary)
+    let summary = Summary { problem: "field-loop".into(), n_particles: ng, norms, extra, ..Default::default() };
+    Ok(summary.finish(tf, integ.steps(), start, &args.out)?)
 }
 
 #[cfg(test)]

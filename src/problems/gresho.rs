@@ -116,19 +116,10 @@ pub fn run(args: &ProblemArgs) -> anyhow::Result<Summary> {
     let e1 = rows[rows.len() - 1].total();
     let mut extra = serde_json::Map::new();
     extra.insert("n_per_side".into(), n.into());
-    extra.insert("steps".into(), integ.steps().into());
     extra.insert("energy_rel_change".into(), ((e1 - e0) / e0).into());
     extra.insert("scheme".into(), par.describe().into());
-    let summary = Summary {
-        problem: "gresho".into(),
-        n_particles: ng,
-        t_end: integ.time(),
-        wall_s: start.elapsed().as_secs_f64(),
-        norms,
-        extra,
-    };
-    summary.write(&args.out)?;
-    Ok(summary)
+    let summary = Summary { problem: "gresho".into(), n_particles: ng, norms, extra, ..Default::default() };
+    Ok(summary.finish(integ.time(), integ.steps(), start, &args.out)?)
 }
 
 #[cfg(test)]

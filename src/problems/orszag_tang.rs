@@ -202,13 +202,11 @@ pub fn run(args: &ProblemArgs) -> anyhow::Result<Summary> {
     let summary = Summary {
         problem: "orszag-tang".into(),
         n_particles: parts.n_gas(),
-        t_end: ev.integ.time(),
-        wall_s: start.elapsed().as_secs_f64(),
         norms,
         extra: summary_extra(&ev, &grid, &par, n, cells, ref_wall, sph_wall),
+        ..Default::default()
     };
-    summary.write(&args.out)?;
-    Ok(summary)
+    Ok(summary.finish(ev.integ.time(), ev.integ.steps(), start, &args.out)?)
 }
 
 /// √(4π): a Heaviside–Lorentz field × √(4π) is the code's Gaussian field.
@@ -415,7 +413,6 @@ fn summary_extra(
     let ge = grid.energies();
     let mut extra = serde_json::Map::new();
     extra.insert("n_per_side".into(), n.into());
-    extra.insert("steps".into(), integ.steps().into());
     extra.insert("energy_rel_change".into(), ((e1 - e0) / e0).into());
     extra.insert(
         "energies_final".into(),

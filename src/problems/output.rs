@@ -7,6 +7,7 @@ use serde::Serialize;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::Path;
+use std::time::Instant;
 
 /// One row of `energies.csv` (the integrator's energy ledger).
 pub use crate::integrate::EnergyRow;
@@ -69,6 +70,17 @@ pub struct Summary {
 }
 
 impl Summary {
+    /// The shared end of every problem run: the end time reached, the steps taken and the wall
+    /// seconds since `start` go into the summary, which is written to `out/summary.json` and
+    /// returned.
+    pub fn finish(mut self, t_end: f64, steps: u64, start: Instant, out: &Path) -> std::io::Result<Self> {
+        self.t_end = t_end;
+        self.wall_s = start.elapsed().as_secs_f64();
+        self.extra.insert("steps".into(), steps.into());
+        self.write(out)?;
+        Ok(self)
+    }
+
     /// Write `DIR/summary.json`.
     pub fn write(&self, dir: &Path) -> std::io::Result<()> {
         let text = serde_json::to_string_pretty(self).map_err(std::io::Error::other)?;

@@ -111,7 +111,7 @@ pub fn run(args: &super::ProblemArgs) -> anyhow::Result<Summary> {
     atomic_write(&args.out.join("lagrangian.csv"), csv.as_bytes())?;
     plot_lagrangian(&args.out.join("lagrangian.png"), &lagr)?;
 
-    let mut summary = Summary { problem: "plummer".into(), n_particles: n, t_end: cfg.run.t_end, ..Default::default() };
+    let mut summary = Summary { problem: "plummer".into(), n_particles: n, ..Default::default() };
     let mut dev = serde_json::Map::new();
     for (k, f) in FRACTIONS.iter().enumerate() {
         let r0 = lagr[0].1[k];
@@ -122,14 +122,11 @@ pub fn run(args: &super::ProblemArgs) -> anyhow::Result<Summary> {
     let drift = energies.iter().map(|e| (e.total() / e0 - 1.0).abs()).fold(0.0, f64::max);
     summary.extra.insert("lagrangian_radius_max_rel_deviation".into(), dev.into());
     summary.extra.insert("energy_max_rel_drift".into(), drift.into());
-    summary.extra.insert("steps".into(), steps.into());
     summary
         .extra
         .insert("interactions_per_particle_per_step".into(), (interactions as f64 / (n * (steps + 1)) as f64).into());
     summary.extra.insert("solver".into(), solver.name().into());
-    summary.wall_s = t0.elapsed().as_secs_f64();
-    summary.write(&args.out)?;
-    Ok(summary)
+    Ok(summary.finish(cfg.run.t_end, steps as u64, t0, &args.out)?)
 }
 
 fn kick(p: &mut Particles, acc: &[[f64; 3]], dt: f64) {

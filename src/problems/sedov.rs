@@ -158,21 +158,12 @@ pub fn run(args: &ProblemArgs) -> anyhow::Result<Summary> {
     extra.insert("shock_radius_exact".into(), r_exact.into());
     extra.insert("shock_radius_rel_error".into(), r_err.into());
     extra.insert("xi0".into(), exact.xi0.into());
-    extra.insert("steps".into(), integ.steps().into());
     extra.insert("energy_rel_change".into(), ((e1 - e0) / e0).into());
     extra.insert(
         "momentum_change".into(),
         (p1[0].abs() + p1[1].abs() + p1[2].abs() - p0.iter().map(|v| v.abs()).sum::<f64>()).into(),
     );
     extra.insert("scheme".into(), par.describe().into());
-    let summary = Summary {
-        problem: "sedov".into(),
-        n_particles: ng,
-        t_end: integ.time(),
-        wall_s: start.elapsed().as_secs_f64(),
-        norms,
-        extra,
-    };
-    summary.write(&args.out)?;
-    Ok(summary)
+    let summary = Summary { problem: "sedov".into(), n_particles: ng, norms, extra, ..Default::default() };
+    Ok(summary.finish(integ.time(), integ.steps(), start, &args.out)?)
 }

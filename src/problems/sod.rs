@@ -137,18 +137,10 @@ pub fn run(args: &ProblemArgs) -> anyhow::Result<Summary> {
     extra.insert("gamma".into(), gamma.into());
     extra.insert("n_dense".into(), n.into());
     extra.insert("n_fixed".into(), n_fixed.into());
-    extra.insert("steps".into(), integ.steps().into());
     extra.insert("energy_rel_change".into(), ((e1 - e0) / e0).into());
     extra.insert("momentum_change".into(), (p1[0] - p0[0]).into());
     extra.insert("scheme".into(), par.describe().into());
-    let summary = Summary {
-        problem: "sod".into(),
-        n_particles: parts.len() - n_fixed,
-        t_end: integ.time(),
-        wall_s: start.elapsed().as_secs_f64(),
-        norms,
-        extra,
-    };
-    summary.write(&args.out)?;
-    Ok(summary)
+    let summary =
+        Summary { problem: "sod".into(), n_particles: parts.len() - n_fixed, norms, extra, ..Default::default() };
+    Ok(summary.finish(integ.time(), integ.steps(), start, &args.out)?)
 }
