@@ -71,6 +71,12 @@ impl Grid {
 /// The gas field extrapolated to the grid points by eq. (4), each particle with its own h
 /// (scatter form). Periodic images are not added: put the grid inside the particle volume.
 pub fn extrapolate_field(p: &Particles, grid: &Grid) -> Vec<Vec3> {
+    extrapolate(p, &p.gas.b, grid)
+}
+
+/// [`extrapolate_field`] for a field `b` given per gas particle of `p` (e.g. a reference field
+/// on the same particles, to measure the estimator's own floor).
+pub fn extrapolate(p: &Particles, b_field: &[Vec3], grid: &Grid) -> Vec<Vec3> {
     let mut out = vec![[0.0; 3]; grid.len()];
     let dim = p.dim.clamp(1, 3);
     let kern = Kernel::new(KernelKind::CubicSpline, dim);
@@ -114,7 +120,7 @@ pub fn extrapolate_field(p: &Particles, grid: &Grid) -> Vec<Vec3> {
                     let wk = kern.w(d2.sqrt(), h);
                     if wk > 0.0 {
                         let o = &mut out[grid.index(i, j, k)];
-                        for (oc, bc) in o.iter_mut().zip(g.b[b]) {
+                        for (oc, bc) in o.iter_mut().zip(b_field[b]) {
                             *oc += vb * bc * wk;
                         }
                     }
