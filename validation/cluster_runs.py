@@ -84,19 +84,26 @@ def table1(runs, command, commit):
             if not t:
                 continue
             p = t["abs_div_b_g_per_cm"]
+            fl = t.get("floor", {})
             rows.append([label, z, p[0], p[1], p[2], "/".join(f"{v:.1e}" for v in paper), t["b_rms_gauss"], t["corr_length_kpc"],
-                         t["b_over_l_g_per_cm"], t["median_over_b_over_l"], t["top10_volume_fraction"],
+                         t["b_over_l_g_per_cm"], t["median_over_b_over_l"], fl.get("grid_uniform"), fl.get("grid_solenoidal"),
+                         t.get("sph_h_div_b_over_b"), fl.get("sph_solenoidal"), t["top10_volume_fraction"],
                          t["grid_cell_kpc"]])
     cols = [{"name": "run", "format": ""}, {"name": "z", "format": ".1f"},
             {"name": "|∇·B| 25% [G/cm]", "format": ".2e"}, {"name": "50%", "format": ".2e"},
             {"name": "75%", "format": ".2e"}, {"name": "paper 25/50/75%", "format": ""},
             {"name": "B_rms in R200 [G]", "format": ".2e"}, {"name": "l [kpc]", "format": ".0f"},
             {"name": "B/l [G/cm]", "format": ".2e"}, {"name": "median/(B/l)", "format": ".2e"},
+            {"name": "floor: uniform", "format": ".2e"}, {"name": "floor: solenoidal", "format": ".2e"},
+            {"name": "SPH h|∇·B|/|B| in R200", "format": ".3f"}, {"name": "floor: SPH, solenoidal", "format": ".3f"},
             {"name": "top-10% volume share", "format": ".3f"}, {"name": "grid cell [kpc]", "format": ".0f"}]
     table("cluster_table1", command, cols, rows,
           "Paper (section 4.2, homogeneous seed, one cluster): l ~ 50–70 kpc, B/l ~ 5e-30 G/cm, "
           "median/(B/l) ~ 1e-3; top-10% volume share ~3%. The grid's cell is not given in the paper; "
-          "ours is 2 R200 / analysis.divb_grid.", commit)
+          "ours is 2 R200 / analysis.divb_grid. Floor columns: the same estimator for exactly divergence-free "
+          "fields on the same particles with the same B_rms (uniform; solenoidal with the measured l), over the "
+          "field's B/l; SPH columns: median h|∇·B|/|B| of the gas inside R200 for the field and for the "
+          "solenoidal reference.", commit)
 
 
 def fig2(runs, command, commit):
@@ -161,17 +168,25 @@ def ablations(runs, command, commit):
         h = read_csv(sorted(run.glob("halos_*.csv"))[-1])[0]
         prim = [a for a in last["axes"] if a["axis"] == last["primary_axis"]][0]
         steps = log_stats(log)[0]
+        t = last.get("table1_divb") or {}
+        fl = t.get("floor", {})
+        with_floor = lambda v, f: f"{v:.3f} ({f:.3f})" if v is not None and f is not None else ""
         rows.append([label, float(h["m200_msun"]), float(h["m200_boundary_frac"]), m["core_top1pct"]["field_ratio"],
                      m["core_top1pct"]["excess_dex"], m["all"]["excess_dex"], m["expanded"]["excess_dex"],
-                     last["rms_b_ug_inside_xray_radius"], prim["rms_rm_in_xray_90"], energy_drift(run), steps])
+                     last["rms_b_ug_inside_xray_radius"], prim["rms_rm_in_xray_90"],
+                     with_floor(t.get("sph_h_div_b_over_b"), fl.get("sph_solenoidal")),
+                     with_floor(t.get("median_over_b_over_l"), fl.get("grid_solenoidal")), energy_drift(run), steps])
     cols = [{"name": "variant (1/8 resolution, homogeneous)", "format": ""}, {"name": "M200 z=0 [M☉]", "format": ".3e"},
             {"name": "boundary frac", "format": ".3f"}, {"name": "core B/B0", "format": ".3g"},
             {"name": "core excess [dex]", "format": "+.2f"}, {"name": "all: excess [dex]", "format": "+.2f"},
             {"name": "expanded: excess [dex]", "format": "+.2f"}, {"name": "B_rms X-ray [µG]", "format": ".3f"},
-            {"name": "rms RM X-ray [rad/m²]", "format": ".3g"}, {"name": "max ΔE/|W0|", "format": ".2e"},
-            {"name": "steps", "format": "d"}]
+            {"name": "rms RM X-ray [rad/m²]", "format": ".3g"},
+            {"name": "h|∇·B|/|B| in R200 (floor)", "format": ""}, {"name": "grid median/(B/l) (floor)", "format": ""},
+            {"name": "max ΔE/|W0|", "format": ".2e"}, {"name": "steps", "format": "d"}]
     table("cluster_ablations", command, cols, rows,
-          "Same IC as 'homogeneous 1/8' (the first row), one option changed per row; z = 15 → 0, the paper's outputs.",
+          "Same IC as 'homogeneous 1/8' (the first row), one option changed per row; z = 15 → 0, the paper's outputs. "
+          "∇·B columns at z = 0 (Table 1's estimators, section below): the field's value and, in brackets, the same "
+          "estimator's value for a divergence-free field of the same rms and correlation length on the same particles.",
           commit)
 
 
