@@ -525,7 +525,6 @@ impl Integrator {
     /// frame's exact terms. Sets the gas accelerations (before gravity).
     fn sph_step(&mut self, gas_active: &[usize]) {
         let ng = self.p.n_gas();
-        let h_default = self.default_h();
         let view = self.sph_view();
         let boundary = view.boundary.unwrap_or(self.boundary);
         // The loops read positions and velocities while the step writes the gas fields: where
@@ -540,6 +539,7 @@ impl Integrator {
             // fixed particles without a given density get it once, from the initial lattice
             dens_set.extend((0..ng).filter(|&i| self.fixed[i] && (self.p.gas.rho[i] <= 0.0 || self.p.gas.h[i] <= 0.0)));
         }
+        let h_default = self.default_h(sph_pos, &dens_set);
         let inp = DensityInput { pos: sph_pos, vel: sph_vel, mass: &self.p.mass[..ng], h: &self.p.gas.h };
         match &self.mhd {
             Some(_) => {
@@ -728,8 +728,14 @@ impl Integrator {
     }
 
     /// First guess of h from the gas bounding box, for particles without one.
-    fn default_h(&self) -> f64 {
-        crate::sph::density::initial_h(&self.p.pos[..self.p.n_gas()], &self.par)
+    /// First guess of h for the particles of `set` without one, from the positions the SPH
+    /// loops see (`sph_pos`: physical a·x in a comoving run, so that the guess is not 1/a too
+    /// large); 0 when every particle of `set` has its h already (no guess is needed).
+    fn default_h(&self, sph_pos: &[[f64; 3]], set: &[usize]) -> f64 {
+        if set.iter().all(|&i| self.p.gas.h[i] > 0.0) {
+            return 0.0;
+        }
+        crate::sph::density::initial_h(sph_pos, &self.par)
     }
 
     fn initialise(&mut self) -> Result<(), IntegrateError> {
