@@ -3,10 +3,13 @@
 their `analysis/` from `analysis.after_run` or `frozenflux analyse`) and write the tables of
 docs/validation/cluster.md as validation/results/cluster_*.json (rendered by stitch_docs.py).
 
-    python3 validation/cluster_runs.py LABEL=RUN_DIR[,LOG] ... [--compare DIR] [--commit C]
+    python3 validation/cluster_runs.py LABEL=RUN_DIR[,LOG[,ANALYSIS]] ... [--compare DIR] [--commit C]
+                                       [--ablations | --by-z NAME]
 
 LABEL names the run in the tables (e.g. "homogeneous 1x"); LOG is the run's log written under
-`/usr/bin/time -v` (wall, user CPU, peak memory; optional). `--compare DIR` is an `analyse` of the
+`/usr/bin/time -v` (wall, user CPU, peak memory; optional); ANALYSIS the analysis directory inside
+RUN_DIR (default `analysis`). `--ablations` writes only cluster_ablations.json; `--by-z NAME`
+only cluster_NAME.json, the runs side by side at each output redshift they share. `--compare DIR` is an `analyse` of the
 homogeneous and chaotic z = 0 snapshots together (its KS test is Fig. 6's). Every number comes
 from the files; nothing is typed in except the paper's values, which are quoted beside them.
 """
@@ -41,8 +44,12 @@ def energy_drift(run):
     return max(abs(e - tot[0]) for e in tot) / w0
 
 
+# analysis directory inside each run directory (the third field of a run argument)
+ANALYSIS = {}
+
+
 def summary(run):
-    return json.loads((run / "analysis" / "summary.json").read_text())
+    return json.loads((run / ANALYSIS.get(run, "analysis") / "summary.json").read_text())
 
 
 def snaps_by_z(run):
@@ -190,11 +197,39 @@ def ablations(runs, command, commit):
           commit)
 
 
+def by_z(runs, name, command, commit):
+    """The runs side by side at every output redshift all of them have (e.g. a convergence pair)."""
+    tables = [snaps_by_z(run) for _, run, _ in runs]
+    common = sorted(set.intersection(*(set(t) for t in tables)), reverse=True)
+    rows = []
+    for z in common:
+        if z > 2.0:
+            continue
+        for (label, _, _), t in zip(runs, tables):
+            s = t[z]
+            prim = [a for a in s["axes"] if a["axis"] == s["primary_axis"]][0]
+            d = s.get("table1_divb") or {}
+            rows.append([z, label, s["m200_msun"], s["m200_boundary_frac"], s["rms_b_ug_inside_xray_radius"],
+                         prim["rms_rm_in_xray_90"], s["alfven_over_sound_inside_xray_radius"]["p90"],
+                         d.get("sph_h_div_b_over_b")])
+    cols = [{"name": "z", "format": ".2f"}, {"name": "run", "format": ""}, {"name": "M200 [M☉]", "format": ".3e"},
+            {"name": "boundary frac", "format": ".3f"}, {"name": "B_rms X-ray [µG]", "format": ".2f"},
+            {"name": "rms RM X-ray [rad/m²]", "format": ".0f"}, {"name": "v_A/c_s p90 X-ray", "format": ".2f"},
+            {"name": "h|∇·B|/|B| in R200", "format": ".3f"}]
+    table(f"cluster_{name}", command, cols, rows,
+          "Each run's own analysis at the output redshifts the runs share (z ≤ 2); RM of the primary axis.", commit)
+
+
 def main():
     args = sys.argv[1:]
     only_ablations = "--ablations" in args
     if only_ablations:
         args.remove("--ablations")
+    by_z_name = None
+    if "--by-z" in args:
+        i = args.index("--by-z")
+        by_z_name = args[i + 1]
+        del args[i:i + 2]
     compare = None
     commit = ""
     if "--compare" in args:
@@ -209,13 +244,18 @@ def main():
     for a in args:
         label, rest = a.rsplit("=", 1)
         parts = rest.split(",")
-        runs.append((label, Path(parts[0]), parts[1] if len(parts) > 1 else None))
+        runs.append((label, Path(parts[0]), parts[1] if len(parts) > 1 and parts[1] else None))
+        if len(parts) > 2:
+            ANALYSIS[Path(parts[0])] = parts[2]
     if not runs:
         raise SystemExit(__doc__)
     shown = args + (["--compare", compare] if compare else [])
     command = "python3 validation/cluster_runs.py " + __import__("shlex").join(shown)
     if only_ablations:
         ablations(runs, command + " --ablations", commit)
+        return
+    if by_z_name:
+        by_z(runs, by_z_name, command + f" --by-z {by_z_name}", commit)
         return
     credentials(runs, command, commit)
     table1([r for r in runs if "homogeneous" in r[0]], command, commit)
