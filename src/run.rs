@@ -221,9 +221,24 @@ pub fn ic_snapshot_meta(cfg: &Config, info: &IcInfo) -> SnapshotMeta {
     m
 }
 
-/// Sub-targets per output interval: the integrator is advanced to 20 evenly spaced times between
-/// outputs (energy rows, progress, checkpoints fall on them).
-const SUBSTEPS: usize = 20;
+/// Sub-targets of the output interval (`t_prev`, `t_next`]: the integrator is advanced to evenly
+/// spaced times between outputs, on which energy rows, progress and checkpoints fall. Each ends a
+/// block, where every particle is active, so they are spaced as widely as the block cap at the
+/// interval's start allows (the cap only grows with t): one block per sub-target, none shortened
+/// to land on a sub-target closer than the cap. At least one, and at most `MAX_SUBSTEPS`.
+fn substeps(integ: &Integrator, t_prev: f64, t_next: f64) -> usize {
+    let cap = integ.max_block(t_prev);
+    let n = ((t_next - t_prev) / cap * (1.0 - 1e-9)).ceil();
+    if n.is_finite() && n >= 1.0 {
+        (n as usize).min(MAX_SUBSTEPS)
+    } else {
+        1
+    }
+}
+
+/// Upper bound of the sub-targets per output interval (a very long interval still gets its
+/// energy rows and checkpoints, at blocks of the cap).
+const MAX_SUBSTEPS: usize = 10_000;
 
 /// The run stopped early and wrote a checkpoint: a SIGINT/SIGTERM arrived, or `run.max_steps`
 /// steps were taken. `run --restart` continues exactly where it stopped.
@@ -619,7 +634,7 @@ impl RunCtx<'_> {
                 Some(c) => (c.t_prev, c.substep),
                 None => (outputs[st.next_output - 1].max(integ.time()), 1),
             };
-            for s in first..=SUBSTEPS {
+            for s in first..=substeps(integ, t_prev, t_next) {
                 self.substep(integ, st, Cursor { next_output: st.next_output, t_prev, t_next, substep: s })?;
             }
             self.write_snapshot(integ, st.next_output, &mut st.report)?;
@@ -634,7 +649,8 @@ impl RunCtx<'_> {
     /// `run.max_steps` stops the run with a checkpoint ([`Stopped`]); an integration error
     /// ends it naming the last good snapshot.
     fn substep(&self, integ: &mut Integrator, st: &mut LoopState, at: Cursor) -> Result<()> {
-        let target = at.t_prev + (at.t_next - at.t_prev) * at.substep as f64 / SUBSTEPS as f64;
+        let n = substeps(integ, at.t_prev, at.t_next);
+        let target = at.t_prev + (at.t_next - at.t_prev) * at.substep as f64 / n as f64;
         if target <= integ.time() {
             return Ok(());
         }

@@ -105,6 +105,8 @@ fn mhd_with_cleaning_restart_is_bit_identical() {
         "run.t_end=0.004",
         "output.n_snapshots=2",
         "gravity.solver=tree",
+        // blocks of 2e-4: ten sub-targets per output interval, so the stop falls mid-run
+        "timestep.max_dt=0.0002",
     ];
     stop_and_restart_is_exact(&example("dbl99-toy-cluster.toml"), &common, 5, false);
 }
@@ -220,7 +222,9 @@ fn sigkill_mid_write(file: &str, nth: usize, straight: &Path) {
 fn sigkill_during_snapshot_or_checkpoint_writes_keeps_the_previous_files() {
     let straight = cli_straight();
     sigkill_mid_write("snap_002.hdf5", 1, straight.path());
-    sigkill_mid_write("checkpoint.bin", 12, straight.path());
+    // three sub-targets per output interval (0.06 / max_dt 0.02), a checkpoint at each: the
+    // 4th write is the first of the second interval, between snap_001 and snap_002
+    sigkill_mid_write("checkpoint.bin", 4, straight.path());
 }
 
 #[test]

@@ -288,7 +288,9 @@ impl Integrator {
     }
 
     /// Longest block (and step) allowed at time `t`.
-    fn max_block(&self, t: f64) -> f64 {
+    /// The longest block allowed at time `t` (`timestep.max_dt`, or the cosmological cap
+    /// Δln a ≤ `timestep.max_dlna`): every particle is active at the end of a block.
+    pub fn max_block(&self, t: f64) -> f64 {
         self.block_cap.as_ref().map_or(self.ts.max_dt, |f| f(t))
     }
 
