@@ -9,6 +9,8 @@ use frozenflux::problems::orszag_tang;
 use frozenflux::problems::{run_problem, ProblemArgs};
 use std::time::Instant;
 
+mod results;
+
 fn alfven_l1(n: usize, opts: Options) -> (f64, f64) {
     let mut s = Solver::new(n, 5.0 / 3.0, |x, y| alfven_wave(x, y, 0.1), opts).unwrap();
     s.advance_to(1.0 / 5f64.sqrt()).unwrap(); // one period
@@ -47,27 +49,58 @@ fn grid_solver_conserves_energy_on_orszag_tang() {
     assert!(e1.kinetic < 0.95 * e0.kinetic, "{e0:?} → {e1:?}");
 }
 
+/// The Alfvén-wave convergence table of docs/orszag-tang.md §1, written to
+/// validation/results/ot_grid_alfven.json.
 #[test]
 #[ignore = "measurement (release): Alfvén-wave convergence table"]
 fn measure_alfven_convergence() {
-    for flux in [Flux::Hlld, Flux::Hll] {
-        let mut prev: Option<f64> = None;
-        for n in [16, 32, 64, 128] {
-            let t0 = Instant::now();
-            let (eb, ev) = alfven_l1(n, Options { flux, ..Options::default() });
-            let order = prev.map(|p| (p / eb).log2()).unwrap_or(f64::NAN);
-            println!(
-                "alfven {flux:?} n={n} L1(B_perp)={eb:.4e} L1(v_z)={ev:.4e} order={order:.2} wall={:.2}s",
-                t0.elapsed().as_secs_f64()
-            );
-            prev = Some(eb);
-        }
+    use results::col;
+    let mut rows = Vec::new();
+    let (mut prev_hlld, mut prev_hll): (Option<f64>, Option<f64>) = (None, None);
+    for n in [16, 32, 64, 128] {
+        let t0 = Instant::now();
+        let (eb, ev) = alfven_l1(n, Options { flux: Flux::Hlld, ..Options::default() });
+        let (eb_hll, _) = alfven_l1(n, Options { flux: Flux::Hll, ..Options::default() });
+        let order = |prev: Option<f64>, e: f64| prev.map(|p| (p / e).log2());
+        println!(
+            "alfven n={n} HLLD L1(B_perp)={eb:.4e} L1(v_z)={ev:.4e} HLL L1(B_perp)={eb_hll:.4e} wall={:.2}s",
+            t0.elapsed().as_secs_f64()
+        );
+        rows.push(vec![
+            format!("{n}²").into(),
+            eb.into(),
+            order(prev_hlld, eb).into(),
+            ev.into(),
+            eb_hll.into(),
+            order(prev_hll, eb_hll).into(),
+        ]);
+        (prev_hlld, prev_hll) = (Some(eb), Some(eb_hll));
     }
+    results::write(
+        "ot_grid_alfven",
+        "cargo test --release --test mhd_orszag_tang -- --ignored --nocapture measure_alfven",
+        &[
+            col("cells", ""),
+            col("L1(B_⊥) HLLD", ".2e"),
+            col("order", ".2f"),
+            col("L1(v_z) HLLD", ".2e"),
+            col("L1(B_⊥) HLL", ".2e"),
+            col("order", ".2f"),
+        ],
+        rows,
+        "Circularly polarised Alfvén wave, wave vector 2π(1, 2), after one period t = 1/√5; L1 against the \
+         initial state; order = log2(L1(n/2)/L1(n)).",
+    );
 }
 
+/// The grid Orszag–Tang self-convergence tables of docs/orszag-tang.md §1 (differences of each
+/// grid against the finest, energies and the GLM residual at t = 0.5), written to
+/// validation/results/ot_grid_convergence.json and ot_grid_energies.json; `OT_GRID_OUT=DIR`
+/// also writes the cuts of every grid (`DIR/grid_cuts_N.csv`, the files of data/orszag-tang).
 #[test]
 #[ignore = "measurement (release): grid Orszag–Tang self-convergence, writes cuts"]
 fn measure_grid_orszag_tang() {
+    use results::col;
     let sizes: Vec<usize> = std::env::var("OT_GRID_SIZES")
         .unwrap_or_else(|_| "128,256,512".into())
         .split(',')
@@ -75,20 +108,35 @@ fn measure_grid_orszag_tang() {
         .collect();
     let out = std::env::var("OT_GRID_OUT").ok();
     let mut sols = Vec::new();
+    let mut energy_rows = Vec::new();
     for &n in &sizes {
         let t0 = Instant::now();
+        let e0 = Solver::new(n, orszag_tang::GAMMA, orszag_tang::initial, Options::default()).unwrap().energies();
         let s = orszag_tang::reference(n, 0.5).unwrap();
+        let wall = t0.elapsed().as_secs_f64();
         let e = s.energies();
         println!(
-            "grid n={n} steps={} wall={:.1}s E_kin={:.5} E_th={:.5} E_mag={:.5} E_tot={:.6} dx|divB|/|B|={:.3e}",
+            "grid n={n} steps={} wall={wall:.1}s E_kin={:.5} E_th={:.5} E_mag={:.5} E_tot={:.6} dx|divB|/|B|={:.3e}",
             s.steps(),
-            t0.elapsed().as_secs_f64(),
             e.kinetic,
             e.thermal,
             e.magnetic,
             e.total(),
             s.mean_div_b_rel()
         );
+        for (t, e) in [("0", e0), ("0.5", e)] {
+            let de = if t == "0" { None } else { Some((e.total() - e0.total()) / e0.total()) };
+            energy_rows.push(vec![
+                format!("{n}²").into(),
+                t.into(),
+                e.kinetic.into(),
+                e.thermal.into(),
+                e.magnetic.into(),
+                e.total().into(),
+                de.into(),
+                if t == "0" { None } else { Some(s.mean_div_b_rel()) }.into(),
+            ]);
+        }
         if let Some(dir) = &out {
             let mut csv = String::from("y,x,rho,p,bmag\n");
             for yc in orszag_tang::CUTS {
@@ -101,34 +149,86 @@ fn measure_grid_orszag_tang() {
             }
             std::fs::write(format!("{dir}/grid_cuts_{n}.csv"), csv).unwrap();
         }
-        sols.push((n, s));
+        sols.push((n, s, wall));
     }
     // differences of each against the finest, along the cuts (at 1024 points) and over the map
-    let (nf, fine) = sols.last().unwrap();
-    for (n, s) in &sols[..sols.len() - 1] {
-        for yc in orszag_tang::CUTS {
-            let m = 1024;
+    let (nf, fine, _) = sols.last().unwrap();
+    let mut rows = Vec::new();
+    for (n, s, wall) in &sols {
+        let mut row: Vec<serde_json::Value> = vec![format!("{n}²").into()];
+        if n == nf {
+            row.push("–".into());
+            row.extend(std::iter::repeat_n(serde_json::Value::Null, 6));
+        } else {
+            row.push(format!("{nf}²").into());
+            for yc in orszag_tang::CUTS {
+                let m = 1024;
+                let (mut dr, mut dp) = (0.0, 0.0);
+                for i in 0..m {
+                    let x = (i as f64 + 0.5) / m as f64;
+                    let (a, b) = (s.sample(x, yc), fine.sample(x, yc));
+                    dr += (a.rho - b.rho).abs();
+                    dp += (a.p - b.p).abs();
+                }
+                println!("cut y={yc}: L1(rho) {n} vs {nf} = {:.4e}, L1(p) = {:.4e}", dr / m as f64, dp / m as f64);
+                row.extend([(dr / m as f64).into(), (dp / m as f64).into()]);
+            }
             let (mut dr, mut dp) = (0.0, 0.0);
-            for i in 0..m {
-                let x = (i as f64 + 0.5) / m as f64;
-                let (a, b) = (s.sample(x, yc), fine.sample(x, yc));
-                dr += (a.rho - b.rho).abs();
-                dp += (a.p - b.p).abs();
+            for j in 0..*n {
+                for i in 0..*n {
+                    let (x, y) = ((i as f64 + 0.5) / *n as f64, (j as f64 + 0.5) / *n as f64);
+                    let (a, b) = (s.cell(i, j), fine.sample(x, y));
+                    dr += (a.rho - b.rho).abs();
+                    dp += (a.p - b.p).abs();
+                }
             }
-            println!("cut y={yc}: L1(rho) {n} vs {nf} = {:.4e}, L1(p) = {:.4e}", dr / m as f64, dp / m as f64);
+            let c = (n * n) as f64;
+            println!("map: L1(rho) {n} vs {nf} = {:.4e}, L1(p) = {:.4e}", dr / c, dp / c);
+            row.extend([(dr / c).into(), (dp / c).into()]);
         }
-        let (mut dr, mut dp) = (0.0, 0.0);
-        for j in 0..*n {
-            for i in 0..*n {
-                let (x, y) = ((i as f64 + 0.5) / *n as f64, (j as f64 + 0.5) / *n as f64);
-                let (a, b) = (s.cell(i, j), fine.sample(x, y));
-                dr += (a.rho - b.rho).abs();
-                dp += (a.p - b.p).abs();
-            }
-        }
-        let c = (n * n) as f64;
-        println!("map: L1(rho) {n} vs {nf} = {:.4e}, L1(p) = {:.4e}", dr / c, dp / c);
+        row.extend([s.steps().into(), (*wall).into()]);
+        rows.push(row);
     }
+    let threads = rayon::current_num_threads();
+    let command = "RAYON_NUM_THREADS=1 OT_GRID_OUT=target/ot-grid cargo test --release --test mhd_orszag_tang \
+                   -- --ignored --nocapture measure_grid";
+    results::write(
+        "ot_grid_convergence",
+        command,
+        &[
+            col("grid", ""),
+            col("vs", ""),
+            col("L1 ρ cut 0.3125", ".2e"),
+            col("L1 p cut 0.3125", ".2e"),
+            col("L1 ρ cut 0.4277", ".2e"),
+            col("L1 p cut 0.4277", ".2e"),
+            col("L1 ρ map", ".2e"),
+            col("L1 p map", ".2e"),
+            col("steps", "d"),
+            col("wall s", ".0f"),
+        ],
+        rows,
+        &format!(
+            "t = 0.5; cuts sampled at 1024 points, map at the coarse cell centres. Wall seconds with {threads} \
+             thread(s) on the shared machine (other jobs running): indicative only."
+        ),
+    );
+    results::write(
+        "ot_grid_energies",
+        command,
+        &[
+            col("grid", ""),
+            col("t", ""),
+            col("E_kin", ".5f"),
+            col("E_th", ".5f"),
+            col("E_mag", ".5f"),
+            col("E_total", ".6f"),
+            col("ΔE/E", "+.1e"),
+            col("Δx|∇·B|/|B|", ".2g"),
+        ],
+        energy_rows,
+        "Cell sums; Δx|∇·B|/|B| (mean over the cells, central differences) is the GLM residual.",
+    );
 }
 
 fn run_ot(n: usize, sets: &[&str]) -> (frozenflux::problems::output::Summary, tempfile::TempDir) {
