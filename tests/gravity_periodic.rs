@@ -2,9 +2,10 @@
 //! force-error percentiles on a uniform random and a clustered periodic sample, the force of a
 //! pair across the split radius r_s, and the config entry point.
 //!
-//! `cargo test --release --test gravity_periodic -- --nocapture` prints the numbers recorded in
-//! docs/validation/gravity.md ("Periodic boxes"); `-- --ignored` adds an accuracy table over mesh
-//! size and r_s at N = 16384.
+//! `cargo test --release --test gravity_periodic periodic_tables -- --ignored --nocapture` writes
+//! the tables of docs/validation/gravity.md ("Periodic boxes") to validation/results/ (the same
+//! measurements the tests assert); `accuracy_table_over_mesh_size` (ignored) prints an accuracy
+//! table over mesh size and r_s at N = 16384.
 
 use frozenflux::config::{GravityConfig, Opening, Solver};
 use frozenflux::gravity::ewald::ewald_all;
@@ -12,6 +13,8 @@ use frozenflux::gravity::{compute_all, GravitySolver, TreeParams, TreePm, TreePm
 use frozenflux::particles::{Kind, Particles};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+
+mod results;
 
 const L: f64 = 1.0;
 
@@ -70,36 +73,51 @@ fn measure_with(p: &Particles, reference: &[[f64; 3]], mut s: TreePm) -> (f64, f
     (pct(&e, 0.5), pct(&e, 0.99), e[e.len() - 1], s.interactions() as f64 / p.len() as f64)
 }
 
-#[test]
-fn treepm_matches_ewald_on_uniform_and_clustered_boxes() {
-    // GADGET-2's split (r_s = 1.25 cells, cut-off 4.5 r_s) on a clustered box; on an unclustered
-    // one the net forces are small sums of large pair terms, so the mesh's CIC error near r_s
-    // weighs more: there r_s = 2 cells meets the same targets (both are measured and recorded).
-    let cases = [
-        ("clustered", clustered(4096, 2), 1.25, 5e-3, 2e-2),
-        ("uniform", uniform(4096, 1), 1.25, 1e-2, 5e-2),
-        ("uniform", uniform(4096, 1), 2.0, 5e-3, 2e-2),
-    ];
-    for (name, p, asmth, med_max, p99_max) in cases {
-        let (reference, ref_pot) = ewald_all(&p.pos, &p.mass, L, 1.0);
-        let (med, p99, max, ipp) = measure_with(&p, &reference, treepm_with(64, Opening::Relative, asmth, 4.5));
-        println!("{name}, r_s = {asmth} cells: median {med:.2e}, p99 {p99:.2e}, max {max:.2e}, {ipp:.0} interactions/particle");
-        assert!(med < med_max && p99 < p99_max, "{name}: median {med}, p99 {p99}");
-        // Potentials: TreePM's agrees with the zero-mean Ewald potential up to the mesh's error.
-        let (_, pot) = compute_all(&mut treepm_with(64, Opening::Relative, asmth, 4.5), &p);
-        let scale = ref_pot.iter().map(|f| f.abs()).sum::<f64>() / ref_pot.len() as f64;
-        let mut de: Vec<f64> = pot.iter().zip(&ref_pot).map(|(a, b)| (a - b).abs() / scale).collect();
-        de.sort_by(f64::total_cmp);
-        println!("{name}: potential median |ΔΦ|/⟨|Φ|⟩ {:.2e}, p99 {:.2e}", pct(&de, 0.5), pct(&de, 0.99));
-        assert!(pct(&de, 0.5) < 1e-2, "{name}: potential median {}", pct(&de, 0.5));
-    }
+/// The TreePM-against-Ewald cases of docs/validation/gravity.md: (sample, its particles, r_s in
+/// mesh cells, asserted median and 99th-percentile bounds). GADGET-2's split (r_s = 1.25 cells,
+/// cut-off 4.5 r_s) on a clustered box; on an unclustered one the net forces are small sums of
+/// large pair terms, so the mesh's CIC error near r_s weighs more: there r_s = 2 cells meets the
+/// same targets (both are measured and recorded).
+fn ewald_cases() -> Vec<(&'static str, Particles, f64, f64, f64)> {
+    vec![
+        ("clustered (8 Plummer clumps, a = 0.02 L, + uniform half)", clustered(4096, 2), 1.25, 5e-3, 2e-2),
+        ("uniform random", uniform(4096, 1), 1.25, 1e-2, 5e-2),
+        ("uniform random", uniform(4096, 1), 2.0, 5e-3, 2e-2),
+    ]
+}
+
+/// TreePM (64³ mesh, r_s = `asmth` cells, cut-off 4.5 r_s) against Ewald: force (median, p99,
+/// max, interactions per particle) and the potential's median and 99th percentile of
+/// |ΔΦ|/⟨|Φ|⟩ (TreePM's potential against the zero-mean Ewald potential).
+fn treepm_vs_ewald(p: &Particles, asmth: f64) -> ([f64; 4], [f64; 2]) {
+    let (reference, ref_pot) = ewald_all(&p.pos, &p.mass, L, 1.0);
+    let (med, p99, max, ipp) = measure_with(p, &reference, treepm_with(64, Opening::Relative, asmth, 4.5));
+    let (_, pot) = compute_all(&mut treepm_with(64, Opening::Relative, asmth, 4.5), p);
+    let scale = ref_pot.iter().map(|f| f.abs()).sum::<f64>() / ref_pot.len() as f64;
+    let mut de: Vec<f64> = pot.iter().zip(&ref_pot).map(|(a, b)| (a - b).abs() / scale).collect();
+    de.sort_by(f64::total_cmp);
+    ([med, p99, max, ipp], [pct(&de, 0.5), pct(&de, 0.99)])
 }
 
 #[test]
-fn pair_force_across_the_split_radius() {
-    // A light test particle at distance r from a unit mass, along a generic direction: the total
-    // (tree + mesh) force matches Ewald through the region where the split hands over from the
-    // tree (r ≪ r_s) to the mesh (r ≫ r_s), averaged over 16 placements relative to the mesh.
+fn treepm_matches_ewald_on_uniform_and_clustered_boxes() {
+    for (name, p, asmth, med_max, p99_max) in ewald_cases() {
+        let ([med, p99, max, ipp], [pot_med, pot_p99]) = treepm_vs_ewald(&p, asmth);
+        println!("{name}, r_s = {asmth} cells: median {med:.2e}, p99 {p99:.2e}, max {max:.2e}, {ipp:.0} interactions/particle");
+        assert!(med < med_max && p99 < p99_max, "{name}: median {med}, p99 {p99}");
+        // Potentials: TreePM's agrees with the zero-mean Ewald potential up to the mesh's error.
+        println!("{name}: potential median |ΔΦ|/⟨|Φ|⟩ {pot_med:.2e}, p99 {pot_p99:.2e}");
+        assert!(pot_med < 1e-2, "{name}: potential median {pot_med}");
+    }
+}
+
+/// Separations of the pair-force measurement, in units of r_s.
+const PAIR_SEPARATIONS: [f64; 10] = [0.1, 0.3, 0.6, 1.0, 1.5, 2.0, 3.0, 4.5, 6.0, 8.0];
+
+/// Mean and largest relative error of the TreePM force (32³ mesh, r_s = 1.25 cells, geometric
+/// opening) of a unit mass on a light test particle at `x` r_s along a generic direction, against
+/// Ewald, over 16 placements relative to the mesh.
+fn pair_force_error(x: f64) -> (f64, f64) {
     let n = 32;
     let rs = 1.25 * L / n as f64;
     let dir = {
@@ -107,27 +125,30 @@ fn pair_force_across_the_split_radius() {
         let m: f64 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
         [d[0] / m.sqrt(), d[1] / m.sqrt(), d[2] / m.sqrt()]
     };
+    let r = x * rs;
+    let mut errs = Vec::new();
+    for k in 0..16 {
+        let o = [0.3 + 0.0137 * k as f64, 0.41 + 0.0291 * k as f64, 0.77 - 0.0173 * k as f64];
+        let t =
+            [(o[0] + r * dir[0]).rem_euclid(L), (o[1] + r * dir[1]).rem_euclid(L), (o[2] + r * dir[2]).rem_euclid(L)];
+        let mut p = Particles::new(3);
+        p.push(Kind::DarkMatter, 0, 1.0, o, [0.0; 3]);
+        p.push(Kind::DarkMatter, 1, 1e-10, t, [0.0; 3]);
+        let (reference, _) = ewald_all(&p.pos, &p.mass, L, 1.0);
+        let mut s = treepm(n, Opening::Geometric);
+        let (a, _) = compute_all(&mut s, &p);
+        errs.push(rel_errors(&a[1..], &reference[1..])[0]);
+    }
+    (errs.iter().sum::<f64>() / errs.len() as f64, errs.iter().cloned().fold(0.0, f64::max))
+}
+
+#[test]
+fn pair_force_across_the_split_radius() {
+    // The total (tree + mesh) force matches Ewald through the region where the split hands over
+    // from the tree (r ≪ r_s) to the mesh (r ≫ r_s).
     let mut worst: f64 = 0.0;
-    for &x in &[0.1, 0.3, 0.6, 1.0, 1.5, 2.0, 3.0, 4.5, 6.0, 8.0] {
-        let r = x * rs;
-        let mut errs = Vec::new();
-        for k in 0..16 {
-            let o = [0.3 + 0.0137 * k as f64, 0.41 + 0.0291 * k as f64, 0.77 - 0.0173 * k as f64];
-            let t = [
-                (o[0] + r * dir[0]).rem_euclid(L),
-                (o[1] + r * dir[1]).rem_euclid(L),
-                (o[2] + r * dir[2]).rem_euclid(L),
-            ];
-            let mut p = Particles::new(3);
-            p.push(Kind::DarkMatter, 0, 1.0, o, [0.0; 3]);
-            p.push(Kind::DarkMatter, 1, 1e-10, t, [0.0; 3]);
-            let (reference, _) = ewald_all(&p.pos, &p.mass, L, 1.0);
-            let mut s = treepm(n, Opening::Geometric);
-            let (a, _) = compute_all(&mut s, &p);
-            errs.push(rel_errors(&a[1..], &reference[1..])[0]);
-        }
-        let mean = errs.iter().sum::<f64>() / errs.len() as f64;
-        let max = errs.iter().cloned().fold(0.0, f64::max);
+    for x in PAIR_SEPARATIONS {
+        let (mean, max) = pair_force_error(x);
         println!("r = {x:4.1} r_s: mean rel. error {mean:.2e}, max {max:.2e}");
         worst = worst.max(mean);
         // Below r_s the tree's exact short-range pair term dominates; the mesh's CIC error enters
@@ -239,11 +260,94 @@ fn zeldovich_growth(mode: f64, a0: f64, a1: f64) -> (f64, f64) {
     (num / den / amp, cosmo.growth(a1) / cosmo.growth(a0))
 }
 
+/// Relative tolerance on the growth of the Zel'dovich modes.
+const GROWTH_TOL: f64 = 1e-2;
+
 #[test]
 fn comoving_zeldovich_mode_grows_as_the_linear_growth_factor() {
     for mode in [1.0, 2.0] {
         let (measured, want) = zeldovich_growth(mode, 0.1, 0.5);
         println!("mode {mode}: amplitude grew by {measured:.5}, D(0.5)/D(0.1) = {want:.5}");
-        assert!((measured / want - 1.0).abs() < 1e-2, "mode {mode}: {measured} vs {want}");
+        assert!((measured / want - 1.0).abs() < GROWTH_TOL, "mode {mode}: {measured} vs {want}");
     }
+}
+
+/// The TreePM and comoving-growth tables of docs/validation/gravity.md ("Periodic boxes"),
+/// written to validation/results/gravity_treepm_ewald.json, gravity_treepm_pair.json and
+/// gravity_comoving_growth.json (the same measurements the tests above assert):
+/// `cargo test --release --test gravity_periodic periodic_tables -- --ignored --nocapture`.
+#[test]
+#[ignore = "tables for docs/validation/gravity.md (release, ~1 min)"]
+fn periodic_tables() {
+    use results::col;
+    const COMMAND: &str = "cargo test --release --test gravity_periodic periodic_tables -- --ignored --nocapture";
+    let mut rows = Vec::new();
+    for (name, p, asmth, _, _) in ewald_cases() {
+        let ([med, p99, max, ipp], [pot_med, _]) = treepm_vs_ewald(&p, asmth);
+        println!("| {name} | {asmth} | {med:.2e} | {p99:.2e} | {max:.2e} | {ipp:.0} | {pot_med:.1e} |");
+        rows.push(vec![name.into(), asmth.into(), med.into(), p99.into(), max.into(), ipp.into(), pot_med.into()]);
+    }
+    results::write(
+        "gravity_treepm_ewald",
+        COMMAND,
+        &[
+            col("sample", ""),
+            col("r_s (cells)", ".3g"),
+            col("median |Δa|/|a|", ".2e"),
+            col("99th pct", ".2e"),
+            col("max", ".2e"),
+            col("interactions/particle", ".0f"),
+            col("potential: median |ΔΦ|/⟨|Φ|⟩", ".1e"),
+        ],
+        rows,
+        "N = 4096, unit box, G = 1, no softening, relative opening α = 0.005 on the second call, 64³ mesh, \
+         cut-off 4.5 r_s; reference: the Ewald sum of src/gravity/ewald.rs.",
+    );
+    let rows = PAIR_SEPARATIONS
+        .iter()
+        .map(|&x| {
+            let (mean, max) = pair_force_error(x);
+            println!("r = {x} r_s: mean {mean:.2e}, max {max:.2e}");
+            vec![x.into(), mean.into(), max.into()]
+        })
+        .collect();
+    results::write(
+        "gravity_treepm_pair",
+        COMMAND,
+        &[col("r / r_s", ".3g"), col("mean rel. error", ".1e"), col("max rel. error", ".1e")],
+        rows,
+        "A unit mass and a light test particle, 32³ mesh, r_s = 1.25 cells, geometric opening; mean and max \
+         over 16 placements relative to the mesh.",
+    );
+    let rows = [1.0, 2.0]
+        .into_iter()
+        .map(|mode| {
+            let (measured, want) = zeldovich_growth(mode, 0.1, 0.5);
+            println!("mode {mode}: {measured:.5} vs {want:.5}");
+            let err = 100.0 * (measured / want - 1.0);
+            vec![
+                mode.into(),
+                measured.into(),
+                want.into(),
+                err.into(),
+                (0.01 * measured * 100.0).into(),
+                (100.0 * GROWTH_TOL).into(),
+            ]
+        })
+        .collect();
+    results::write(
+        "gravity_comoving_growth",
+        COMMAND,
+        &[
+            col("mode (wavelengths per box)", ".0f"),
+            col("measured growth", ".5f"),
+            col("D ratio", ".5f"),
+            col("error %", "+.2f"),
+            col("δ at a = 0.5 %", ".1f"),
+            col("tolerance %", ".0f"),
+        ],
+        rows,
+        "16³ lattice, 100 Mpc ΛCDM box, one Zel'dovich plane wave of δ = 1% at a = 0.1, TreePM 32³, comoving KDK \
+         to a = 0.5; measured growth = least-squares displacement amplitude ratio; δ at a = 0.5 = 1% × that ratio.",
+    );
 }
