@@ -314,7 +314,7 @@ fn periodic_tables() {
     results::write(
         "gravity_treepm_pair",
         COMMAND,
-        &[col("r / r_s", ".3g"), col("mean rel. error", ".1e"), col("max rel. error", ".1e")],
+        &[col("r / r_s", ".3g"), col("mean rel. error", ".2e"), col("max rel. error", ".2e")],
         rows,
         "A unit mass and a light test particle, 32³ mesh, r_s = 1.25 cells, geometric opening; mean and max \
          over 16 placements relative to the mesh.",
