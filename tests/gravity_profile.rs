@@ -9,7 +9,8 @@
 //!     target/release/deps/gravity_profile-HASH profile --ignored --exact --test-threads=1
 //! ```
 //! Workloads (`GRAVITY_PROFILE`): `tree-all`, `tree-inner`, `tree-sparse`, `treepm-all`,
-//! `treepm-inner` (see [`workload`]); `GRAVITY_GROUP_SIZE` overrides the walk group size, `GRAVITY_ALPHA` the relative criterion's α. Errors: `cargo test --release --test gravity_profile
+//! `treepm-inner` (see [`workload`]); `GRAVITY_GROUP_SIZE` overrides the walk group size (isolated tree only: TreePM walks per particle), `GRAVITY_ALPHA` the relative criterion's α. Errors (written to
+//! validation/results/gravity_profile_errors.json): `cargo test --release --test gravity_profile
 //! error_table -- --ignored --nocapture`. The default (non-ignored) test runs every workload
 //! once at a small size as a smoke test of the same code path.
 //!
@@ -24,6 +25,8 @@ use frozenflux::gravity::samples::{clustered_box, plummer_sphere};
 use frozenflux::gravity::{compute_all, DirectSum, GravitySolver, SofteningKernel, TreeGravity, TreeParams};
 use frozenflux::gravity::{TreePm, TreePmParams};
 use frozenflux::particles::Particles;
+
+mod results;
 
 /// Particles of the profile workloads.
 const N: usize = 20_000;
@@ -64,11 +67,22 @@ fn innermost(p: &Particles, centre: [f64; 3], frac: f64, box_size: Option<f64>) 
 ///   `sparse`: 10 calls with every 100th particle active (spread over the whole sphere).
 /// * `treepm-*`: the clustered periodic box, TreePM with a 64³ mesh (default split and cut-off);
 ///   `all` as above, `inner`: 10 calls with the 1% closest to the first clump centre.
+///
+/// `GRAVITY_GROUP_SIZE` sets the walk group size of the isolated tree (TreePM always walks per
+/// particle: `TreePm::new` sets it to 1).
 fn workload(name: &str, n: usize) -> Workload {
+    let group = std::env::var("GRAVITY_GROUP_SIZE")
+        .ok()
+        .map(|g| g.parse().unwrap_or_else(|_| panic!("GRAVITY_GROUP_SIZE = {g}: want a count")));
+    workload_with_group(name, n, group)
+}
+
+/// [`workload`] with the walk group size `group` (None: the default).
+fn workload_with_group(name: &str, n: usize, group: Option<usize>) -> Workload {
     let cfg = GravityConfig::default();
     let mut tree_params = TreeParams::from_config(&cfg, 1.0);
-    if let Ok(g) = std::env::var("GRAVITY_GROUP_SIZE") {
-        tree_params.group_size = g.parse().unwrap_or_else(|_| panic!("GRAVITY_GROUP_SIZE = {g}: want a count"));
+    if let Some(g) = group {
+        tree_params.group_size = g;
     }
     if let Ok(a) = std::env::var("GRAVITY_ALPHA") {
         tree_params.err_tol_force_acc = a.parse().unwrap_or_else(|_| panic!("GRAVITY_ALPHA = {a}: want a number"));
@@ -148,40 +162,74 @@ fn pct(e: &[f64], q: f64) -> f64 {
     e[((e.len() - 1) as f64 * q).round() as usize]
 }
 
+/// The force-error table of docs/performance/gravity.md: |Δa|/|a| of the last measured call of
+/// every workload against direct summation (tree) or Ewald (TreePM), for the walk group sizes 1
+/// (per-particle walk), the default and 16 (TreePM: its fixed 1), written to
+/// validation/results/gravity_profile_errors.json.
 #[test]
-#[ignore = "force-error table of docs/performance/gravity.md (release, ~1 min)"]
+#[ignore = "force-error table of docs/performance/gravity.md (release, ~2 min)"]
 fn error_table() {
-    println!("| workload | active | median | 99th pct | max | interactions/active particle |");
-    println!("|---|---|---|---|---|---|");
+    use frozenflux::gravity::tree::DEFAULT_GROUP_SIZE;
+    use results::col;
     let mut references: Vec<(bool, Vec<[f64; 3]>)> = Vec::new();
+    let mut rows = Vec::new();
     for name in ["tree-all", "tree-inner", "tree-sparse", "treepm-all", "treepm-inner"] {
-        let mut w = workload(name, N);
-        let periodic = w.periodic;
-        if !references.iter().any(|(p, _)| *p == periodic) {
-            let p = &w.particles;
-            let r = if periodic {
-                ewald_all(&p.pos, &p.mass, 1.0, 1.0).0
-            } else {
-                compute_all(&mut DirectSum::new(1.0, SofteningKernel::Plummer), p).0
+        let groups: &[usize] = if name.starts_with("treepm") { &[1] } else { &[1, DEFAULT_GROUP_SIZE, 16] };
+        for &group in groups {
+            let mut w = workload_with_group(name, N, Some(group));
+            let periodic = w.periodic;
+            if !references.iter().any(|(p, _)| *p == periodic) {
+                let p = &w.particles;
+                let r = if periodic {
+                    ewald_all(&p.pos, &p.mass, 1.0, 1.0).0
+                } else {
+                    compute_all(&mut DirectSum::new(1.0, SofteningKernel::Plummer), p).0
+                };
+                references.push((periodic, r));
+            }
+            let reference = &references.iter().find(|(p, _)| *p == periodic).unwrap().1;
+            warm_up(&mut w);
+            let (acc, inter) = measured(&mut w);
+            let last = w.calls.last().unwrap();
+            let want: Vec<[f64; 3]> = last.iter().map(|&i| reference[i]).collect();
+            let e = rel_errors(&acc, &want);
+            let evals: usize = w.calls.iter().map(Vec::len).sum();
+            let label = match (periodic, group == DEFAULT_GROUP_SIZE) {
+                (true, _) => format!("{group} (fixed)"),
+                (false, true) => format!("{group} (default)"),
+                (false, false) => group.to_string(),
             };
-            references.push((periodic, r));
+            let (med, p99, max, ipa) = (pct(&e, 0.5), pct(&e, 0.99), e[e.len() - 1], inter as f64 / evals as f64);
+            println!("| {name} | {label} | {} | {med:.2e} | {p99:.2e} | {max:.2e} | {ipa:.0} |", last.len());
+            rows.push(vec![
+                name.into(),
+                label.into(),
+                last.len().into(),
+                med.into(),
+                p99.into(),
+                max.into(),
+                ipa.into(),
+            ]);
         }
-        let reference = &references.iter().find(|(p, _)| *p == periodic).unwrap().1;
-        warm_up(&mut w);
-        let (acc, inter) = measured(&mut w);
-        let last = w.calls.last().unwrap();
-        let want: Vec<[f64; 3]> = last.iter().map(|&i| reference[i]).collect();
-        let e = rel_errors(&acc, &want);
-        let evals: usize = w.calls.iter().map(Vec::len).sum();
-        println!(
-            "| {name} | {} | {:.2e} | {:.2e} | {:.2e} | {:.0} |",
-            last.len(),
-            pct(&e, 0.5),
-            pct(&e, 0.99),
-            e[e.len() - 1],
-            inter as f64 / evals as f64
-        );
     }
+    results::write(
+        "gravity_profile_errors",
+        "cargo test --release --test gravity_profile error_table -- --ignored --nocapture",
+        &[
+            col("workload", ""),
+            col("walk group size", ""),
+            col("active", "d"),
+            col("median", ".2e"),
+            col("99th pct", ".2e"),
+            col("max", ".2e"),
+            col("interactions/active", ".0f"),
+        ],
+        rows,
+        &format!(
+            "N = {N}; last measured call of each workload; reference: direct summation (tree), Ewald (TreePM). \
+             TreePM always walks per particle (group size 1, set by `TreePm::new`)."
+        ),
+    );
 }
 
 #[test]
