@@ -13,6 +13,8 @@ use frozenflux::particles::{Kind, Particles};
 use frozenflux::sph::SphParams;
 use std::f64::consts::PI;
 
+mod results;
+
 const N: usize = 32;
 const B0: f64 = 1e-3;
 
@@ -127,4 +129,56 @@ fn resistivity_diffuses_a_sine_field_at_the_predicted_rate() {
     let s = decay(2.0 * PI, 1.0, "shear", 0.25);
     println!("shear signal at rest: Γ = {:.3e}", s.measured);
     assert!(s.measured.abs() < 1e-4 * a.measured, "shear-signal resistivity at rest: Γ = {}", s.measured);
+}
+
+/// The table of docs/validation/mhd.md §8 (the cases the test above asserts), written to
+/// validation/results/mhd_resistivity.json:
+/// `cargo test --release --test mhd_resistivity -- --ignored --nocapture`.
+#[test]
+#[ignore = "measurement: the resistivity table of docs/validation/mhd.md §8"]
+fn resistivity_table() {
+    use results::col;
+    use serde_json::Value;
+    let pct = |a: f64, b: f64| Value::from(100.0 * (a / b - 1.0));
+    let mut rows = Vec::new();
+    for (label, k, alpha_b, t_end) in [("2π, 1", 2.0 * PI, 1.0, 0.5), ("4π, ½", 4.0 * PI, 0.5, 0.25)] {
+        let d = decay(k, alpha_b, "fast", t_end);
+        rows.push(vec![
+            label.into(),
+            d.measured.into(),
+            d.lattice.into(),
+            pct(d.measured, d.lattice),
+            d.continuum.into(),
+            pct(d.measured, d.continuum),
+            d.energy_error.into(),
+        ]);
+    }
+    // the shear signal speed |v_ab × r̂| is zero at rest: both predictions are 0
+    let s = decay(2.0 * PI, 1.0, "shear", 0.25);
+    rows.push(vec![
+        "2π, 1, \"shear\" signal".into(),
+        s.measured.into(),
+        0.0.into(),
+        Value::Null,
+        0.0.into(),
+        Value::Null,
+        Value::Null,
+    ]);
+    results::write(
+        "mhd_resistivity",
+        "cargo test --release --test mhd_resistivity -- --ignored --nocapture",
+        &[
+            col("k, α_B", ""),
+            col("Γ measured", ".4g"),
+            col("lattice sum", ".4f"),
+            col("measured vs lattice %", "+.2f"),
+            col("continuum ηk²", ".4f"),
+            col("measured vs continuum %", "+.2f"),
+            col("ΔE_tot / |ΔE_B|", ".1e"),
+        ],
+        rows,
+        "32² lattice, Wendland C2, B_y = 10⁻³ sin(kx) at rest; Γ = least-squares decay rate of the sine amplitude. \
+         Tolerances of the test: 0.5% against the lattice sum, 5% against the continuum, 1e-3 in energy; the \
+         \"shear\" row's predictions are 0 (no shear at rest) and its energy ratio is not defined (no field lost).",
+    );
 }
