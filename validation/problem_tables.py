@@ -26,13 +26,26 @@ SHARED = ("Shared machine: two long physics runs occupied both cores during the 
           "times are inflated; user CPU seconds are the better cost measure.")
 
 
-def run(out_root, problem, n, sets=(), t_end=None):
-    """summary.json of `frozenflux problem PROBLEM --n N --set …` (reused if present), with the
-    user CPU seconds of the run added as `user_cpu_s` (None for a reused run not timed here)."""
+def run_dir(out_root, problem, n, sets=(), t_end=None):
+    """The run directory of `frozenflux problem PROBLEM --n N --set …` under out_root."""
     tag = "_".join([f"n{n}"] + [s.replace("=", "-").replace('"', "").replace(".", "_") for s in sets])
     if t_end is not None:
         tag += f"_t{t_end}"
-    out = Path(out_root) / problem / tag
+    return Path(out_root) / problem / tag
+
+
+def csv_rows(path):
+    """The rows of a run's CSV file (energies.csv, divb.csv, lagrangian.csv) as dicts of floats."""
+    import csv
+    with open(path) as f:
+        return [{k: float(v) for k, v in r.items()} for r in csv.DictReader(f)]
+
+
+def run(out_root, problem, n, sets=(), t_end=None):
+    """summary.json of `frozenflux problem PROBLEM --n N --set …` (reused if present), with the
+    user CPU seconds of the run added as `user_cpu_s` (None for a reused run not timed here) and
+    its directory as `dir`."""
+    out = run_dir(out_root, problem, n, sets, t_end)
     summ = out / "summary.json"
     timing = out / "user_cpu_s.txt"
     if not summ.exists():
@@ -51,6 +64,7 @@ def run(out_root, problem, n, sets=(), t_end=None):
         print(f"  {time.time() - t0:.0f} s wall", flush=True)
     s = json.loads(summ.read_text())
     s["user_cpu_s"] = float(timing.read_text()) if timing.exists() else None
+    s["dir"] = out
     return s
 
 
@@ -279,6 +293,67 @@ def orszag_tang(out):
           "L1 against the in-run grid; the Børve correction is on in every row unless stated.")
 
 
+OT_DIVB_T = (0.05, 0.1, 0.2, 0.3, 0.4, 0.5)
+
+
+def ot_divb_cleaning(out):
+    """mhd.md §9: mean (max) h|∇·B|/|B| over all particles from divb.csv, with and without
+    cleaning, at 32² and 64² (the runs of the orszag-tang table's ot_cleaning)."""
+    cases = [(n, label, sets) for n in (32, 64) for label, sets in (("no cleaning", []),
+                                                                    ("cleaning", ["mhd.cleaning=true"]))]
+    runs = [run(out, "orszag-tang", n, sets) for n, _, sets in cases]
+    series = [csv_rows(s["dir"] / "divb.csv") for s in runs]
+    rows = []
+    for t in OT_DIVB_T:
+        cells = []
+        for rs in series:
+            r = min(rs, key=lambda r: abs(r["t"] - t))
+            cells.append(f"{r['mean_h_divb_over_b']:.4f} ({r['max_h_divb_over_b']:.2g})")
+        rows.append([f"{t:g}", *cells])
+    means = [ot_divb_mean(s) for s in runs]
+    rows.append(["time average of the mean", *(f"{m:.4f}" if k % 2 == 0 else f"{m:.4f} (×{m / means[k - 1]:.2f})"
+                                               for k, m in enumerate(means))])
+    de = ", ".join(f"{n}² {label}: {s['energy_rel_change']:+.1e}" for (n, label, _), s in zip(cases, runs))
+    write("mhd_ot_divb_cleaning", cmd("ot-divb-cleaning"),
+          [("t", ""), *((f"N = {n}² {label}", "") for n, label, _ in cases)], rows,
+          "Mean (max) h|∇·B|/|B| over all particles (divb.csv, every 0.025); cleaning: `--set mhd.cleaning=true` "
+          f"(σ = 1); time average over the samples at t > 0. ΔE/E over the run: {de}.")
+
+
+# ---------------------------------------------------------------------------------------------
+# Gravity (docs/validation/gravity.md, gadget2.md)
+
+def plummer(out):
+    """gravity.md: Lagrangian radii of the Plummer sphere in equilibrium (N = 10⁴, t = 0 → 15)."""
+    s = run(out, "plummer", 10_000)
+    lagr = csv_rows(s["dir"] / "lagrangian.csv")
+    keys = ("r10", "r25", "r50", "r75", "r90")
+    dev = s["lagrangian_radius_max_rel_deviation"]
+    rows = [["initial", *(lagr[0][k] for k in keys)], [f"t = {lagr[-1]['t']:g}", *(lagr[-1][k] for k in keys)],
+            ["max deviation over the run [%]", *(100 * dev[k] for k in keys)]]
+    write("gravity_plummer", cmd("plummer"),
+          [("Lagrangian radius", ""), ("10%", ".3f"), ("25%", ".3f"), ("50%", ".3f"), ("75%", ".3f"), ("90%", ".3f")],
+          rows,
+          f"N = {s['n_particles']}, {s['solver']}; total energy: max |ΔE|/|E0| = {s['energy_max_rel_drift']:.1e} over "
+          f"{s['steps']} steps; {s['interactions_per_particle_per_step']:.0f} interactions per particle per step. "
+          f"Radii sampled every 0.1 (lagrangian.csv); the last row in percent.")
+
+
+def evrard(out):
+    """gadget2.md "Higher resolution": the Evrard collapse at GADGET-2's size and at N ≈ 10⁴."""
+    rows = []
+    for n, label in ((1472, "`problem evrard` default (GADGET-2's construction)"), (10_000, "`--n 10000`")):
+        s = run(out, "evrard", n)
+        t = s["max_compression_t"]
+        k = min(csv_rows(s["dir"] / "energies.csv"), key=lambda r: abs(r["t"] - t))["kinetic"]
+        rows.append([f"{s['n_particles']:,}", label, s["energy_first_output"], s["energy_max_rel_drift"], t,
+                     s["max_compression_potential"], s["max_compression_thermal"], k, s["steps"], s["user_cpu_s"]])
+    write("gadget2_evrard_resolution", cmd("evrard"),
+          [("N", ""), ("run", ""), ("E(0.01)", ".4f"), ("max |ΔE|/|E0|", ".1e"), ("t of max compression", ".2f"),
+           ("W", ".3f"), ("U", ".3f"), ("K at that time", ".3f"), ("steps", "d"), ("CPU (user) s", ".0f")], rows,
+          "t = 0 → 3, energies every 0.01 (energies.csv; W, U, K at the sample of deepest potential). " + SHARED)
+
+
 # ---------------------------------------------------------------------------------------------
 # MHD shock tubes (docs/validation/mhd.md §3, §4)
 
@@ -387,7 +462,8 @@ def ryu_jones(out):
 
 TABLES = {"sod": sod, "sedov": sedov, "gresho": gresho, "field-loop": field_loop, "orszag-tang": orszag_tang,
           "brio-wu": brio_wu, "ryu-jones": ryu_jones,
-          "kelvin-helmholtz": kelvin_helmholtz}
+          "kelvin-helmholtz": kelvin_helmholtz, "ot-divb-cleaning": ot_divb_cleaning, "plummer": plummer,
+          "evrard": evrard}
 
 
 def main(argv):
