@@ -308,7 +308,7 @@ def ot_divb_cleaning(out):
         cells = []
         for rs in series:
             r = min(rs, key=lambda r: abs(r["t"] - t))
-            cells.append(f"{r['mean_h_divb_over_b']:.4f} ({r['max_h_divb_over_b']:.2g})")
+            cells.append(f"{r['mean_h_divb_over_b']:.4f} ({r['max_h_divb_over_b']:#.2g})")
         rows.append([f"{t:g}", *cells])
     means = [ot_divb_mean(s) for s in runs]
     rows.append(["time average of the mean", *(f"{m:.4f}" if k % 2 == 0 else f"{m:.4f} (×{m / means[k - 1]:.2f})"
