@@ -169,7 +169,7 @@ fn resistivity_table() {
         "cargo test --release --test mhd_resistivity -- --ignored --nocapture",
         &[
             col("k, α_B", ""),
-            col("Γ measured", ".4g"),
+            col("Γ measured", "#.5g"),
             col("lattice sum", ".4f"),
             col("measured vs lattice %", "+.2f"),
             col("continuum ηk²", ".4f"),
