@@ -24,6 +24,8 @@ use frozenflux::particles::{Kind, Particles};
 use frozenflux::units::UnitSystem;
 use std::f64::consts::PI;
 
+mod results;
+
 /// Which frame integrates the pancake.
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Frame {
@@ -36,7 +38,7 @@ enum Frame {
 }
 
 /// Per-particle flux-freezing ratios of the pancake's interior at the end.
-struct Pancake {
+struct Interior {
     /// (B a²)_end / (B a²)_start for every interior particle.
     ba2: Vec<f64>,
     /// (B a² / ρ a³)_end / (B a² / ρ a³)_start.
@@ -51,6 +53,34 @@ struct Pancake {
     /// the Zel'dovich stretch 1 − kA cos(kq) by the factor sin(kd)/(kd) on its cosine (~40% at
     /// k A = 0.8).
     flux: Vec<f64>,
+}
+
+/// The ratios of [`Interior`] for every particle of a pancake run, with each particle's starting
+/// distance from the sphere's centre in wavelengths (0 in the periodic box, where every particle
+/// counts).
+struct Pancake {
+    r0_waves: Vec<f64>,
+    ba2: Vec<f64>,
+    b_over_rho: Vec<f64>,
+    compression: Vec<f64>,
+    flux: Vec<Option<f64>>,
+}
+
+/// The sphere's interior measured by the tests: within 0.35 wavelengths (physical, at the start)
+/// of the centre; farther out the truncated wave's tidal field adds transverse flows of ~1%.
+const R_IN_WAVES: f64 = 0.35;
+
+impl Pancake {
+    /// The particles that start within `r_in` wavelengths of the centre.
+    fn interior(&self, r_in: f64) -> Interior {
+        let inside: Vec<usize> = (0..self.r0_waves.len()).filter(|&i| self.r0_waves[i] <= r_in).collect();
+        Interior {
+            ba2: inside.iter().map(|&i| self.ba2[i]).collect(),
+            b_over_rho: inside.iter().map(|&i| self.b_over_rho[i]).collect(),
+            max_compression: inside.iter().map(|&i| self.compression[i]).fold(0.0, f64::max),
+            flux: inside.iter().filter_map(|&i| self.flux[i]).collect(),
+        }
+    }
 }
 
 /// Lattice cells per wavelength: the periodic box is one wavelength of 16 cells; the sphere
@@ -178,32 +208,26 @@ fn run_pancake(frame: Frame, b_dir: [f64; 3], grad_h: bool) -> Pancake {
         end_pos[end.id[i] as usize] = end.pos[i];
         end_b[end.id[i] as usize] = end.gas.b[i];
     }
-    let mut flux = Vec::new();
-    // the central pancake, within 0.35 wavelengths (physical, at the start): farther out the
-    // truncated wave's tidal field adds transverse flows of ~1%
-    let r_in = 0.35 * l * a0;
-    let (mut ba2, mut b_over_rho, mut max_compression) = (Vec::new(), Vec::new(), 0.0f64);
+    let mut out = Pancake { r0_waves: vec![], ba2: vec![], b_over_rho: vec![], compression: vec![], flux: vec![] };
     for i in 0..end.n_gas() {
         let id = end.id[i] as usize;
         let x0 = start.pos[id];
-        if sphere && (x0[0] * x0[0] + x0[1] * x0[1] + x0[2] * x0[2]).sqrt() > r_in {
-            continue;
-        }
+        out.r0_waves.push(if sphere { norm(x0) / (l * a0) } else { 0.0 });
         let b0 = norm(start.gas.b[id]) * a0 * a0;
         let b1 = norm(end.gas.b[i]) * a1 * a1;
         let c = (end.gas.rho[i] * a1.powi(3)) / (rho0[id] * a_first.powi(3));
-        max_compression = max_compression.max(c);
-        ba2.push(b1 / b0);
-        b_over_rho.push(b1 / b0 / c);
-        if sphere {
+        out.compression.push(c);
+        out.ba2.push(b1 / b0);
+        out.b_over_rho.push(b1 / b0 / c);
+        out.flux.push(if sphere {
             let f0 = material_flux(&start.pos, start.gas.b[id], a0, cells[id], b_dir, &index);
             let f1 = material_flux(&end_pos, end_b[id], a1, cells[id], b_dir, &index);
-            if let (Some(f0), Some(f1)) = (f0, f1) {
-                flux.push(f1 / f0);
-            }
-        }
+            f0.zip(f1).map(|(f0, f1)| f1 / f0)
+        } else {
+            None
+        });
     }
-    Pancake { ba2, b_over_rho, max_compression, flux }
+    out
 }
 
 fn norm(v: [f64; 3]) -> f64 {
@@ -225,8 +249,8 @@ fn quantile(r: &[f64], q: f64) -> f64 {
 /// Runs B ∥ k and B ⊥ k; returns (worst B ∥ k ratio, worst B ⊥ k ratio, compression, worst
 /// B ∥ k material-flux ratio (sphere only; 0 in the box)).
 fn check(frame: Frame, grad_h: bool) -> (f64, f64, f64, f64) {
-    let par = run_pancake(frame, [1.0, 0.0, 0.0], grad_h);
-    let perp = run_pancake(frame, [0.0, 1.0, 0.0], grad_h);
+    let par = run_pancake(frame, [1.0, 0.0, 0.0], grad_h).interior(R_IN_WAVES);
+    let perp = run_pancake(frame, [0.0, 1.0, 0.0], grad_h).interior(R_IN_WAVES);
     let (w_par, w_perp) = (worst(&par.ba2), worst(&perp.b_over_rho));
     println!(
         "{frame:?} grad_h={grad_h}: {} interior particles, compression up to {:.2}; B∥k: |B a²/B0 a0² − 1| median \
@@ -294,4 +318,81 @@ fn pancake_with_the_hubble_flow_in_the_sums() {
     let old = check(Frame::PhysicalInSums, false);
     let new = check(Frame::Physical, false);
     assert!(old.0 > new.0 && old.1 > new.1, "old {old:?} vs fixed {new:?}");
+}
+
+/// The tables of docs/validation/cluster.md ("Flux-freezing tests with analytic answers"):
+/// median and worst |ratio − 1| of the five frames and schemes, the sphere measured within
+/// 0.5 wavelengths of the centre, and the material-element flux of B ∥ k in the sphere within the
+/// tests' 0.35 wavelengths, written to validation/results/cluster_flux_freezing.json and
+/// cluster_flux_freezing_material.json:
+/// `cargo test --release --test flux_freezing flux_freezing_tables -- --ignored --nocapture`.
+#[test]
+#[ignore = "measurement (release, ~10 min): the flux-freezing tables of docs/validation/cluster.md"]
+fn flux_freezing_tables() {
+    use results::col;
+    const COMMAND: &str = "cargo test --release --test flux_freezing flux_freezing_tables -- --ignored --nocapture";
+    const R_TABLE: f64 = 0.5;
+    let cases = [
+        ("physical, Hubble flow in the sums (before), symmetrised kernel", Frame::PhysicalInSums, false),
+        ("physical, flow taken out, symmetrised kernel (paper's scheme)", Frame::Physical, false),
+        ("physical, flow taken out, grad-h", Frame::Physical, true),
+        ("comoving, symmetrised kernel", Frame::Comoving, false),
+        ("comoving, grad-h", Frame::Comoving, true),
+    ];
+    let (mut rows, mut flux_rows) = (Vec::new(), Vec::new());
+    for (label, frame, grad_h) in cases {
+        let par = run_pancake(frame, [1.0, 0.0, 0.0], grad_h);
+        let perp = run_pancake(frame, [0.0, 1.0, 0.0], grad_h);
+        let (a, b) = (par.interior(R_TABLE), perp.interior(R_TABLE));
+        let cells = [
+            100.0 * quantile(&a.ba2, 0.5),
+            100.0 * worst(&a.ba2),
+            100.0 * quantile(&b.b_over_rho, 0.5),
+            100.0 * worst(&b.b_over_rho),
+        ];
+        println!("{label}: {cells:.2?} ({} particles)", a.ba2.len());
+        rows.push(vec![
+            label.into(),
+            cells[0].into(),
+            cells[1].into(),
+            cells[2].into(),
+            cells[3].into(),
+            b.max_compression.into(),
+            a.ba2.len().into(),
+        ]);
+        if frame != Frame::Comoving {
+            let f = par.interior(R_IN_WAVES).flux;
+            println!("  material flux within {R_IN_WAVES} λ: median {:.2e}, max {:.2e}", quantile(&f, 0.5), worst(&f));
+            flux_rows.push(vec![
+                label.into(),
+                (100.0 * quantile(&f, 0.5)).into(),
+                (100.0 * worst(&f)).into(),
+                f.len().into(),
+            ]);
+        }
+    }
+    results::write(
+        "cluster_flux_freezing",
+        COMMAND,
+        &[
+            col("frame, scheme", ""),
+            col("B ∥ k: median %", ".2f"),
+            col("B ∥ k: max %", ".2f"),
+            col("B ⊥ k: median %", ".2f"),
+            col("B ⊥ k: max %", ".2f"),
+            col("compression ρa³ (B ⊥ k)", ".2f"),
+            col("particles", "d"),
+        ],
+        rows,
+        "|ratio − 1| of B a² (B ∥ k) and B a²/(ρ a³) (B ⊥ k), end over start; sphere: particles starting within \
+         0.5 λ of the centre (the CI tests use 0.35 λ); box: every particle.",
+    );
+    results::write(
+        "cluster_flux_freezing_material",
+        COMMAND,
+        &[col("frame, scheme", ""), col("median |Φ/Φ₀ − 1| %", ".2f"), col("max %", ".2f"), col("particles", "d")],
+        flux_rows,
+        "B ∥ k in the sphere: flux B a²·(e₁ × e₂) through each particle's material element, within 0.35 λ (as the \
+         CI tests).",
+    );
 }
