@@ -330,13 +330,13 @@ def plummer(out):
     keys = ("r10", "r25", "r50", "r75", "r90")
     dev = s["lagrangian_radius_max_rel_deviation"]
     rows = [["initial", *(lagr[0][k] for k in keys)], [f"t = {lagr[-1]['t']:g}", *(lagr[-1][k] for k in keys)],
-            ["max deviation over the run [%]", *(100 * dev[k] for k in keys)]]
+            ["max deviation over the run", *(f"{100 * dev[k]:.1f}%" for k in keys)]]
     write("gravity_plummer", cmd("plummer"),
           [("Lagrangian radius", ""), ("10%", ".3f"), ("25%", ".3f"), ("50%", ".3f"), ("75%", ".3f"), ("90%", ".3f")],
           rows,
           f"N = {s['n_particles']}, {s['solver']}; total energy: max |ΔE|/|E0| = {s['energy_max_rel_drift']:.1e} over "
           f"{s['steps']} steps; {s['interactions_per_particle_per_step']:.0f} interactions per particle per step. "
-          f"Radii sampled every 0.1 (lagrangian.csv); the last row in percent.")
+          "Radii sampled every 0.1 (lagrangian.csv).")
 
 
 def evrard(out):
