@@ -168,14 +168,16 @@ fn demo_is_small_and_fast() {
 }
 
 /// The paper's set-up at full particle numbers (both seed fields) and the demo; prints what
-/// `info` shows and writes validation/results/ic_paper_scale.json (docs/validation/ic.md).
+/// `info` shows and writes validation/results/ic_paper_scale.json (docs/validation/ic.md) and
+/// ic_generator_timing.json (the whole-generator times of docs/performance/ic.md, not rendered
+/// until measured on a quiet machine).
 /// `cargo test --release --test ic_zoom paper_scale -- --ignored --nocapture`
 #[test]
 #[ignore]
 fn paper_scale_generation() {
     use results::col;
     use serde_json::json;
-    let mut rows = Vec::new();
+    let (mut rows, mut timing) = (Vec::new(), Vec::new());
     for (name, text) in [
         ("examples/dbl99-homogeneous.toml", include_str!("../examples/dbl99-homogeneous.toml")),
         ("examples/dbl99-chaotic.toml", include_str!("../examples/dbl99-chaotic.toml")),
@@ -202,6 +204,7 @@ fn paper_scale_generation() {
             json!(info.seed.interpolation_kept),
             json!(dt),
         ]);
+        timing.push(vec![json!(name), json!(p.len()), json!(info.grid.map(|g| format!("{g}³"))), json!(dt)]);
     }
     results::write(
         "ic_paper_scale",
@@ -220,6 +223,14 @@ fn paper_scale_generation() {
         ],
         rows,
         "Wall time of ic::generate on the (possibly shared) machine, release build.",
+    );
+    // the whole-generator timing table of docs/performance/ic.md (needs a quiet machine)
+    results::write(
+        "ic_generator_timing",
+        "cargo test --release --test ic_zoom paper_scale -- --ignored --nocapture",
+        &[col("set-up", ""), col("particles", "d"), col("density grid", ""), col("time [s]", ".1f")],
+        timing,
+        &format!("Wall time of ic::generate, release build, {} rayon thread(s).", rayon::current_num_threads()),
     );
 }
 
