@@ -399,3 +399,81 @@ fn the_ic_command_names_the_file_of_a_refused_seed() {
     assert!(!out.status.success() && !out_file.exists());
     assert!(err.contains("unresolved-seed.toml") && err.contains("ic.b_lambda_min_kpc = 100"), "{err}");
 }
+
+/// The chaotic-seed table of docs/validation/ic.md ("Chaotic seed", measured at z_init = 15):
+/// band, grid, CIC interpolation and the SPH ∇·B of the particle field for the demo and the
+/// paper-size set-ups, written to validation/results/ic_chaotic_seed.json:
+/// `cargo test --release --test ic_field chaotic_seed_table -- --ignored --nocapture`.
+#[test]
+#[ignore = "measurement (release, ~1 min, 0.4 GB): the chaotic-seed table of docs/validation/ic.md"]
+fn chaotic_seed_table() {
+    use results::col;
+    use serde_json::Value;
+    let chaotic = include_str!("../examples/dbl99-chaotic.toml");
+    let small = include_str!("../examples/dbl99-chaotic-small.toml");
+    let demo = "ic.b_kind=\"chaotic\"";
+    let cases: [(&str, &str, &[&str]); 8] = [
+        ("demo", "", &[demo]),
+        ("demo", "", &[demo, "ic.b_lambda_min_spacings=8"]),
+        ("demo, `b_grid = 96`", "", &[demo, "ic.b_lambda_min_spacings=2", "ic.b_grid=96"]),
+        ("examples/dbl99-chaotic.toml", chaotic, &[]),
+        ("dbl99-chaotic", chaotic, &["ic.b_lambda_min_spacings=8"]),
+        ("dbl99-chaotic, `b_grid = 160`", chaotic, &["ic.b_lambda_min_spacings=2", "ic.b_grid=160"]),
+        ("examples/dbl99-chaotic-small.toml", small, &[]),
+        ("demo, homogeneous seed", "", &["ic.b_kind=\"homogeneous\""]),
+    ];
+    let mut rows = Vec::new();
+    for (label, text, sets) in cases {
+        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        let (_, info) = ic::generate(&Config::from_str_with(text, label, &sets).unwrap()).unwrap();
+        let s = &info.seed;
+        let d = s.sph_div_b.as_ref().unwrap();
+        println!("{label} {sets:?}: {:?}", s.lines());
+        let mut row: Vec<Value> = vec![label.into()];
+        match (s.band, s.grid, s.gas_spacing) {
+            (Some((lmin, _)), Some((n, side)), Some(spacing)) => row.extend([
+                (lmin / spacing).into(),
+                lmin.into(),
+                s.band_modes.into(),
+                format!("{n}³").into(),
+                (lmin / (side / n as f64)).into(),
+            ]),
+            _ => row.extend(std::iter::repeat_n(Value::Null, 5)),
+        }
+        row.extend([
+            s.interpolation_kept.into(),
+            s.interpolation_kept_expected.into(),
+            d.median.into(),
+            d.mean.into(),
+            d.p90.into(),
+            d.median_interior.into(),
+            s.corr_length.into(),
+            d.median_l.into(),
+        ]);
+        rows.push(row);
+    }
+    results::write(
+        "ic_chaotic_seed",
+        "cargo test --release --test ic_field chaotic_seed_table -- --ignored --nocapture",
+        &[
+            col("set-up", ""),
+            col("λ_min [spacings]", ".3g"),
+            col("λ_min [kpc]", ".1f"),
+            col("modes", "d"),
+            col("grid", ""),
+            col("cells per λ_min", ".1f"),
+            col("CIC kept", ".3f"),
+            col("expected", ".3f"),
+            col("h|∇·B|/|B| median", ".3f"),
+            col("mean", ".3f"),
+            col("p90", ".3f"),
+            col("interior median", ".3f"),
+            col("l [kpc]", ".1f"),
+            col("median l|∇·B|/|B|", ".3f"),
+        ],
+        rows,
+        "At z_init = 15, ⟨B²⟩^½ = 10⁻⁹ G comoving on the particles; λ_min and l physical; CIC kept = particle ⟨B²⟩ \
+         after CIC interpolation over the grid's, expected from the CIC transfer; h|∇·B|/|B| from the SPH density \
+         loop (the homogeneous seed: exactly 0, the estimator differences B_b − B_a).",
+    );
+}
