@@ -2,14 +2,15 @@
 """The benchmark suite of issue 12: the runs docs/PERFORMANCE.md quotes, timed the same way.
 
     python3 validation/bench.py [--bin target/release/frozenflux] [--threads 1,2] [--quick]
-                                [--only NAME,...] [--json validation/results/bench.json]
+                                [--only NAME,...] [--results NAME] [--note TEXT]
 
 Cases: GADGET-2's gassphere and lcdm_gas examples (`run examples/gadget2-*.toml`), Evrard with
 10^5 particles and Sedov with 100^3 = 10^6 (`problem`), and the demo (`run`, its analysis
 switched off so that the simulation is timed). Each case runs under `/usr/bin/time -v` for every
 thread count, in a fresh temporary directory. For each it prints wall, user CPU, steps, force
-evaluations (runs) and peak memory (RSS), and optionally writes them as a results JSON that
-validation/stitch_docs.py renders (the table marker `<!-- results:bench -->`).
+evaluations (runs) and peak memory (RSS), and with `--results NAME` writes them (with the commit
+and date) as validation/results/NAME.json, which validation/stitch_docs.py renders (the table
+marker `<!-- results:NAME -->`); `--note` adds the machine and conditions to its notes.
 
 Time it alone on the machine: no build, test, helper or second run beside it (docs/PERFORMANCE.md
 says why). `--quick` shrinks every case to seconds, to check the script itself, not to quote.
@@ -22,7 +23,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+from results_io import ROOT, time_log_stats, write_results
 
 
 def cases(quick):
@@ -50,19 +51,12 @@ def timed(cmd, cwd):
     if p.returncode != 0:
         raise SystemExit(f"bench: {' '.join(cmd)} failed (exit {p.returncode}):\n{text[-2000:]}")
 
-    def grab(pattern, conv=float):
-        m = re.search(pattern, text)
-        return conv(m.group(1)) if m else None
-
-    wall = grab(r"Elapsed \(wall clock\) time \(h:mm:ss or m:ss\): ([\d:.]+)", str)
-    if wall:
-        parts = [float(x) for x in wall.split(":")]
-        wall = sum(v * 60 ** (len(parts) - 1 - k) for k, v in enumerate(parts))
-    user = grab(r"User time \(seconds\): ([\d.]+)")
-    rss = grab(r"Maximum resident set size \(kbytes\): (\d+)")
-    steps = grab(r"run finished: (\d+) steps", int) or grab(r'"steps": (\d+)', int)
-    forces = grab(r"\d+ steps, (\d+) particle force evaluations", int)
-    return wall, user, rss / 1024 if rss else None, steps, forces
+    steps, wall, user, rss = time_log_stats(text)
+    if steps is None:  # `problem` prints its summary.json
+        m = re.search(r'"steps": (\d+)', text)
+        steps = int(m.group(1)) if m else None
+    m = re.search(r"\d+ steps, (\d+) particle force evaluations", text)
+    return wall, user, rss, steps, int(m.group(1)) if m else None
 
 
 def main():
@@ -71,7 +65,8 @@ def main():
     ap.add_argument("--threads", default="1,2")
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--only", default="")
-    ap.add_argument("--json", default="")
+    ap.add_argument("--results", default="")
+    ap.add_argument("--note", default="")
     a = ap.parse_args()
     if not Path(a.bin).exists():
         raise SystemExit(f"bench: {a.bin} not found; build it with `cargo build --release`")
@@ -90,16 +85,12 @@ def main():
             rows.append(row)
             cells = ["–" if v is None else (f"{v:.1f}" if isinstance(v, float) else str(v)) for v in row]
             print("| " + " | ".join(cells) + " |", flush=True)
-    if a.json:
-        cols = [{"name": "case", "format": ""}, {"name": "particles", "format": "d"}, {"name": "threads", "format": "d"},
-                {"name": "wall [s]", "format": ".1f"}, {"name": "user CPU [s]", "format": ".1f"},
-                {"name": "steps", "format": "d"}, {"name": "force evaluations", "format": "d"},
-                {"name": "peak RSS [MB]", "format": ".0f"}]
-        shown = [x for x in sys.argv[1:] if not x.startswith("--json") and x != a.json]
-        data = {"command": "python3 validation/bench.py " + " ".join(shown), "columns": cols, "rows": rows,
-                "notes": "quick mode: not a benchmark" if a.quick else ""}
-        Path(a.json).write_text(json.dumps(data, indent=2) + "\n")
-        print(f"wrote {a.json}")
+    if a.results:
+        cols = [("case", ""), ("particles", "d"), ("threads", "d"), ("wall [s]", ".1f"), ("user CPU [s]", ".1f"),
+                ("steps", "d"), ("force evaluations", "d"), ("peak RSS [MB]", ".0f")]
+        shown = [x for x in sys.argv[1:] if x not in ("--results", a.results, "--note", a.note)]
+        notes = "quick mode: not a benchmark. " if a.quick else ""
+        write_results(a.results, "python3 validation/bench.py " + " ".join(shown), cols, rows, notes + a.note)
 
 
 if __name__ == "__main__":
