@@ -221,19 +221,34 @@ pub fn ic_snapshot_meta(cfg: &Config, info: &IcInfo) -> SnapshotMeta {
     m
 }
 
-/// Sub-targets of the output interval (`t_prev`, `t_next`]: the integrator is advanced to evenly
-/// spaced times between outputs, on which energy rows, progress and checkpoints fall. Each ends a
-/// block, where every particle is active, so they are spaced as widely as the block cap at the
-/// interval's start allows (the cap only grows with t): one block per sub-target, none shortened
-/// to land on a sub-target closer than the cap. At least one, and at most `MAX_SUBSTEPS`.
-fn substeps(integ: &Integrator, t_prev: f64, t_next: f64) -> usize {
-    let cap = integ.max_block(t_prev);
-    let n = ((t_next - t_prev) / cap * (1.0 - 1e-9)).ceil();
-    if n.is_finite() && n >= 1.0 {
-        (n as usize).min(MAX_SUBSTEPS)
-    } else {
-        1
+/// Sub-targets of the output interval (`t_prev`, `t_next`], ending with `t_next`: the integrator
+/// is advanced to each in turn, and energy rows, progress and checkpoints fall on them. Each ends
+/// a block, where every particle is active, so they are the ends of consecutive blocks of the
+/// cap (`Integrator::max_block`, taken 0.1% inside it) from `t_prev`, stretched by the one factor
+/// λ ≤ 1 that puts the last on `t_next`: as few all-active steps as the cap allows and no short
+/// block before an output. The cap never shrinks with t, so a stretched interval still fits the
+/// cap at its own start. A cap too small for `MAX_SUBSTEPS` blocks gives that many even pieces.
+/// Depends only on the interval and the cap, so a restart finds the same sub-targets.
+fn sub_targets(integ: &Integrator, t_prev: f64, t_next: f64) -> Vec<f64> {
+    let mut ends = vec![t_prev];
+    while ends.len() <= MAX_SUBSTEPS {
+        let t = ends[ends.len() - 1];
+        let cap = 0.999 * integ.max_block(t);
+        if t >= t_next || !(cap > 0.0 && cap.is_finite()) {
+            break;
+        }
+        ends.push(t + cap);
     }
+    let end = ends[ends.len() - 1];
+    let n = ends.len() - 1;
+    if n == 0 || end < t_next {
+        let n = if n == 0 { 1 } else { MAX_SUBSTEPS };
+        return (1..=n).map(|k| t_prev + (t_next - t_prev) * k as f64 / n as f64).collect();
+    }
+    let lambda = (t_next - t_prev) / (end - t_prev);
+    let mut out: Vec<f64> = ends[1..].iter().map(|&x| t_prev + (x - t_prev) * lambda).collect();
+    out[n - 1] = t_next;
+    out
 }
 
 /// Upper bound of the sub-targets per output interval (a very long interval still gets its
@@ -634,8 +649,10 @@ impl RunCtx<'_> {
                 Some(c) => (c.t_prev, c.substep),
                 None => (outputs[st.next_output - 1].max(integ.time()), 1),
             };
-            for s in first..=substeps(integ, t_prev, t_next) {
-                self.substep(integ, st, Cursor { next_output: st.next_output, t_prev, t_next, substep: s })?;
+            let targets = sub_targets(integ, t_prev, t_next);
+            for s in first..=targets.len() {
+                let at = Cursor { next_output: st.next_output, t_prev, t_next, substep: s };
+                self.substep(integ, st, at, targets[s - 1])?;
             }
             self.write_snapshot(integ, st.next_output, &mut st.report)?;
             self.write_energies(&st.energies)?;
@@ -644,13 +661,11 @@ impl RunCtx<'_> {
         Ok(())
     }
 
-    /// Advance to sub-target `at.substep` of the interval (`at.t_prev`, `at.t_next`]: an
+    /// Advance to sub-target `at.substep` (time `target`) of the interval (`at.t_prev`, `at.t_next`]: an
     /// energies row, progress, and a checkpoint every `output.checkpoint_minutes`. A signal or
     /// `run.max_steps` stops the run with a checkpoint ([`Stopped`]); an integration error
     /// ends it naming the last good snapshot.
-    fn substep(&self, integ: &mut Integrator, st: &mut LoopState, at: Cursor) -> Result<()> {
-        let n = substeps(integ, at.t_prev, at.t_next);
-        let target = at.t_prev + (at.t_next - at.t_prev) * at.substep as f64 / n as f64;
+    fn substep(&self, integ: &mut Integrator, st: &mut LoopState, at: Cursor, target: f64) -> Result<()> {
         if target <= integ.time() {
             return Ok(());
         }

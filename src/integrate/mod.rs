@@ -865,7 +865,9 @@ impl Integrator {
         if !self.initialised {
             self.initialise()?;
         }
-        let dt = self.max_block(self.t).min(target - self.t);
+        // a target within rounding of one cap away is one block, not a cap and a sliver
+        let (cap, rest) = (self.max_block(self.t), target - self.t);
+        let dt = if rest <= cap * (1.0 + 1e-9) { rest } else { cap };
         if dt.is_nan() || dt <= 0.0 {
             return Err(IntegrateError::Setup(format!("cannot start a block of length {dt} at t = {}", self.t)));
         }
