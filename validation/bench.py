@@ -5,7 +5,7 @@
                                 [--only NAME,...] [--results NAME] [--note TEXT]
 
 Cases: GADGET-2's gassphere and lcdm_gas examples (`run examples/gadget2-*.toml`), Evrard with
-10^5 particles and Sedov with 100^3 = 10^6 (`problem`), and the demo (`run`, its analysis
+10^5 particles to t = 0.5 and Sedov with 100^3 = 10^6 (`problem`), and the demo (`run`, its analysis
 switched off so that the simulation is timed). Each case runs under `/usr/bin/time -v` for every
 thread count, in a fresh temporary directory. For each it prints wall, user CPU, steps, force
 evaluations (runs) and peak memory (RSS), and with `--results NAME` writes them (with the commit
@@ -34,7 +34,8 @@ def cases(quick):
         ("gassphere", ["run", str(ex / "gadget2-gassphere.toml")] + (["--set", "run.t_end=0.2"] if q else []), 1472),
         ("lcdm_gas", ["run", str(ex / "gadget2-lcdm_gas.toml")]
          + (["--set", "cosmology.z_final=9.7", "--set", "output.redshifts=[]"] if q else []), 65536),
-        ("evrard_1e5", ["problem", "evrard", "--n", "2000" if q else "100000", "--t-end", "0.05" if q else "3"],
+        # to t = 0.5 (the infall, before the bounce): a 1-thread run to t = 3 takes > 15 min here
+        ("evrard_1e5", ["problem", "evrard", "--n", "2000" if q else "100000", "--t-end", "0.05" if q else "0.5"],
          2000 if q else 100000),
         ("sedov_1e6", ["problem", "sedov", "--n", "16" if q else "100", "--t-end", "0.01" if q else "0.1"],
          16**3 if q else 100**3),
