@@ -92,15 +92,14 @@ fn grid_field(p: &Particles, b: &[Vec3], grid: &Grid, inside: &dyn Fn(Vec3) -> b
 }
 
 /// Median SPH h|∇·B|/|B| of field `b` at the gas particles `idx` (density loop with the default
-/// SPH parameters and its ∇·B hook; tree over all gas, open boundary).
-fn sph_relative_divergence(p: &Particles, b: &[Vec3], idx: &[usize]) -> f64 {
+/// SPH parameters and its ∇·B hook; `tree` over all gas, open boundary).
+fn sph_relative_divergence(p: &Particles, tree: &crate::tree::Tree, b: &[Vec3], idx: &[usize]) -> f64 {
     use crate::sph::density::{density_with, DensityInput};
     let ng = p.n_gas();
     let par = crate::sph::SphParams::from_config(&crate::config::SphConfig::default(), p.dim);
-    let tree = crate::tree::Tree::build(&p.pos[..ng], &vec![0.0; ng], None, crate::tree::Boundary::open());
     let inp = DensityInput { pos: &p.pos[..ng], vel: &p.vel[..ng], mass: &p.mass[..ng], h: &p.gas.h[..ng] };
     let h0 = crate::sph::density::initial_h(&p.pos[..ng], &par);
-    let res = density_with(&par, &tree, &inp, &crate::mhd::hooks::DivB { b }, idx, h0);
+    let res = density_with(&par, tree, &inp, &crate::mhd::hooks::DivB { b }, idx, h0);
     let rel: Vec<f64> = idx
         .iter()
         .zip(&res)
@@ -135,6 +134,9 @@ pub fn virial_divb(p: &Particles, units: &UnitSystem, centre: [f64; 3], r200: f6
     let ratio = |g: Option<GridField>| g.map_or(f64::NAN, |g| g.abs_div[1] / b_over_l);
     let uniform = vec![[field.b_rms, 0.0, 0.0]; p.n_gas()];
     let solenoidal = solenoidal_field(p, centre, field.b_rms, field.l);
+    // one neighbour tree for both SPH estimates (the field's and the reference's)
+    let ng = p.n_gas();
+    let tree = crate::tree::Tree::build(&p.pos[..ng], &vec![0.0; ng], None, crate::tree::Boundary::open());
     Some(DivBRow {
         n_points: field.n_points,
         grid_cell_kpc: grid.cell * kpc,
@@ -145,11 +147,11 @@ pub fn virial_divb(p: &Particles, units: &UnitSystem, centre: [f64; 3], r200: f6
         median_over_b_over_l: field.abs_div[1] / b_over_l,
         n_particles: idx.len(),
         top10_volume_fraction: particle_stats(p, Some(&idx)).top10_volume_fraction,
-        sph_h_div_b_over_b: sph_relative_divergence(p, &p.gas.b[..p.n_gas()], &idx),
+        sph_h_div_b_over_b: sph_relative_divergence(p, &tree, &p.gas.b[..ng], &idx),
         floor: DivBFloor {
             grid_uniform: ratio(grid_field(p, &uniform, &grid, &inside)),
             grid_solenoidal: ratio(grid_field(p, &solenoidal, &grid, &inside)),
-            sph_solenoidal: sph_relative_divergence(p, &solenoidal, &idx),
+            sph_solenoidal: sph_relative_divergence(p, &tree, &solenoidal, &idx),
         },
     })
 }
