@@ -380,12 +380,13 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunReport> {
         rc.initial_potential(&mut particles, solver, t_start_run);
     }
     let mut integ = rc.integrator(particles, t_start_run)?;
-    let (energies, next_output, resume_at) = match &saved {
+    // `saved` is consumed here: the decoded checkpoint is the size of the state.
+    let (energies, next_output, resume_at) = match saved {
         Some(s) => {
             integ.restore_state(&s.integrator)?;
             let (k, at) = checkpoint::resume(&s.cursor, &outputs, integ.time());
             log::info!("restarting from t = {} (step {}), next output {k}", integ.time(), integ.steps());
-            (s.energies.clone(), k, at)
+            (s.energies, k, at)
         }
         None => (Vec::new(), 0, None),
     };
@@ -402,7 +403,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunReport> {
         report: RunReport::default(),
     };
     rc.output_loop(&mut integ, &outputs, &mut st)?;
-    rc.finish(&integ, st, outputs.len(), began)
+    rc.finish(integ, st, outputs.len(), began)
 }
 
 /// The combinations a periodic comoving run (run.cosmological with TreePM) cannot do:
@@ -704,16 +705,20 @@ impl RunCtx<'_> {
 
     /// The end of a run: energies.csv, the final checkpoint, the report, and with
     /// `analysis.after_run` the analysis of every snapshot of a cosmological run with gas.
-    fn finish(&self, integ: &Integrator, st: LoopState, n_outputs: usize, began: Instant) -> Result<RunReport> {
+    /// The last checkpoint and energies, then (`analysis.after_run`) the analysis, with the
+    /// integrator already dropped so that its memory is not added to the analysis's.
+    fn finish(&self, integ: Integrator, st: LoopState, n_outputs: usize, began: Instant) -> Result<RunReport> {
         self.write_energies(&st.energies)?;
         let cursor = Cursor { next_output: st.next_output, t_prev: integ.time(), t_next: f64::NAN, substep: 0 };
-        self.save(integ, cursor, &st.energies)?;
+        self.save(&integ, cursor, &st.energies)?;
         let mut report = st.report;
         report.steps = integ.steps();
         report.wall_s = began.elapsed().as_secs_f64();
         st.progress.finish(&format!("{} steps, {} snapshots", report.steps, report.snapshots.len()));
         log::info!("{} steps, {} particle force evaluations", integ.steps(), integ.force_evaluations());
-        if self.cfg.analysis.after_run && self.cosmo.is_some() && integ.particles().n_gas() > 0 {
+        let has_gas = integ.particles().n_gas() > 0;
+        drop(integ);
+        if self.cfg.analysis.after_run && self.cosmo.is_some() && has_gas {
             analyse_run(self.cfg, &self.opts.out, n_outputs)?;
         }
         report.energies = st

@@ -67,11 +67,11 @@ fn toml_seeds() -> Vec<Vec<u8>> {
 
 fn checkpoint_seed() -> Vec<u8> {
     let mut r = Record::new();
-    r.put_f64s("x", &[1.0, 2.5, -0.0]);
-    r.put_u64s("n", &[3, 4]);
+    r.put_f64s("x", vec![1.0, 2.5, -0.0]);
+    r.put_u64s("n", vec![3, 4]);
     r.put_text("t", "text");
     let mut inner = Record::new();
-    inner.put_u8s("b", &[1, 2]);
+    inner.put_u8s("b", vec![1, 2]);
     r.put_record("inner", inner);
     r.encode()
 }

@@ -49,7 +49,7 @@ pub trait GravitySolver: Send + Sync {
     /// State carried from one call to the next that changes later results (a tree kept between
     /// rebuilds, the relative criterion's old accelerations, a PM mesh), for exact restarts.
     /// Stateless solvers keep the default (an empty record).
-    fn save_state(&self) -> crate::io::checkpoint::Record {
+    fn save_state(&self) -> crate::io::checkpoint::Record<'_> {
         crate::io::checkpoint::Record::new()
     }
     /// Restore what [`save_state`](Self::save_state) returned, for the particles `p` it was

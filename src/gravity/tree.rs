@@ -665,7 +665,7 @@ impl GravitySolver for TreeGravity {
         self.interactions
     }
 
-    fn save_state(&self) -> crate::io::checkpoint::Record {
+    fn save_state(&self) -> crate::io::checkpoint::Record<'_> {
         self.export_state()
     }
 

@@ -132,7 +132,7 @@ impl GravitySolver for TreePm {
         self.tree.interactions()
     }
 
-    fn save_state(&self) -> crate::io::checkpoint::Record {
+    fn save_state(&self) -> crate::io::checkpoint::Record<'_> {
         let mut r = crate::io::checkpoint::Record::new();
         r.put_record("tree", self.tree.export_state());
         r.put_u64("solved", self.solved as u64);

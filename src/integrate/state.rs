@@ -16,7 +16,7 @@ fn setup(e: String) -> IntegrateError {
 
 impl Integrator {
     /// The complete dynamical state (see the module docs).
-    pub fn save_state(&self) -> Record {
+    pub fn save_state(&self) -> Record<'_> {
         let mut r = Record::new();
         r.put_record("particles", particles_record(&self.p));
         r.put_u64("comoving", self.comoving.is_some() as u64);
@@ -26,7 +26,7 @@ impl Integrator {
         r.put_u64("force_evaluations", self.force_evaluations);
         r.put_u64("initialised", self.initialised as u64);
         r.put_u64("levels", self.levels as u64);
-        r.put_u8s("fixed", &self.fixed.iter().map(|&f| f as u8).collect::<Vec<_>>());
+        r.put_u8s("fixed", self.fixed.iter().map(|&f| f as u8).collect::<Vec<_>>());
         r.put_vec3s("vel_kick", &self.vel_kick);
         r.put_f64s("u_kick", &self.u_kick);
         r.put_vec3s("b_kick", &self.b_kick);
@@ -44,11 +44,11 @@ impl Integrator {
                 Some(*s)
             }))
             .collect();
-        r.put_u64s("ngb_offsets", &offsets);
-        r.put_u64s("ngb", &self.ngb.iter().flatten().map(|&j| j as u64).collect::<Vec<_>>());
+        r.put_u64s("ngb_offsets", offsets);
+        r.put_u64s("ngb", self.ngb.iter().flatten().map(|&j| j as u64).collect::<Vec<_>>());
         if let Some(b) = &self.block {
-            r.put_f64s("block", &[b.t0, b.dt, b.tick]);
-            r.put_u64s("block_ticks", &[b.ti, b.len]);
+            r.put_f64s("block", vec![b.t0, b.dt, b.tick]);
+            r.put_u64s("block_ticks", vec![b.ti, b.len]);
         }
         if let Some(g) = &self.gravity {
             r.put_record("gravity", g.save_state());

@@ -8,8 +8,9 @@
 //! checks every length against the bytes that are left before allocating, so a corrupt or
 //! truncated file gives an error, never a panic or a huge allocation.
 
-use super::{atomic_write, IoError};
+use super::{atomic_write_with, IoError};
 use crate::particles::{GasFields, Kind, Particles};
+use std::borrow::Cow;
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -17,22 +18,24 @@ const MAGIC: &[u8; 8] = b"FFCKPT01";
 /// Deepest nesting of records a file may have (the writers use two levels).
 const MAX_DEPTH: usize = 8;
 
-/// One named column.
+/// One named column. A record being written borrows the state's arrays (a checkpoint is the
+/// whole state: a copy of it would add the state's size to the run's peak memory); a decoded one
+/// owns them (`Column<'static>`).
 #[derive(Debug, Clone, PartialEq)]
-pub enum Column {
+pub enum Column<'a> {
     /// Floating-point values, stored as their bit patterns.
-    F64(Vec<f64>),
+    F64(Cow<'a, [f64]>),
     /// Unsigned integers.
-    U64(Vec<u64>),
+    U64(Cow<'a, [u64]>),
     /// Bytes (small integers, flags).
-    U8(Vec<u8>),
+    U8(Cow<'a, [u8]>),
     /// Text (e.g. JSON of small settings).
-    Text(String),
+    Text(Cow<'a, str>),
     /// A nested record.
-    Record(Record),
+    Record(Record<'a>),
 }
 
-impl Column {
+impl Column<'_> {
     fn tag(&self) -> u8 {
         match self {
             Column::F64(_) => 0,
@@ -50,8 +53,8 @@ impl Column {
 
 /// Named columns (see the module docs); names are unique, kept sorted.
 #[derive(Debug, Clone, Default, PartialEq)]
-pub struct Record {
-    cols: BTreeMap<String, Column>,
+pub struct Record<'a> {
+    cols: BTreeMap<String, Column<'a>>,
 }
 
 /// Stored f64 bits compare equal only when identical (NaN payloads and −0 included).
@@ -59,54 +62,58 @@ fn f64_bits(v: &[f64]) -> impl Iterator<Item = u64> + '_ {
     v.iter().map(|x| x.to_bits())
 }
 
-impl Record {
+impl<'a> Record<'a> {
     /// An empty record.
     pub fn new() -> Self {
         Self::default()
     }
 
     /// Store (or replace) a column.
-    pub fn put(&mut self, name: &str, col: Column) {
+    pub fn put(&mut self, name: &str, col: Column<'a>) {
         self.cols.insert(name.to_string(), col);
     }
 
-    /// Store f64 values.
-    pub fn put_f64s(&mut self, name: &str, v: &[f64]) {
-        self.put(name, Column::F64(v.to_vec()));
+    /// Store f64 values (a borrowed slice or an owned vector).
+    pub fn put_f64s(&mut self, name: &str, v: impl Into<Cow<'a, [f64]>>) {
+        self.put(name, Column::F64(v.into()));
     }
 
     /// Store one f64.
     pub fn put_f64(&mut self, name: &str, x: f64) {
-        self.put_f64s(name, &[x]);
+        self.put_f64s(name, vec![x]);
     }
 
-    /// Store 3-vectors, flattened.
-    pub fn put_vec3s(&mut self, name: &str, v: &[[f64; 3]]) {
-        self.put(name, Column::F64(v.iter().flatten().copied().collect()));
+    /// Store 3-vectors, flattened (a borrowed slice or an owned vector).
+    pub fn put_vec3s(&mut self, name: &str, v: impl Into<Cow<'a, [[f64; 3]]>>) {
+        let flat = match v.into() {
+            Cow::Borrowed(b) => Cow::Borrowed(b.as_flattened()),
+            Cow::Owned(o) => Cow::Owned(o.into_flattened()),
+        };
+        self.put(name, Column::F64(flat));
     }
 
-    /// Store u64 values.
-    pub fn put_u64s(&mut self, name: &str, v: &[u64]) {
-        self.put(name, Column::U64(v.to_vec()));
+    /// Store u64 values (a borrowed slice or an owned vector).
+    pub fn put_u64s(&mut self, name: &str, v: impl Into<Cow<'a, [u64]>>) {
+        self.put(name, Column::U64(v.into()));
     }
 
     /// Store one u64.
     pub fn put_u64(&mut self, name: &str, x: u64) {
-        self.put_u64s(name, &[x]);
+        self.put_u64s(name, vec![x]);
     }
 
-    /// Store bytes.
-    pub fn put_u8s(&mut self, name: &str, v: &[u8]) {
-        self.put(name, Column::U8(v.to_vec()));
+    /// Store bytes (a borrowed slice or an owned vector).
+    pub fn put_u8s(&mut self, name: &str, v: impl Into<Cow<'a, [u8]>>) {
+        self.put(name, Column::U8(v.into()));
     }
 
     /// Store text.
     pub fn put_text(&mut self, name: &str, s: &str) {
-        self.put(name, Column::Text(s.to_string()));
+        self.put(name, Column::Text(Cow::Owned(s.to_string())));
     }
 
     /// Store a nested record.
-    pub fn put_record(&mut self, name: &str, r: Record) {
+    pub fn put_record(&mut self, name: &str, r: Record<'a>) {
         self.put(name, Column::Record(r));
     }
 
@@ -115,11 +122,11 @@ impl Record {
         self.cols.contains_key(name)
     }
 
-    fn get(&self, name: &str) -> Result<&Column, String> {
+    fn get(&self, name: &str) -> Result<&Column<'a>, String> {
         self.cols.get(name).ok_or_else(|| format!("checkpoint entry '{name}' is missing"))
     }
 
-    fn wrong(name: &str, want: &str, got: &Column) -> String {
+    fn wrong(name: &str, want: &str, got: &Column<'_>) -> String {
         format!("checkpoint entry '{name}' holds {}, expected {want}", got.kind())
     }
 
@@ -172,7 +179,7 @@ impl Record {
     }
 
     /// A nested record.
-    pub fn record(&self, name: &str) -> Result<&Record, String> {
+    pub fn record(&self, name: &str) -> Result<&Record<'a>, String> {
         match self.get(name)? {
             Column::Record(r) => Ok(r),
             c => Err(Self::wrong(name, "a record", c)),
@@ -180,7 +187,7 @@ impl Record {
     }
 
     /// Bit-exact equality (f64 compared by bit pattern).
-    pub fn bit_eq(&self, other: &Record) -> bool {
+    pub fn bit_eq(&self, other: &Record<'_>) -> bool {
         self.cols.len() == other.cols.len()
             && self.cols.iter().zip(&other.cols).all(|((na, a), (nb, b))| {
                 na == nb
@@ -192,35 +199,69 @@ impl Record {
             })
     }
 
-    fn encode_into(&self, out: &mut Vec<u8>) {
-        out.extend_from_slice(&(self.cols.len() as u64).to_le_bytes());
+    /// Bytes of this record's encoding (without magic and hash): the length prefix a nested
+    /// record needs, computed without encoding it.
+    fn encoded_len(&self) -> usize {
+        8 + self
+            .cols
+            .iter()
+            .map(|(name, col)| {
+                4 + name.len()
+                    + 1
+                    + 8
+                    + match col {
+                        Column::F64(v) => 8 * v.len(),
+                        Column::U64(v) => 8 * v.len(),
+                        Column::U8(v) => v.len(),
+                        Column::Text(s) => s.len(),
+                        Column::Record(r) => r.encoded_len(),
+                    }
+            })
+            .sum::<usize>()
+    }
+
+    /// Stream the encoding to `out` without building it in memory (a checkpoint is the whole
+    /// state: a byte copy of it would double the run's peak memory at every write).
+    fn encode_to(&self, out: &mut impl std::io::Write) -> std::io::Result<()> {
+        out.write_all(&(self.cols.len() as u64).to_le_bytes())?;
         for (name, col) in &self.cols {
-            out.extend_from_slice(&(name.len() as u32).to_le_bytes());
-            out.extend_from_slice(name.as_bytes());
-            out.push(col.tag());
+            out.write_all(&(name.len() as u32).to_le_bytes())?;
+            out.write_all(name.as_bytes())?;
+            out.write_all(&[col.tag()])?;
             match col {
-                Column::F64(v) => put_words(out, v.len(), v.iter().map(|x| x.to_bits())),
-                Column::U64(v) => put_words(out, v.len(), v.iter().copied()),
-                Column::U8(v) => put_bytes(out, v),
-                Column::Text(s) => put_bytes(out, s.as_bytes()),
+                Column::F64(v) => put_words(out, v.len(), v.iter().map(|x| x.to_bits()))?,
+                Column::U64(v) => put_words(out, v.len(), v.iter().copied())?,
+                Column::U8(v) => put_bytes(out, v)?,
+                Column::Text(s) => put_bytes(out, s.as_bytes())?,
                 Column::Record(r) => {
-                    let mut inner = Vec::new();
-                    r.encode_into(&mut inner);
-                    put_bytes(out, &inner);
+                    out.write_all(&(r.encoded_len() as u64).to_le_bytes())?;
+                    r.encode_to(out)?;
                 }
             }
         }
+        Ok(())
+    }
+
+    /// Stream the whole file (magic, record, hash) to `out`.
+    fn write_file(&self, out: impl std::io::Write) -> std::io::Result<()> {
+        use std::io::Write as _;
+        let mut h = Hashing { inner: out, hash: FNV_OFFSET };
+        h.write_all(MAGIC)?;
+        self.encode_to(&mut h)?;
+        let hash = h.hash;
+        h.inner.write_all(&hash.to_le_bytes())?;
+        h.inner.flush()
     }
 
     /// The file bytes (magic, record, hash).
     pub fn encode(&self) -> Vec<u8> {
-        let mut out = MAGIC.to_vec();
-        self.encode_into(&mut out);
-        seal(out)
+        let mut out = Vec::with_capacity(MAGIC.len() + self.encoded_len() + 8);
+        self.write_file(&mut out).expect("writing to memory cannot fail");
+        out
     }
 
     /// Parse file bytes; every defect is an error naming what is wrong and where.
-    pub fn decode(bytes: &[u8]) -> Result<Record, String> {
+    pub fn decode(bytes: &[u8]) -> Result<Record<'static>, String> {
         if bytes.len() < MAGIC.len() + 8 + 8 || &bytes[..8] != MAGIC {
             return Err("not a frozenflux checkpoint (no FFCKPT01 header)".into());
         }
@@ -238,11 +279,12 @@ impl Record {
 
     /// Write atomically (temporary file, fsync, rename).
     pub fn write(&self, path: &Path) -> Result<(), IoError> {
-        atomic_write(path, &self.encode()).map_err(|source| IoError::Os { file: path.to_path_buf(), source })
+        atomic_write_with(path, |f| self.write_file(std::io::BufWriter::with_capacity(1 << 20, f)))
+            .map_err(|source| IoError::Os { file: path.to_path_buf(), source })
     }
 
     /// Read a checkpoint file.
-    pub fn read(path: &Path) -> Result<Record, IoError> {
+    pub fn read(path: &Path) -> Result<Record<'static>, IoError> {
         let bytes = std::fs::read(path).map_err(|source| IoError::Os { file: path.to_path_buf(), source })?;
         Record::decode(&bytes).map_err(|detail| IoError::Corrupt { file: path.to_path_buf(), detail })
     }
@@ -263,21 +305,47 @@ fn check_len<'a, T>(name: &str, v: &'a [T], len: Option<usize>) -> Result<&'a [T
     }
 }
 
-fn put_words(out: &mut Vec<u8>, n: usize, words: impl Iterator<Item = u64>) {
-    out.extend_from_slice(&(n as u64).to_le_bytes());
+fn put_words(out: &mut impl std::io::Write, n: usize, words: impl Iterator<Item = u64>) -> std::io::Result<()> {
+    out.write_all(&(n as u64).to_le_bytes())?;
     for w in words {
-        out.extend_from_slice(&w.to_le_bytes());
+        out.write_all(&w.to_le_bytes())?;
     }
+    Ok(())
 }
 
-fn put_bytes(out: &mut Vec<u8>, b: &[u8]) {
-    out.extend_from_slice(&(b.len() as u64).to_le_bytes());
-    out.extend_from_slice(b);
+fn put_bytes(out: &mut impl std::io::Write, b: &[u8]) -> std::io::Result<()> {
+    out.write_all(&(b.len() as u64).to_le_bytes())?;
+    out.write_all(b)
+}
+
+const FNV_OFFSET: u64 = 0xcbf2_9ce4_8422_2325;
+
+/// One FNV-1a 64-bit step over `b` from hash `h`.
+fn fnv1a_from(h: u64, b: &[u8]) -> u64 {
+    b.iter().fold(h, |h, &x| (h ^ x as u64).wrapping_mul(0x0100_0000_01b3))
 }
 
 /// FNV-1a, 64 bit: detects truncation and damage (not an authenticity check).
 fn fnv1a(b: &[u8]) -> u64 {
-    b.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &x| (h ^ x as u64).wrapping_mul(0x0100_0000_01b3))
+    fnv1a_from(FNV_OFFSET, b)
+}
+
+/// A writer that hashes what passes through it (FNV-1a), so a file is hashed as it streams.
+struct Hashing<W> {
+    inner: W,
+    hash: u64,
+}
+
+impl<W: std::io::Write> std::io::Write for Hashing<W> {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let n = self.inner.write(buf)?;
+        self.hash = fnv1a_from(self.hash, &buf[..n]);
+        Ok(n)
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.inner.flush()
+    }
 }
 
 /// Bounds-checked cursor over the bytes of a record.
@@ -316,7 +384,7 @@ impl<'a> Reader<'a> {
         Ok(raw.chunks_exact(8).map(|c| u64::from_le_bytes(c.try_into().expect("8 bytes"))).collect())
     }
 
-    fn record(&mut self, depth: usize) -> Result<Record, String> {
+    fn record(&mut self, depth: usize) -> Result<Record<'static>, String> {
         if depth > MAX_DEPTH {
             return Err(format!("records nested deeper than {MAX_DEPTH} at byte {}", self.at));
         }
@@ -331,13 +399,13 @@ impl<'a> Reader<'a> {
                 .to_string();
             let tag = self.take(1, "entry type")?[0];
             let col = match tag {
-                0 => Column::F64(self.words(&name)?.into_iter().map(f64::from_bits).collect()),
-                1 => Column::U64(self.words(&name)?),
-                2 => Column::U8(self.bytes(&name)?.to_vec()),
-                3 => Column::Text(
+                0 => Column::F64(Cow::Owned(self.words(&name)?.into_iter().map(f64::from_bits).collect())),
+                1 => Column::U64(Cow::Owned(self.words(&name)?)),
+                2 => Column::U8(Cow::Owned(self.bytes(&name)?.to_vec())),
+                3 => Column::Text(Cow::Owned(
                     String::from_utf8(self.bytes(&name)?.to_vec())
                         .map_err(|_| format!("entry '{name}' is not UTF-8"))?,
-                ),
+                )),
                 4 => {
                     let inner = self.bytes(&name)?;
                     let mut r = Reader { b: inner, at: self.at - inner.len() };
@@ -363,11 +431,11 @@ impl<'a> Reader<'a> {
 }
 
 /// Every field of a particle set, bit for bit.
-pub fn particles_record(p: &Particles) -> Record {
+pub fn particles_record(p: &Particles) -> Record<'_> {
     let g = &p.gas;
     let mut r = Record::new();
     r.put_u64("dim", p.dim as u64);
-    r.put_u8s("kind", &p.kind.iter().map(|k| *k as u8).collect::<Vec<_>>());
+    r.put_u8s("kind", p.kind.iter().map(|k| *k as u8).collect::<Vec<_>>());
     r.put_u64s("id", &p.id);
     r.put_f64s("mass", &p.mass);
     r.put_vec3s("pos", &p.pos);
@@ -436,14 +504,14 @@ pub fn particles_from_record(r: &Record) -> Result<Particles, String> {
 mod tests {
     use super::*;
 
-    fn sample() -> Record {
+    fn sample() -> Record<'static> {
         let mut r = Record::new();
-        r.put_f64s("x", &[1.0, -0.0, f64::NAN, f64::MIN_POSITIVE / 3.0, f64::INFINITY]);
-        r.put_u64s("n", &[0, u64::MAX]);
-        r.put_u8s("b", &[1, 2, 3]);
+        r.put_f64s("x", vec![1.0, -0.0, f64::NAN, f64::MIN_POSITIVE / 3.0, f64::INFINITY]);
+        r.put_u64s("n", vec![0, u64::MAX]);
+        r.put_u8s("b", vec![1, 2, 3]);
         r.put_text("t", "ψ = 0");
         let mut inner = Record::new();
-        inner.put_vec3s("v", &[[0.1, 0.2, 0.3]]);
+        inner.put_vec3s("v", vec![[0.1, 0.2, 0.3]]);
         r.put_record("inner", inner);
         r
     }

@@ -121,13 +121,22 @@ pub enum IoError {
 /// deterministically.
 pub fn atomic_write(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     use std::io::Write as _;
+    atomic_write_with(path, |f| f.write_all(bytes))
+}
+
+/// [`atomic_write`] with the content streamed by `fill` into the temporary file (for files too
+/// large to assemble in memory first, e.g. checkpoints).
+pub fn atomic_write_with(
+    path: &Path,
+    fill: impl FnOnce(&mut std::fs::File) -> std::io::Result<()>,
+) -> std::io::Result<()> {
     let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
     std::fs::create_dir_all(dir)?;
     let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
     let tmp = dir.join(format!(".{name}{TMP_MARK}{}", std::process::id()));
     {
         let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
+        fill(&mut f)?;
         f.sync_all()?;
     }
     pause_before_rename(&name, &tmp);

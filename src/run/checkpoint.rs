@@ -35,7 +35,7 @@ pub struct Saved {
     /// energies.csv rows so far.
     pub energies: Vec<[f64; 7]>,
     /// [`Integrator::save_state`].
-    pub integrator: Record,
+    pub integrator: Record<'static>,
 }
 
 /// The checkpoint file in `restart_dir`.
@@ -54,13 +54,13 @@ pub fn write(
 ) -> Result<PathBuf> {
     let mut r = Record::new();
     r.put_text("format", &format!("frozenflux {} checkpoint", env!("CARGO_PKG_VERSION")));
-    r.put_u64s("cursor", &[cursor.next_output as u64, cursor.substep as u64]);
-    r.put_f64s("cursor_times", &[cursor.t_prev, cursor.t_next]);
+    r.put_u64s("cursor", vec![cursor.next_output as u64, cursor.substep as u64]);
+    r.put_f64s("cursor_times", vec![cursor.t_prev, cursor.t_next]);
     if let Some(f) = frame {
-        r.put_f64s("frame", &[f.centre[0], f.centre[1], f.centre[2], f.a_init, f.box_size]);
+        r.put_f64s("frame", vec![f.centre[0], f.centre[1], f.centre[2], f.a_init, f.box_size]);
     }
     r.put_f64("box_size", box_size);
-    r.put_f64s("energies", &energies.iter().flatten().copied().collect::<Vec<_>>());
+    r.put_f64s("energies", energies.iter().flatten().copied().collect::<Vec<_>>());
     r.put_record("integrator", integ.save_state());
     let file = path(restart_dir);
     r.write(&file)?;

@@ -10,16 +10,16 @@ use crate::particles::Particles;
 
 impl Octree {
     /// The structure (node cubes, links and particle order); moments are recomputed on import.
-    fn export_structure(&self) -> Record {
+    fn export_structure(&self) -> Record<'_> {
         let mut r = Record::new();
         let nd = &self.nodes;
-        r.put_u64s("order", &self.order.iter().map(|&i| i as u64).collect::<Vec<_>>());
-        r.put_vec3s("center", &nd.iter().map(|n| n.center).collect::<Vec<_>>());
-        r.put_f64s("half", &nd.iter().map(|n| n.half).collect::<Vec<_>>());
-        r.put_u64s("first", &nd.iter().map(|n| n.first as u64).collect::<Vec<_>>());
-        r.put_u64s("count", &nd.iter().map(|n| n.count as u64).collect::<Vec<_>>());
-        r.put_u64s("next", &nd.iter().map(|n| n.next as u64).collect::<Vec<_>>());
-        r.put_u8s("leaf", &nd.iter().map(|n| n.leaf as u8).collect::<Vec<_>>());
+        r.put_u64s("order", self.order.iter().map(|&i| i as u64).collect::<Vec<_>>());
+        r.put_vec3s("center", nd.iter().map(|n| n.center).collect::<Vec<_>>());
+        r.put_f64s("half", nd.iter().map(|n| n.half).collect::<Vec<_>>());
+        r.put_u64s("first", nd.iter().map(|n| n.first as u64).collect::<Vec<_>>());
+        r.put_u64s("count", nd.iter().map(|n| n.count as u64).collect::<Vec<_>>());
+        r.put_u64s("next", nd.iter().map(|n| n.next as u64).collect::<Vec<_>>());
+        r.put_u8s("leaf", nd.iter().map(|n| n.leaf as u8).collect::<Vec<_>>());
         r.put_u64("depth", self.depth as u64);
         r
     }
@@ -77,7 +77,7 @@ impl Octree {
 
 impl TreeGravity {
     /// Everything carried from one call to the next.
-    pub fn export_state(&self) -> Record {
+    pub fn export_state(&self) -> Record<'_> {
         let mut r = Record::new();
         r.put_u64s("old_ids", &self.old_ids);
         r.put_f64s("old_acc", &self.old_acc);
