@@ -21,6 +21,7 @@ pub mod integrate;
 pub mod io;
 pub mod kernel;
 pub mod mhd;
+pub mod parallel;
 pub mod particles;
 pub mod plot;
 pub mod problems;

@@ -248,7 +248,13 @@ struct AnalyseFlags {
 
 fn main() {
     let cli = Cli::parse();
-    let level = if cli.quiet {
+    // MPI first (when started by mpirun): every rank but 0 logs warnings and errors only
+    let session = frozenflux::parallel::start().unwrap_or_else(|e| {
+        eprintln!("error: {e}");
+        std::process::exit(2);
+    });
+    let (rank, ranks) = session.place();
+    let level = if cli.quiet || rank > 0 {
         "warn"
     } else {
         match cli.verbose {
@@ -258,7 +264,10 @@ fn main() {
         }
     };
     env_logger::Builder::from_env(env_logger::Env::default().default_filter_or(level)).format_timestamp_secs().init();
-    if let Err(e) = dispatch(cli.cmd, cli.quiet) {
+    if ranks > 1 {
+        log::info!("{ranks} MPI ranks share the work (replicated particles; rank 0 writes)");
+    }
+    if let Err(e) = dispatch(cli.cmd, cli.quiet || rank > 0) {
         // a run stopped by a signal or run.max_steps wrote a checkpoint: not a failure to report as one
         if let Some(stopped) = e.downcast_ref::<frozenflux::run::Stopped>() {
             eprintln!("frozenflux: {stopped}");
@@ -295,7 +304,9 @@ fn dispatch(cmd: Cmd, quiet: bool) -> Result<()> {
             set_threads(threads_from_sets(&sets)?);
             let args = frozenflux::problems::ProblemArgs { n, t_end, out, sets };
             let summary = frozenflux::problems::run_problem(&name, &args)?;
-            println!("{}", serde_json::to_string_pretty(&summary)?);
+            if frozenflux::parallel::is_root() {
+                println!("{}", serde_json::to_string_pretty(&summary)?);
+            }
             Ok(())
         }
         Cmd::Run { params, out, sets, restart } => {
@@ -307,6 +318,9 @@ fn dispatch(cmd: Cmd, quiet: bool) -> Result<()> {
             let opts = frozenflux::run::RunOptions { out: out.clone(), restart, quiet, base_dir, params_text };
             let file = params.as_ref().map_or("<defaults>".to_string(), |p| p.display().to_string());
             let report = frozenflux::run::run(&cfg, &opts).with_context(|| file)?;
+            if !frozenflux::parallel::is_root() {
+                return Ok(());
+            }
             println!(
                 "run finished: {} steps, {} snapshots in {}, {:.1} s wall",
                 report.steps,

@@ -23,6 +23,7 @@ const SCALE: f64 = 10_000.0;
 impl Progress {
     /// A reporter; `quiet` suppresses everything.
     pub fn new(start: f64, end: f64, interval_s: f64, quiet: bool) -> Self {
+        let quiet = quiet || !crate::parallel::is_root(); // rank 0 reports for all
         let bar = (!quiet && std::io::stderr().is_terminal()).then(|| {
             let b = ProgressBar::new(SCALE as u64);
             b.set_style(

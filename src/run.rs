@@ -671,7 +671,9 @@ impl RunCtx<'_> {
             return Ok(());
         }
         let signals = &st.signals;
-        let reached = match integ.advance_to_unless(target, &|| signals.received().is_some()) {
+        // a signal to any rank stops all of them at the same step
+        let stop = || crate::parallel::world().any(signals.received().is_some());
+        let reached = match integ.advance_to_unless(target, &stop) {
             Ok(reached) => reached,
             Err(IntegrateError::StepLimit(..)) => false,
             Err(e) => {

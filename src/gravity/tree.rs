@@ -646,7 +646,29 @@ impl GravitySolver for TreeGravity {
         }));
         self.slots.sort_unstable_by_key(|s| s.rank);
         // Each group is one task with a fixed list order: results do not depend on the threads.
-        self.slots.par_chunk_by_mut(|a, b| a.group == b.group).for_each(|g| group_forces(tree, g, &prm));
+        // With several MPI ranks each walks a contiguous run of whole groups, then all trade.
+        let slots = &mut self.slots;
+        let bounds = crate::parallel::shares_at(slots.len(), crate::parallel::world().size(), |i| {
+            slots[i].group != slots[i - 1].group
+        });
+        let me = crate::parallel::world().rank();
+        slots[bounds[me]..bounds[me + 1]]
+            .par_chunk_by_mut(|a, b| a.group == b.group)
+            .for_each(|g| group_forces(tree, g, &prm));
+        crate::parallel::exchange(
+            slots,
+            &bounds,
+            |s, w| {
+                use crate::parallel::Pack;
+                s.a.pack(w);
+                s.f.pack(w);
+                s.n.pack(w);
+            },
+            |s, w| {
+                use crate::parallel::Pack;
+                (s.a, s.f, s.n) = (<[f64; 3]>::unpack(w), f64::unpack(w), u64::unpack(w));
+            },
+        );
         let mut inter = 0;
         for s in &self.slots {
             acc[s.k] = [prm.g * s.a[0], prm.g * s.a[1], prm.g * s.a[2]];

@@ -126,10 +126,16 @@ pub fn atomic_write(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
 
 /// [`atomic_write`] with the content streamed by `fill` into the temporary file (for files too
 /// large to assemble in memory first, e.g. checkpoints).
+///
+/// Every output file goes through here. In a run shared among MPI ranks only rank 0 writes: the
+/// others hold the same replicated state (see [`crate::parallel`]) and return at once.
 pub fn atomic_write_with(
     path: &Path,
     fill: impl FnOnce(&mut std::fs::File) -> std::io::Result<()>,
 ) -> std::io::Result<()> {
+    if !crate::parallel::is_root() {
+        return Ok(());
+    }
     let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
     std::fs::create_dir_all(dir)?;
     let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
@@ -165,6 +171,9 @@ fn pause_before_rename(name: &str, tmp: &Path) {
 /// Remove temporary files that an interrupted [`atomic_write`] left in `dir` (`.NAME.tmpPID`);
 /// returns how many were removed.
 pub fn remove_stale_temporaries(dir: &Path) -> usize {
+    if !crate::parallel::is_root() {
+        return 0; // rank 0 owns the output directory
+    }
     let Ok(entries) = std::fs::read_dir(dir) else { return 0 };
     let stale = |n: &str| {
         n.starts_with('.')

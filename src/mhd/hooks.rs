@@ -42,6 +42,16 @@ pub struct MhdSum {
     pub div_b: f64,
 }
 
+impl crate::parallel::Pack for MhdSum {
+    fn pack(&self, out: &mut Vec<f64>) {
+        self.db_dt.pack(out);
+        self.div_b.pack(out);
+    }
+    fn unpack(w: &mut &[f64]) -> Self {
+        MhdSum { db_dt: Vec3::unpack(w), div_b: f64::unpack(w) }
+    }
+}
+
 /// The MHD pair terms of the force loop ([`MhdParams::pair`]) with the field and ψ̃ they read.
 #[derive(Debug, Clone, Copy)]
 pub struct MhdForce<'a> {

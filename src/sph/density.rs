@@ -12,8 +12,8 @@ use super::pair::density_terms_with;
 use super::SphParams;
 use crate::config::KernelKind;
 use crate::kernel::{CubicSplineShape, KernelEval, Static3, WendlandC2Shape, WendlandC4Shape};
+use crate::parallel::Pack;
 use crate::tree::{Hit, Tree};
-use rayon::prelude::*;
 
 /// Inputs of the density loop (all arrays indexed by gas index).
 #[derive(Debug, Clone, Copy)]
@@ -49,6 +49,31 @@ pub struct DensityResult<E = ()> {
     pub n_inside: usize,
     /// Whether the h iteration converged to the tolerance.
     pub converged: bool,
+}
+
+impl<E: Pack> Pack for DensityResult<E> {
+    fn pack(&self, out: &mut Vec<f64>) {
+        out.extend_from_slice(&[self.h, self.rho, self.omega, self.div_v, self.curl_v]);
+        self.extra.pack(out);
+        self.n_ngb.pack(out);
+        self.n_inside.pack(out);
+        self.converged.pack(out);
+    }
+    fn unpack(w: &mut &[f64]) -> Self {
+        let [h, rho, omega, div_v, curl_v] = [(); 5].map(|_| f64::unpack(w));
+        let extra = E::unpack(w);
+        DensityResult {
+            h,
+            rho,
+            omega,
+            div_v,
+            curl_v,
+            extra,
+            n_ngb: f64::unpack(w),
+            n_inside: usize::unpack(w),
+            converged: bool::unpack(w),
+        }
+    }
 }
 
 /// Run the density loop for the gas particles `active` (indices into the input arrays). The tree
@@ -100,13 +125,11 @@ fn density_in<K: KernelEval, H: DensityHook>(
     active: &[usize],
     h_guess_default: f64,
 ) -> Vec<DensityResult<H::Sum>> {
-    active
-        .par_iter()
-        .map_init(Vec::new, |buf, &a| {
-            let h0 = if inp.h[a] > 0.0 { inp.h[a] } else { h_guess_default };
-            solve_one(par, &k, tree, inp, hook, a, h0, buf)
-        })
-        .collect()
+    // rayon's map_init, its targets shared among MPI ranks when there are several
+    crate::parallel::map_shared_init(active, Vec::new, |buf, &a| {
+        let h0 = if inp.h[a] > 0.0 { inp.h[a] } else { h_guess_default };
+        solve_one(par, &k, tree, inp, hook, a, h0, buf)
+    })
 }
 
 /// First guess of h for particles spread evenly over the bounding box of `pos` at the target

@@ -13,8 +13,8 @@ use super::pair::{hydro_with, Monaghan, PairGeometry, Side, SignalVelocity, Visc
 use super::{GasState, SphParams};
 use crate::config::{KernelKind, ViscosityForm};
 use crate::kernel::{CubicSplineShape, KernelEval, Static3, WendlandC2Shape, WendlandC4Shape};
+use crate::parallel::Pack;
 use crate::tree::Tree;
-use rayon::prelude::*;
 
 /// Inputs of the force loop (arrays indexed by gas index).
 #[derive(Debug, Clone, Copy)]
@@ -58,6 +58,27 @@ pub struct ForceSum<E = ()> {
     /// The neighbours interacted with (gas indices, tree order): the integrator's time-bin
     /// limiter reuses them instead of searching the tree again.
     pub neighbours: Vec<u32>,
+}
+
+impl<E: Pack> Pack for ForceSum<E> {
+    fn pack(&self, out: &mut Vec<f64>) {
+        self.acc.pack(out);
+        self.du_dt.pack(out);
+        self.extra.pack(out);
+        self.vsig.pack(out);
+        self.min_bin.pack(out);
+        self.neighbours.pack(out);
+    }
+    fn unpack(w: &mut &[f64]) -> Self {
+        ForceSum {
+            acc: <[f64; 3]>::unpack(w),
+            du_dt: f64::unpack(w),
+            extra: E::unpack(w),
+            vsig: f64::unpack(w),
+            min_bin: u8::unpack(w),
+            neighbours: Vec::unpack(w),
+        }
+    }
 }
 
 impl<E> ForceSum<E> {
@@ -143,31 +164,29 @@ fn force_in<K: KernelEval, V: ViscosityLaw, const GRAD_H: bool, H: ForceHook>(
     hook: &H,
     active: &[usize],
 ) -> Vec<ForceSum<H::Sum>> {
-    active
-        .par_iter()
-        .map(|&a| {
-            let sa = side(inp, a);
-            let mut sum = ForceSum { vsig: 2.0 * sa.c, min_bin: u8::MAX, ..Default::default() };
-            tree.for_each_symmetric(inp.pos[a], 2.0 * sa.h, |hit| {
-                let b = hit.j;
-                if b == a || hit.r <= 0.0 {
-                    return;
+    // a rayon map, its targets shared among MPI ranks when there are several
+    crate::parallel::map_shared(active, |&a| {
+        let sa = side(inp, a);
+        let mut sum = ForceSum { vsig: 2.0 * sa.c, min_bin: u8::MAX, ..Default::default() };
+        tree.for_each_symmetric(inp.pos[a], 2.0 * sa.h, |hit| {
+            let b = hit.j;
+            if b == a || hit.r <= 0.0 {
+                return;
+            }
+            let sb = side(inp, b);
+            let g = PairGeometry::with(&k, hit.dx, hit.r, sa.h, sb.h);
+            let f = hydro_with::<V, GRAD_H>(par, &sa, &sb, &g, inp.hubble);
+            sum.add_hydro(f.dv, f.du, f.vsig);
+            if H::ACTIVE {
+                let (dv, du) = hook.pair(&mut sum.extra, a, b, &sa, &sb, &g, GRAD_H, f.vsig);
+                for c in 0..3 {
+                    sum.acc[c] += dv[c];
                 }
-                let sb = side(inp, b);
-                let g = PairGeometry::with(&k, hit.dx, hit.r, sa.h, sb.h);
-                let f = hydro_with::<V, GRAD_H>(par, &sa, &sb, &g, inp.hubble);
-                sum.add_hydro(f.dv, f.du, f.vsig);
-                if H::ACTIVE {
-                    let (dv, du) = hook.pair(&mut sum.extra, a, b, &sa, &sb, &g, GRAD_H, f.vsig);
-                    for c in 0..3 {
-                        sum.acc[c] += dv[c];
-                    }
-                    sum.du_dt += du;
-                }
-                sum.min_bin = sum.min_bin.min(inp.bin[b]);
-                sum.neighbours.push(b as u32);
-            });
-            sum
-        })
-        .collect()
+                sum.du_dt += du;
+            }
+            sum.min_bin = sum.min_bin.min(inp.bin[b]);
+            sum.neighbours.push(b as u32);
+        });
+        sum
+    })
 }

@@ -11,7 +11,7 @@ use super::pair::{PairGeometry, Side};
 /// Extra per-pair sums of the density loop (gather over 2h_a with the kernel of h_a).
 pub trait DensityHook: Sync {
     /// What is accumulated per particle (e.g. the SPH ∇·B).
-    type Sum: Copy + Default + Send + Sync + std::fmt::Debug + PartialEq;
+    type Sum: Copy + Default + Send + Sync + std::fmt::Debug + PartialEq + crate::parallel::Pack;
 
     /// Whether the hook does anything (lets the loop skip the kernel gradient when it does not).
     const ACTIVE: bool;
@@ -26,7 +26,7 @@ pub trait DensityHook: Sync {
 /// Extra per-pair terms of the force loop (gather–scatter over max(2h_a, 2h_b)).
 pub trait ForceHook: Sync {
     /// What is accumulated per particle besides dv/dt and du/dt (e.g. dB/dt).
-    type Sum: Clone + Default + Send + std::fmt::Debug + PartialEq;
+    type Sum: Clone + Default + Send + std::fmt::Debug + PartialEq + crate::parallel::Pack;
 
     /// Whether the hook does anything (pure hydro adds no zeros per pair).
     const ACTIVE: bool;

@@ -1,0 +1,317 @@
+//! Work sharing across processes (MPI ranks), stage 1: **replicated data, shared work**.
+//!
+//! Every rank holds the whole particle set and advances it identically; the expensive loops (the
+//! SPH density and force loops, the gravity walk) give each rank a contiguous share of their
+//! targets, and the results are exchanged (`allgatherv`) so that every rank again holds all of
+//! them. Each target is computed by exactly the code and the data it would see on one rank (the
+//! gravity walk keeps its walk groups whole), so **the result is bit-identical for any number of
+//! ranks**, and only rank 0 writes files ([`is_root`]; the others hold the same state).
+//!
+//! What this stage does not do yet (see docs/PERFORMANCE.md, MPI): memory is not distributed
+//! (every rank holds every particle and both trees), the tree builds, the PM mesh, drifts and kicks
+//! are repeated on every rank, and the shares are balanced by target count, not measured work.
+//! Domain decomposition with halo exchange is the next stage; it keeps this module's interface.
+//!
+//! Without the `mpi` cargo feature (the default build) the world is one rank ([`Serial`]) and
+//! every function here reduces to the rayon loop it wraps.
+
+#[cfg(feature = "mpi")]
+pub mod mpi;
+
+use rayon::prelude::*;
+use std::sync::OnceLock;
+
+/// The communication a run needs: who am I, gather everyone's words, agree on a flag.
+pub trait Comm: Send + Sync {
+    /// This process's rank (0-based).
+    fn rank(&self) -> usize;
+    /// Number of ranks.
+    fn size(&self) -> usize;
+    /// Every rank's `local` words concatenated in rank order, on every rank.
+    fn all_gather(&self, local: &[f64]) -> Vec<f64>;
+    /// Whether `flag` is set on any rank (on every rank).
+    fn any(&self, flag: bool) -> bool;
+    /// Wait for every rank.
+    fn barrier(&self);
+}
+
+/// One process: nothing to exchange.
+#[derive(Debug, Default, Clone, Copy)]
+pub struct Serial;
+
+impl Comm for Serial {
+    fn rank(&self) -> usize {
+        0
+    }
+    fn size(&self) -> usize {
+        1
+    }
+    fn all_gather(&self, local: &[f64]) -> Vec<f64> {
+        local.to_vec()
+    }
+    fn any(&self, flag: bool) -> bool {
+        flag
+    }
+    fn barrier(&self) {}
+}
+
+static WORLD: OnceLock<Box<dyn Comm>> = OnceLock::new();
+
+/// The world the run shares its work with ([`Serial`] unless [`set_world`] was called).
+pub fn world() -> &'static dyn Comm {
+    WORLD.get().map_or(&Serial, |w| w.as_ref())
+}
+
+/// Install the world once, at start-up (before any loop runs); later calls are refused.
+pub fn set_world(c: Box<dyn Comm>) -> Result<(), String> {
+    WORLD.set(c).map_err(|_| "the process's communicator was already set".to_string())
+}
+
+/// Whether this process writes the outputs (rank 0).
+pub fn is_root() -> bool {
+    world().rank() == 0
+}
+
+/// Number of ranks a launcher (mpirun/srun) started this process among, from its environment
+/// (Open MPI, MPICH/PMI, Slurm); 1 when started alone.
+pub fn launched_ranks() -> usize {
+    ["OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_SIZE", "MPI_LOCALNRANKS"]
+        .iter()
+        .find_map(|k| std::env::var(k).ok()?.trim().parse().ok())
+        .unwrap_or(1)
+}
+
+/// Keeps MPI initialised while it lives (MPI is finalised when it is dropped): hold it in `main`.
+pub struct Session {
+    #[cfg(feature = "mpi")]
+    _universe: Option<::mpi::environment::Universe>,
+}
+
+impl std::fmt::Debug for Session {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let (rank, size) = self.place();
+        f.debug_struct("Session").field("rank", &rank).field("size", &size).finish()
+    }
+}
+
+impl Session {
+    /// This process's place: (rank, ranks).
+    pub fn place(&self) -> (usize, usize) {
+        (world().rank(), world().size())
+    }
+}
+
+/// Join the ranks a launcher started (MPI is initialised only then: a lone process stays
+/// [`Serial`]). A build without the `mpi` feature started as one of several ranks is refused
+/// with how to build one that can.
+pub fn start() -> Result<Session, String> {
+    let launched = launched_ranks();
+    #[cfg(feature = "mpi")]
+    {
+        if launched <= 1 {
+            return Ok(Session { _universe: None });
+        }
+        let (universe, w) = mpi::init()?;
+        set_world(Box::new(w))?;
+        Ok(Session { _universe: Some(universe) })
+    }
+    #[cfg(not(feature = "mpi"))]
+    {
+        if launched > 1 {
+            return Err(format!(
+                "this frozenflux was built without MPI but was started as one of {launched} ranks (mpirun/srun); \
+                 build it with `cargo build --release --features mpi` (needs the packages libopenmpi-dev and \
+                 libclang-dev), or run it without mpirun"
+            ));
+        }
+        Ok(Session {})
+    }
+}
+
+/// Values that travel between ranks as f64 words (exact: integers below 2⁵³, bytes, flags).
+pub trait Pack: Sized {
+    /// Append this value's words.
+    fn pack(&self, out: &mut Vec<f64>);
+    /// Read one value from the front of `w` and advance it.
+    fn unpack(w: &mut &[f64]) -> Self;
+}
+
+fn take(w: &mut &[f64]) -> f64 {
+    let (x, rest) = w.split_first().expect("a rank sent fewer words than it packed");
+    *w = rest;
+    *x
+}
+
+impl Pack for f64 {
+    fn pack(&self, out: &mut Vec<f64>) {
+        out.push(*self);
+    }
+    fn unpack(w: &mut &[f64]) -> Self {
+        take(w)
+    }
+}
+
+impl Pack for () {
+    fn pack(&self, _: &mut Vec<f64>) {}
+    fn unpack(_: &mut &[f64]) -> Self {}
+}
+
+impl Pack for bool {
+    fn pack(&self, out: &mut Vec<f64>) {
+        out.push(*self as u8 as f64);
+    }
+    fn unpack(w: &mut &[f64]) -> Self {
+        take(w) != 0.0
+    }
+}
+
+macro_rules! pack_integer {
+    ($($t:ty),*) => {$(
+        impl Pack for $t {
+            fn pack(&self, out: &mut Vec<f64>) {
+                debug_assert!((*self as u64) < (1u64 << 53), "integer too large to travel as an f64 word");
+                out.push(*self as f64);
+            }
+            fn unpack(w: &mut &[f64]) -> Self {
+                take(w) as $t
+            }
+        }
+    )*};
+}
+pack_integer!(u8, u32, u64, usize);
+
+impl Pack for [f64; 3] {
+    fn pack(&self, out: &mut Vec<f64>) {
+        out.extend_from_slice(self);
+    }
+    fn unpack(w: &mut &[f64]) -> Self {
+        [take(w), take(w), take(w)]
+    }
+}
+
+impl<T: Pack> Pack for Vec<T> {
+    fn pack(&self, out: &mut Vec<f64>) {
+        self.len().pack(out);
+        self.iter().for_each(|x| x.pack(out));
+    }
+    fn unpack(w: &mut &[f64]) -> Self {
+        let n = usize::unpack(w);
+        (0..n).map(|_| T::unpack(w)).collect()
+    }
+}
+
+/// Start of every rank's share of `n` items (and `n` at the end): contiguous, equal counts.
+pub fn equal_shares(n: usize, ranks: usize) -> Vec<usize> {
+    (0..=ranks).map(|r| r * n / ranks).collect()
+}
+
+/// Shares of `n` items that may only be cut where `cut_ok(i)` (between item i−1 and i), each
+/// cut at the first allowed place at or after the equal-count one: whole walk groups per rank.
+pub fn shares_at(n: usize, ranks: usize, cut_ok: impl Fn(usize) -> bool) -> Vec<usize> {
+    let mut b = equal_shares(n, ranks);
+    for r in 1..ranks {
+        let mut i = b[r].max(b[r - 1]);
+        while i > 0 && i < n && !cut_ok(i) {
+            i += 1;
+        }
+        b[r] = i;
+    }
+    b
+}
+
+/// Make `items` whole on every rank when each rank has filled its own share
+/// `bounds[rank]..bounds[rank + 1]`: the shares travel as words (`pack`) and are written into
+/// the others' places (`unpack`). One rank: nothing happens.
+pub fn exchange<T: Send>(
+    items: &mut [T],
+    bounds: &[usize],
+    pack: impl Fn(&T, &mut Vec<f64>),
+    unpack: impl Fn(&mut T, &mut &[f64]),
+) {
+    let w = world();
+    if w.size() == 1 {
+        return;
+    }
+    let me = w.rank();
+    let mut local = Vec::new();
+    items[bounds[me]..bounds[me + 1]].iter().for_each(|x| pack(x, &mut local));
+    let all = w.all_gather(&local);
+    // Every share is read back, ours too: a pack/unpack round trip is exact, so ours is unchanged.
+    let mut words = &all[..];
+    for x in items[..bounds[w.size()]].iter_mut() {
+        unpack(x, &mut words);
+    }
+    assert!(words.is_empty(), "{} words left over after the exchange", words.len());
+}
+
+/// The rayon map `items.par_iter().map(f).collect()`, its work shared among the ranks: each
+/// computes its contiguous share and all results are exchanged, in the order of `items`.
+pub fn map_shared<T: Sync, R: Pack + Default + Send>(items: &[T], f: impl Fn(&T) -> R + Sync + Send) -> Vec<R> {
+    map_shared_init(items, || (), |_, x| f(x))
+}
+
+/// [`map_shared`] with a per-thread scratch value made by `init` (rayon's `map_init`).
+pub fn map_shared_init<T: Sync, S, R: Pack + Default + Send>(
+    items: &[T],
+    init: impl Fn() -> S + Sync + Send,
+    f: impl Fn(&mut S, &T) -> R + Sync + Send,
+) -> Vec<R> {
+    let w = world();
+    if w.size() == 1 {
+        return items.par_iter().map_init(init, f).collect();
+    }
+    let bounds = equal_shares(items.len(), w.size());
+    let mine = &items[bounds[w.rank()]..bounds[w.rank() + 1]];
+    let local: Vec<R> = mine.par_iter().map_init(init, f).collect();
+    let mut words = Vec::new();
+    local.iter().for_each(|r| r.pack(&mut words));
+    let all = w.all_gather(&words);
+    let mut rd = &all[..];
+    let out: Vec<R> = (0..items.len()).map(|_| R::unpack(&mut rd)).collect();
+    assert!(rd.is_empty(), "{} words left over after the exchange", rd.len());
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shares_cover_every_item_once_and_cut_only_where_allowed() {
+        for (n, ranks) in [(0, 2), (1, 2), (7, 3), (100, 4), (5, 8)] {
+            let b = equal_shares(n, ranks);
+            assert_eq!((b[0], b[ranks]), (0, n));
+            assert!(b.windows(2).all(|w| w[0] <= w[1]), "{b:?}");
+        }
+        // groups of 5: cuts only at multiples of 5 (or the ends)
+        // equal cuts 7 and 15 move to the next allowed place: 10 and 15
+        assert_eq!(shares_at(23, 3, |i| i % 5 == 0), vec![0, 10, 15, 23]);
+        // a group longer than a share: some ranks get nothing, never half a group
+        assert_eq!(shares_at(10, 4, |i| i == 8), vec![0, 8, 8, 8, 10]);
+    }
+
+    #[test]
+    fn packed_values_come_back_bit_identical() {
+        let v: Vec<u32> = vec![0, 7, u32::MAX];
+        let x = [-0.0, f64::MIN_POSITIVE, 1.0 / 3.0];
+        let mut w = Vec::new();
+        v.pack(&mut w);
+        x.pack(&mut w);
+        true.pack(&mut w);
+        255u8.pack(&mut w);
+        let mut r = &w[..];
+        assert_eq!(Vec::<u32>::unpack(&mut r), v);
+        let y = <[f64; 3]>::unpack(&mut r);
+        assert!(x.iter().zip(&y).all(|(a, b)| a.to_bits() == b.to_bits()));
+        assert!(bool::unpack(&mut r));
+        assert_eq!(u8::unpack(&mut r), 255);
+        assert!(r.is_empty());
+    }
+
+    #[test]
+    fn one_rank_maps_like_rayon() {
+        let items: Vec<usize> = (0..1000).collect();
+        let out = map_shared(&items, |&i| (i * i) as f64);
+        assert_eq!(out, items.iter().map(|&i| (i * i) as f64).collect::<Vec<_>>());
+    }
+}

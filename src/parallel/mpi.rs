@@ -1,0 +1,75 @@
+//! [`Comm`] over MPI (the `mpi` crate, rsmpi, on the system's Open MPI or MPICH). Only the main
+//! thread calls MPI (rayon's workers never do), so `MPI_THREAD_FUNNELED` is all it needs.
+
+use super::Comm;
+use mpi::collective::SystemOperation;
+use mpi::datatype::PartitionMut;
+use mpi::topology::SimpleCommunicator;
+use mpi::traits::*;
+use mpi::Count;
+
+/// MPI_COMM_WORLD. It holds no handle of its own: every call names the world communicator, so
+/// the value can live in a global.
+#[derive(Debug, Clone, Copy)]
+pub struct MpiWorld {
+    rank: usize,
+    size: usize,
+}
+
+fn comm() -> SimpleCommunicator {
+    SimpleCommunicator::world()
+}
+
+/// Initialise MPI and return the universe (finalised when dropped: keep it until the end of
+/// `main`) with the world for [`super::set_world`].
+pub fn init() -> Result<(mpi::environment::Universe, MpiWorld), String> {
+    let (universe, level) = mpi::initialize_with_threading(mpi::Threading::Funneled)
+        .ok_or("MPI was already initialised in this process")?;
+    if level < mpi::Threading::Funneled {
+        return Err(format!("the MPI library offers thread level {level:?}; frozenflux needs Funneled"));
+    }
+    let w = universe.world();
+    Ok((universe, MpiWorld { rank: w.rank() as usize, size: w.size() as usize }))
+}
+
+impl Comm for MpiWorld {
+    fn rank(&self) -> usize {
+        self.rank
+    }
+
+    fn size(&self) -> usize {
+        self.size
+    }
+
+    fn all_gather(&self, local: &[f64]) -> Vec<f64> {
+        let w = comm();
+        let n = Count::try_from(local.len()).expect("a rank's share exceeds 2^31 words");
+        let mut counts = vec![0 as Count; self.size];
+        w.all_gather_into(&n, &mut counts[..]);
+        let displs: Vec<Count> = counts
+            .iter()
+            .scan(0 as Count, |acc, &c| {
+                let d = *acc;
+                *acc = acc.checked_add(c).expect("the exchange exceeds 2^31 words");
+                Some(d)
+            })
+            .collect();
+        let total: usize = counts.iter().map(|&c| c as usize).sum();
+        let mut buf = vec![0.0; total];
+        {
+            let mut part = PartitionMut::new(&mut buf[..], counts, &displs[..]);
+            w.all_gather_varcount_into(local, &mut part);
+        }
+        buf
+    }
+
+    fn any(&self, flag: bool) -> bool {
+        let (mine, mut all) = (flag as i32, 0i32);
+        comm().all_reduce_into(&mine, &mut all, SystemOperation::max());
+        all != 0
+    }
+
+    fn barrier(&self) {
+        comm().barrier();
+    }
+}
