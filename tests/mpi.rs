@@ -4,6 +4,7 @@
 //! The two-rank tests need the feature and Open MPI's `mpirun`:
 //! `cargo test --release --features mpi --test mpi` (`.ci/run` does this).
 
+#[cfg(feature = "mpi")]
 use std::path::Path;
 use std::process::Command;
 
