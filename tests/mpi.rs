@@ -8,6 +8,7 @@
 use std::path::Path;
 use std::process::Command;
 
+#[cfg(not(feature = "mpi"))]
 fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_frozenflux"))
 }
