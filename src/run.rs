@@ -718,6 +718,9 @@ impl RunCtx<'_> {
         report.wall_s = began.elapsed().as_secs_f64();
         st.progress.finish(&format!("{} steps, {} snapshots", report.steps, report.snapshots.len()));
         log::info!("{} steps, {} particle force evaluations", integ.steps(), integ.force_evaluations());
+        if let Some(line) = crate::parallel::traffic_report(integ.steps()) {
+            log::info!("{line}");
+        }
         let has_gas = integ.particles().n_gas() > 0;
         drop(integ);
         if self.cfg.analysis.after_run && self.cosmo.is_some() && has_gas {

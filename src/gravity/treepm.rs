@@ -118,13 +118,19 @@ impl GravitySolver for TreePm {
         let background = 4.0 * std::f64::consts::PI * g * m_tot / (l * l * l) * rs * rs;
         let self_short = g / (rs * std::f64::consts::PI.sqrt());
         let pm = &self.pm;
-        active.par_iter().zip(acc.par_iter_mut()).zip(pot.par_iter_mut()).for_each(|((&i, a), f)| {
+        // the mesh is solved on every rank; its interpolation is shared like the walk
+        let long = crate::parallel::map_shared(active, |&i| {
             let (al, fl) = pm.interpolate(p.pos[i]);
-            for c in 0..3 {
-                a[c] += al[c];
-            }
-            *f += fl + background + self_short * p.mass[i];
+            [al[0], al[1], al[2], fl]
         });
+        active.par_iter().zip(acc.par_iter_mut()).zip(pot.par_iter_mut()).zip(long.par_iter()).for_each(
+            |(((&i, a), f), l)| {
+                for c in 0..3 {
+                    a[c] += l[c];
+                }
+                *f += l[3] + background + self_short * p.mass[i];
+            },
+        );
         self.tree.set_old_acc(active, acc);
     }
 

@@ -57,6 +57,40 @@ impl Comm for Serial {
 
 static WORLD: OnceLock<Box<dyn Comm>> = OnceLock::new();
 
+/// Exchanges made and words this rank received in them (the communication-volume diagnostics).
+static TRAFFIC: [std::sync::atomic::AtomicU64; 2] =
+    [std::sync::atomic::AtomicU64::new(0), std::sync::atomic::AtomicU64::new(0)];
+
+/// (exchanges, bytes received) by this rank so far; zero on one rank.
+pub fn traffic() -> (u64, u64) {
+    use std::sync::atomic::Ordering::Relaxed;
+    (TRAFFIC[0].load(Relaxed), 8 * TRAFFIC[1].load(Relaxed))
+}
+
+/// A log line of the communication per step (None on one rank).
+pub fn traffic_report(steps: u64) -> Option<String> {
+    let w = world();
+    (w.size() > 1).then(|| {
+        let (n, bytes) = traffic();
+        format!(
+            "MPI: {} ranks, {n} exchanges, {:.1} MB received by rank {} ({:.1} kB per step)",
+            w.size(),
+            bytes as f64 / 1e6,
+            w.rank(),
+            bytes as f64 / 1e3 / steps.max(1) as f64
+        )
+    })
+}
+
+/// Every rank's words, counted in [`traffic`].
+fn gather_counted(w: &dyn Comm, local: &[f64]) -> Vec<f64> {
+    use std::sync::atomic::Ordering::Relaxed;
+    let all = w.all_gather(local);
+    TRAFFIC[0].fetch_add(1, Relaxed);
+    TRAFFIC[1].fetch_add((all.len() - local.len()) as u64, Relaxed);
+    all
+}
+
 /// The world the run shares its work with ([`Serial`] unless [`set_world`] was called).
 pub fn world() -> &'static dyn Comm {
     WORLD.get().map_or(&Serial, |w| w.as_ref())
@@ -180,6 +214,15 @@ macro_rules! pack_integer {
 }
 pack_integer!(u8, u32, u64, usize);
 
+impl Pack for [f64; 4] {
+    fn pack(&self, out: &mut Vec<f64>) {
+        out.extend_from_slice(self);
+    }
+    fn unpack(w: &mut &[f64]) -> Self {
+        [take(w), take(w), take(w), take(w)]
+    }
+}
+
 impl Pack for [f64; 3] {
     fn pack(&self, out: &mut Vec<f64>) {
         out.extend_from_slice(self);
@@ -235,7 +278,7 @@ pub fn exchange<T: Send>(
     let me = w.rank();
     let mut local = Vec::new();
     items[bounds[me]..bounds[me + 1]].iter().for_each(|x| pack(x, &mut local));
-    let all = w.all_gather(&local);
+    let all = gather_counted(w, &local);
     // Every share is read back, ours too: a pack/unpack round trip is exact, so ours is unchanged.
     let mut words = &all[..];
     for x in items[..bounds[w.size()]].iter_mut() {
@@ -265,7 +308,7 @@ pub fn map_shared_init<T: Sync, S, R: Pack + Default + Send>(
     let local: Vec<R> = mine.par_iter().map_init(init, f).collect();
     let mut words = Vec::new();
     local.iter().for_each(|r| r.pack(&mut words));
-    let all = w.all_gather(&words);
+    let all = gather_counted(w, &words);
     let mut rd = &all[..];
     let out: Vec<R> = (0..items.len()).map(|_| R::unpack(&mut rd)).collect();
     assert!(rd.is_empty(), "{} words left over after the exchange", rd.len());

@@ -77,6 +77,9 @@ impl Summary {
         self.t_end = t_end;
         self.wall_s = start.elapsed().as_secs_f64();
         self.extra.insert("steps".into(), steps.into());
+        if let Some(line) = crate::parallel::traffic_report(steps) {
+            log::info!("{line}");
+        }
         self.write(out)?;
         Ok(self)
     }
