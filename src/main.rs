@@ -248,13 +248,15 @@ struct AnalyseFlags {
 
 fn main() {
     let cli = Cli::parse();
-    // MPI first (when started by mpirun): every rank but 0 logs warnings and errors only
+    // MPI first (when started by mpirun): every rank but 0 logs errors only (rank 0 speaks for all)
     let session = frozenflux::parallel::start().unwrap_or_else(|e| {
         eprintln!("error: {e}");
         std::process::exit(2);
     });
     let (rank, ranks) = session.place();
-    let level = if cli.quiet || rank > 0 {
+    let level = if rank > 0 {
+        "error"
+    } else if cli.quiet {
         "warn"
     } else {
         match cli.verbose {
@@ -270,11 +272,17 @@ fn main() {
     if let Err(e) = dispatch(cli.cmd, cli.quiet || rank > 0) {
         // a run stopped by a signal or run.max_steps wrote a checkpoint: not a failure to report as one
         if let Some(stopped) = e.downcast_ref::<frozenflux::run::Stopped>() {
-            eprintln!("frozenflux: {stopped}");
-            std::process::exit(stopped.exit_code());
+            if rank == 0 {
+                eprintln!("frozenflux: {stopped}");
+            }
+            // every rank stops at the same step; leave together once rank 0's checkpoint is written
+            let code = stopped.exit_code();
+            drop(session);
+            std::process::exit(code);
         }
-        eprintln!("error: {e:#}");
-        std::process::exit(1);
+        eprintln!("error{}: {e:#}", if ranks > 1 { format!(" (rank {rank})") } else { String::new() });
+        // the other ranks may be waiting in an exchange: end them all (MPI_Abort with several)
+        frozenflux::parallel::world().abort(1);
     }
 }
 

@@ -688,6 +688,9 @@ impl RunCtx<'_> {
             let file = self.save(integ, at, &st.energies)?;
             self.write_energies(&st.energies)?;
             st.progress.finish("stopped");
+            if let Some(line) = crate::parallel::traffic_report(integ.steps()) {
+                log::info!("{line}");
+            }
             let stopped =
                 Stopped { signal: st.signals.received(), time: integ.time(), steps: integ.steps(), checkpoint: file };
             return Err(stopped.into());

@@ -33,6 +33,11 @@ pub trait Comm: Send + Sync {
     fn any(&self, flag: bool) -> bool;
     /// Wait for every rank.
     fn barrier(&self);
+    /// End this process with `code`; with several ranks, all of them (a rank that fails must
+    /// not leave the others waiting in an exchange).
+    fn abort(&self, code: i32) -> ! {
+        std::process::exit(code)
+    }
 }
 
 /// One process: nothing to exchange.

@@ -72,4 +72,8 @@ impl Comm for MpiWorld {
     fn barrier(&self) {
         comm().barrier();
     }
+
+    fn abort(&self, code: i32) -> ! {
+        comm().abort(code)
+    }
 }
