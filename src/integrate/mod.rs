@@ -15,7 +15,10 @@
 //! without softening), energy `f u / |du/dt|` while du/dt < 0. Bin limiter (Saitoh & Makino 2009):
 //! a particle's bin is at most `bin_limiter` above the smallest bin among its neighbours, and
 //! inactive neighbours of a particle that drops to a short step are woken up immediately (their
-//! step is shortened and the opening kick corrected).
+//! step is shortened and the opening kick corrected). `RUST_LOG=frozenflux::integrate=debug`
+//! logs one `stepstat` line per step: time, active count, how many of the bins chosen in it
+//! each criterion set (the block end, acceleration, Courant, energy, alignment, limiter, woken)
+//! and how many particles sit 0, 1, 2… levels below the block length.
 //!
 //! Fixed particles (e.g. beyond shock-tube ends) never move and keep their ρ, h, u, B; their ρ
 //! and h are computed once at start only if they were not given (≤ 0). Collisionless particles
@@ -183,6 +186,27 @@ pub struct Integrator {
     initialised: bool,
     steps: u64,
     levels: u32,
+    /// Per step: how many bins each [`Limit`] set (debug log).
+    why_count: [u64; 7],
+}
+
+/// What set a particle's new bin (the debug log's per-step census).
+#[derive(Debug, Clone, Copy)]
+enum Limit {
+    /// The block's end (the max_dlna / max_dt cap, or a sub-target).
+    Block,
+    /// sqrt(2 η ε / |a|).
+    Accel,
+    /// C h / v_sig.
+    Courant,
+    /// f u / |du/dt|.
+    Energy,
+    /// A longer bin would not start on a multiple of its length.
+    Align,
+    /// The neighbours' smallest bin + `bin_limiter`.
+    Limiter,
+    /// Woken by an active neighbour that dropped to a short bin.
+    Woken,
 }
 
 #[inline]
@@ -243,6 +267,7 @@ impl Integrator {
             initialised: false,
             steps: 0,
             levels,
+            why_count: [0; 7],
             p: particles,
             par,
             ts: cfg.timestep.clone(),
@@ -748,10 +773,11 @@ impl Integrator {
         Ok(())
     }
 
-    /// Largest allowed time step of particle i from the criteria.
-    fn dt_criterion(&self, i: usize, blk: &Block) -> f64 {
+    /// Largest allowed time step of particle i from the criteria, and which criterion set it.
+    fn dt_criterion(&self, i: usize, blk: &Block) -> (f64, Limit) {
         // no step is longer than its block (the block cap may be costly to evaluate per particle)
         let mut dt = blk.dt;
+        let mut why = Limit::Block;
         let a = norm(self.p.acc[i]);
         let ng = self.p.n_gas();
         let eps = if self.p.softening[i] > 0.0 {
@@ -769,32 +795,44 @@ impl Integrator {
             }
             None => (eps, a),
         };
+        let mut take = |d: f64, w: Limit| {
+            if d < dt {
+                dt = d;
+                why = w;
+            }
+        };
         if a > 0.0 && eps > 0.0 {
-            dt = dt.min((2.0 * self.ts.eta_acc * eps / a).sqrt());
+            take((2.0 * self.ts.eta_acc * eps / a).sqrt(), Limit::Accel);
         }
         if i < ng {
             let g = &self.p.gas;
             if self.vsig[i] > 0.0 {
-                dt = dt.min(self.ts.courant * g.h[i] / self.vsig[i]);
+                take(self.ts.courant * g.h[i] / self.vsig[i], Limit::Courant);
             }
             if g.du_dt[i] < 0.0 && g.u[i] > 0.0 {
-                dt = dt.min(self.ts.energy_factor * g.u[i] / -g.du_dt[i]);
+                take(self.ts.energy_factor * g.u[i] / -g.du_dt[i], Limit::Energy);
             }
         }
-        dt
+        (dt, why)
     }
 
     /// Bin for a step of at most `dt` starting at tick `ti` (alignment), capped by the limiter.
-    fn choose_bin(&self, i: usize, blk: &Block, ti: u64) -> u8 {
-        let dt = self.dt_criterion(i, blk);
+    fn choose_bin(&mut self, i: usize, blk: &Block, ti: u64) -> u8 {
+        let (dt, mut why) = self.dt_criterion(i, blk);
         let ratio = dt / blk.tick;
         let mut k = if ratio >= 1.0 { (ratio.log2().floor() as i64).clamp(0, self.levels as i64) as u32 } else { 0 };
         while k > 0 && !ti.is_multiple_of(1u64 << k) {
             k -= 1;
+            why = Limit::Align;
         }
         if i < self.p.n_gas() && self.min_nb_bin[i] != u8::MAX {
-            k = k.min(self.min_nb_bin[i] as u32 + self.ts.bin_limiter as u32);
+            let lim = self.min_nb_bin[i] as u32 + self.ts.bin_limiter as u32;
+            if lim < k {
+                k = lim;
+                why = Limit::Limiter;
+            }
         }
+        self.why_count[why as usize] += 1;
         k.min(self.levels) as u8
     }
 
@@ -843,6 +881,7 @@ impl Integrator {
         }
         wake.sort_unstable();
         wake.dedup_by(|x, y| x.0 == y.0); // keeps the smallest allowed bin per particle
+        self.why_count[Limit::Woken as usize] += wake.len() as u64;
         for (b, k) in wake {
             if kick {
                 // mid-block: shorten the running step and correct its opening kick
@@ -935,6 +974,7 @@ impl Integrator {
         let info = StepInfo { time: self.t, active: active.len(), min_bin, block_dt: blk.dt };
         if ti_next == blk.len {
             self.block = None;
+            self.log_step(&info, true);
             return Ok(info);
         }
         for &i in &active {
@@ -947,7 +987,39 @@ impl Integrator {
             let dt = (self.ti_end[i] - self.ti_begin[i]) as f64 * blk.tick * 0.5;
             self.kick(i, dt);
         }
+        self.log_step(&info, false);
         Ok(info)
+    }
+
+    /// Debug log of a step: time, active count, which criteria set the bins chosen since the
+    /// last line (a block's start is counted with the step that began it), bin depths.
+    fn log_step(&mut self, info: &StepInfo, block_end: bool) {
+        if log::log_enabled!(log::Level::Debug) {
+            let mut depth = [0usize; 16];
+            for (i, &b) in self.bin.iter().enumerate() {
+                if !self.fixed[i] {
+                    depth[((self.levels as usize).saturating_sub(b as usize)).min(15)] += 1;
+                }
+            }
+            let w = self.why_count;
+            log::debug!(
+                "stepstat {} t {:.9e} a {:.9e} active {} end {} block {} accel {} courant {} energy {} align {} limiter {} woken {} depth {:?}",
+                self.steps,
+                info.time,
+                self.a_now,
+                info.active,
+                block_end as u8,
+                w[0],
+                w[1],
+                w[2],
+                w[3],
+                w[4],
+                w[5],
+                w[6],
+                depth
+            );
+        }
+        self.why_count = [0; 7];
     }
 
     /// Drift every non-fixed particle by `dt`: positions with the kicked velocity, and the
