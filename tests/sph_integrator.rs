@@ -183,3 +183,47 @@ fn cold_lattice() -> Particles {
     }
     p
 }
+
+/// `sph.h_min_softening` (GADGET-2's MinGasHsmlFractional): in a comoving box the kernel support
+/// 2h never falls below fraction · 2.8 ε, ε comoving, i.e. h ≥ fraction · 1.4 ε a physical.
+#[test]
+fn softening_floor_on_h_is_comoving() {
+    use frozenflux::cosmology::Cosmology;
+    use frozenflux::integrate::Comoving;
+    use frozenflux::units::UnitSystem;
+    let units = UnitSystem::cluster();
+    let cosmo = Cosmology::new(0.3, 0.7, 0.7).unwrap();
+    let (l, n, a0, a1) = (10_000.0, 6usize, 0.5, 0.52); // comoving kpc
+    let dq = l / n as f64;
+    let m = cosmo.rho_mean_matter0(&units) * l * l * l / (n * n * n) as f64;
+    let eps = 2.0 * dq; // floor h = 0.5 · 1.4 ε = 1.4 dq comoving, above the lattice's own h ≈ dq (33 neighbours)
+    let run = |frac: f64| {
+        let mut p = Particles::new(3);
+        for i in 0..n * n * n {
+            let q = [i / (n * n), (i / n) % n, i % n].map(|c| (c as f64 + 0.5) * dq * a0);
+            p.push(Kind::Gas, i as u64, m, q, [0.0; 3]);
+            p.gas.u[i] = 1.0;
+        }
+        p.softening.iter_mut().for_each(|e| *e = eps);
+        let mut cfg = Config::default();
+        cfg.sph.n_neighbours = 33.0;
+        cfg.sph.n_neighbours_tolerance = 2.0;
+        cfg.sph.h_min_softening = frac;
+        let (t0, t1) = (cosmo.time(a0, &units), cosmo.time(a1, &units));
+        cfg.run.t_begin = t0;
+        cfg.timestep.max_dt = t1 - t0;
+        let mut integ = Integrator::new(p, &cfg, None, Boundary::open())
+            .unwrap()
+            .with_comoving(Comoving { cosmo, h0: cosmo.h0_code(&units), box_size: l })
+            .unwrap();
+        integ.advance_to(t1).unwrap();
+        let a = integ.scale_factor();
+        integ.particles().gas.h.iter().map(|h| h / a).fold(f64::INFINITY, f64::min)
+        // comoving h
+    };
+    let free = run(0.0);
+    let floor = 1.4 * 0.5 * eps; // fraction 0.5: 2h ≥ 0.5 · 2.8 ε
+    assert!(free < floor, "the lattice's own h ({free}) must lie below the floor ({floor}) for the test to bite");
+    let held = run(0.5);
+    assert!((held / floor - 1.0).abs() < 1e-9, "comoving h {held} vs the floor {floor}");
+}

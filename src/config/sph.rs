@@ -53,6 +53,8 @@ crate::section! {
         conductivity: f64 = 0.0, range(0.0, 10.0);
         /// Minimum smoothing length in code units (0 = none).
         h_min: f64 = 0.0, at_least(0.0);
+        /// Minimum kernel support 2h as a fraction of the gas softening's spline support 2.8 ε (GADGET-2's MinGasHsmlFractional; 0 = none); comoving like ε in comoving runs.
+        h_min_softening: f64 = 0.0, range(0.0, 10.0);
         /// Minimum internal energy in code units (floor, 0 = none).
         u_min: f64 = 0.0, at_least(0.0);
     }

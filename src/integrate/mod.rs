@@ -186,6 +186,10 @@ pub struct Integrator {
     initialised: bool,
     steps: u64,
     levels: u32,
+    /// `sph.h_min`, and the floor `sph.h_min_softening` · 1.4 ε_gas on h (support 2h ≥ fraction ·
+    /// 2.8 ε, GADGET-2's MinGasHsml), in the softening's frame (comoving in comoving mode).
+    h_min: f64,
+    h_floor: f64,
     /// Per step: how many bins each [`Limit`] set (debug log).
     why_count: [u64; 7],
 }
@@ -237,6 +241,13 @@ impl Integrator {
         let levels = cfg.timestep.max_levels as u32;
         // MHD runs when enabled and some gas particle carries a field (hydro problems skip it)
         let has_field = particles.gas.b.iter().any(|b| b.iter().any(|c| *c != 0.0));
+        // GADGET-2's MinGasHsml = MinGasHsmlFractional · 2.8 ε_gas bounds the kernel support 2h
+        let eps_gas = particles.softening[..ng].iter().copied().fold(f64::INFINITY, f64::min);
+        let h_floor = if cfg.sph.h_min_softening > 0.0 && eps_gas.is_finite() {
+            cfg.sph.h_min_softening * 1.4 * eps_gas
+        } else {
+            0.0
+        };
         let mhd =
             if has_field { crate::mhd::MhdParams::from_config(&cfg.mhd).map_err(IntegrateError::Setup)? } else { None };
         Ok(Self {
@@ -267,6 +278,8 @@ impl Integrator {
             initialised: false,
             steps: 0,
             levels,
+            h_min: cfg.sph.h_min,
+            h_floor,
             why_count: [0; 7],
             p: particles,
             par,
@@ -366,6 +379,12 @@ impl Integrator {
             (None, Some(hf)) => hf.hubble_at(t),
             (None, None) => 0.0,
         }
+    }
+
+    /// The smallest h the SPH loops may use at scale factor `a` (1 outside comoving mode): the
+    /// larger of `sph.h_min` and the softening floor, which is comoving like the softening.
+    fn h_min_at(&self, a: f64) -> f64 {
+        self.h_min.max(self.h_floor * a)
     }
 
     /// The comoving background, if integrating comoving.
@@ -551,6 +570,7 @@ impl Integrator {
     /// The SPH (and MHD) part of a force computation: density loop, gas state, force loop, the
     /// frame's exact terms. Sets the gas accelerations (before gravity).
     fn sph_step(&mut self, gas_active: &[usize]) {
+        self.par.h_min = self.h_min_at(self.a_now);
         let ng = self.p.n_gas();
         let view = self.sph_view();
         let boundary = view.boundary.unwrap_or(self.boundary);
@@ -1030,6 +1050,7 @@ impl Integrator {
         }
         let ng = self.p.n_gas();
         let dim = self.p.dim as f64;
+        let h_min = self.h_min_at(self.comoving.map_or(1.0, |cm| cm.a(self.t + dt)));
         // Comoving: dx/dt = w/a² (exact factor over the interval). Expanding frames: the SPH ∇·v
         // is the peculiar one; the Hubble flow adds 3H.
         let (dx_dt, hub3) = match self.comoving {
@@ -1062,7 +1083,7 @@ impl Integrator {
                 g.psi[i] += self.dpsi_dt[i] * dt;
                 let f = (-(g.div_v[i] + hub3) * dt).clamp(-1.0, 1.0);
                 g.rho[i] *= f.exp();
-                g.h[i] *= (-f / dim).exp();
+                g.h[i] = (g.h[i] * (-f / dim).exp()).max(h_min);
             }
         }
     }
