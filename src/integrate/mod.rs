@@ -15,7 +15,10 @@
 //! without softening), energy `f u / |du/dt|` while du/dt < 0. Bin limiter (Saitoh & Makino 2009):
 //! a particle's bin is at most `bin_limiter` above the smallest bin among its neighbours, and
 //! inactive neighbours of a particle that drops to a short step are woken up immediately (their
-//! step is shortened and the opening kick corrected).
+//! step is shortened and the opening kick corrected). `RUST_LOG=frozenflux::integrate=debug`
+//! logs one `stepstat` line per step: time, active count, how many of the bins chosen in it
+//! each criterion set (the block end, acceleration, Courant, energy, alignment, limiter, woken)
+//! and how many particles sit 0, 1, 2… levels below the block length.
 //!
 //! Fixed particles (e.g. beyond shock-tube ends) never move and keep their ρ, h, u, B; their ρ
 //! and h are computed once at start only if they were not given (≤ 0). Collisionless particles
@@ -183,6 +186,31 @@ pub struct Integrator {
     initialised: bool,
     steps: u64,
     levels: u32,
+    /// `sph.h_min`, and the floor `sph.h_min_softening` · 1.4 ε_gas on h (support 2h ≥ fraction ·
+    /// 2.8 ε, GADGET-2's MinGasHsml), in the softening's frame (comoving in comoving mode).
+    h_min: f64,
+    h_floor: f64,
+    /// Per step: how many bins each [`Limit`] set (debug log).
+    why_count: [u64; 7],
+}
+
+/// What set a particle's new bin (the debug log's per-step census).
+#[derive(Debug, Clone, Copy)]
+enum Limit {
+    /// The block's end (the max_dlna / max_dt cap, or a sub-target).
+    Block,
+    /// sqrt(2 η ε / |a|).
+    Accel,
+    /// C h / v_sig.
+    Courant,
+    /// f u / |du/dt|.
+    Energy,
+    /// A longer bin would not start on a multiple of its length.
+    Align,
+    /// The neighbours' smallest bin + `bin_limiter`.
+    Limiter,
+    /// Woken by an active neighbour that dropped to a short bin.
+    Woken,
 }
 
 #[inline]
@@ -213,6 +241,13 @@ impl Integrator {
         let levels = cfg.timestep.max_levels as u32;
         // MHD runs when enabled and some gas particle carries a field (hydro problems skip it)
         let has_field = particles.gas.b.iter().any(|b| b.iter().any(|c| *c != 0.0));
+        // GADGET-2's MinGasHsml = MinGasHsmlFractional · 2.8 ε_gas bounds the kernel support 2h
+        let eps_gas = particles.softening[..ng].iter().copied().fold(f64::INFINITY, f64::min);
+        let h_floor = if cfg.sph.h_min_softening > 0.0 && eps_gas.is_finite() {
+            cfg.sph.h_min_softening * 1.4 * eps_gas
+        } else {
+            0.0
+        };
         let mhd =
             if has_field { crate::mhd::MhdParams::from_config(&cfg.mhd).map_err(IntegrateError::Setup)? } else { None };
         Ok(Self {
@@ -243,6 +278,9 @@ impl Integrator {
             initialised: false,
             steps: 0,
             levels,
+            h_min: cfg.sph.h_min,
+            h_floor,
+            why_count: [0; 7],
             p: particles,
             par,
             ts: cfg.timestep.clone(),
@@ -341,6 +379,12 @@ impl Integrator {
             (None, Some(hf)) => hf.hubble_at(t),
             (None, None) => 0.0,
         }
+    }
+
+    /// The smallest h the SPH loops may use at scale factor `a` (1 outside comoving mode): the
+    /// larger of `sph.h_min` and the softening floor, which is comoving like the softening.
+    fn h_min_at(&self, a: f64) -> f64 {
+        self.h_min.max(self.h_floor * a)
     }
 
     /// The comoving background, if integrating comoving.
@@ -526,6 +570,7 @@ impl Integrator {
     /// The SPH (and MHD) part of a force computation: density loop, gas state, force loop, the
     /// frame's exact terms. Sets the gas accelerations (before gravity).
     fn sph_step(&mut self, gas_active: &[usize]) {
+        self.par.h_min = self.h_min_at(self.a_now);
         let ng = self.p.n_gas();
         let view = self.sph_view();
         let boundary = view.boundary.unwrap_or(self.boundary);
@@ -748,10 +793,11 @@ impl Integrator {
         Ok(())
     }
 
-    /// Largest allowed time step of particle i from the criteria.
-    fn dt_criterion(&self, i: usize, blk: &Block) -> f64 {
+    /// Largest allowed time step of particle i from the criteria, and which criterion set it.
+    fn dt_criterion(&self, i: usize, blk: &Block) -> (f64, Limit) {
         // no step is longer than its block (the block cap may be costly to evaluate per particle)
         let mut dt = blk.dt;
+        let mut why = Limit::Block;
         let a = norm(self.p.acc[i]);
         let ng = self.p.n_gas();
         let eps = if self.p.softening[i] > 0.0 {
@@ -769,32 +815,44 @@ impl Integrator {
             }
             None => (eps, a),
         };
+        let mut take = |d: f64, w: Limit| {
+            if d < dt {
+                dt = d;
+                why = w;
+            }
+        };
         if a > 0.0 && eps > 0.0 {
-            dt = dt.min((2.0 * self.ts.eta_acc * eps / a).sqrt());
+            take((2.0 * self.ts.eta_acc * eps / a).sqrt(), Limit::Accel);
         }
         if i < ng {
             let g = &self.p.gas;
             if self.vsig[i] > 0.0 {
-                dt = dt.min(self.ts.courant * g.h[i] / self.vsig[i]);
+                take(self.ts.courant * g.h[i] / self.vsig[i], Limit::Courant);
             }
             if g.du_dt[i] < 0.0 && g.u[i] > 0.0 {
-                dt = dt.min(self.ts.energy_factor * g.u[i] / -g.du_dt[i]);
+                take(self.ts.energy_factor * g.u[i] / -g.du_dt[i], Limit::Energy);
             }
         }
-        dt
+        (dt, why)
     }
 
     /// Bin for a step of at most `dt` starting at tick `ti` (alignment), capped by the limiter.
-    fn choose_bin(&self, i: usize, blk: &Block, ti: u64) -> u8 {
-        let dt = self.dt_criterion(i, blk);
+    fn choose_bin(&mut self, i: usize, blk: &Block, ti: u64) -> u8 {
+        let (dt, mut why) = self.dt_criterion(i, blk);
         let ratio = dt / blk.tick;
         let mut k = if ratio >= 1.0 { (ratio.log2().floor() as i64).clamp(0, self.levels as i64) as u32 } else { 0 };
         while k > 0 && !ti.is_multiple_of(1u64 << k) {
             k -= 1;
+            why = Limit::Align;
         }
         if i < self.p.n_gas() && self.min_nb_bin[i] != u8::MAX {
-            k = k.min(self.min_nb_bin[i] as u32 + self.ts.bin_limiter as u32);
+            let lim = self.min_nb_bin[i] as u32 + self.ts.bin_limiter as u32;
+            if lim < k {
+                k = lim;
+                why = Limit::Limiter;
+            }
         }
+        self.why_count[why as usize] += 1;
         k.min(self.levels) as u8
     }
 
@@ -843,6 +901,7 @@ impl Integrator {
         }
         wake.sort_unstable();
         wake.dedup_by(|x, y| x.0 == y.0); // keeps the smallest allowed bin per particle
+        self.why_count[Limit::Woken as usize] += wake.len() as u64;
         for (b, k) in wake {
             if kick {
                 // mid-block: shorten the running step and correct its opening kick
@@ -935,6 +994,7 @@ impl Integrator {
         let info = StepInfo { time: self.t, active: active.len(), min_bin, block_dt: blk.dt };
         if ti_next == blk.len {
             self.block = None;
+            self.log_step(&info, true);
             return Ok(info);
         }
         for &i in &active {
@@ -947,7 +1007,39 @@ impl Integrator {
             let dt = (self.ti_end[i] - self.ti_begin[i]) as f64 * blk.tick * 0.5;
             self.kick(i, dt);
         }
+        self.log_step(&info, false);
         Ok(info)
+    }
+
+    /// Debug log of a step: time, active count, which criteria set the bins chosen since the
+    /// last line (a block's start is counted with the step that began it), bin depths.
+    fn log_step(&mut self, info: &StepInfo, block_end: bool) {
+        if log::log_enabled!(log::Level::Debug) {
+            let mut depth = [0usize; 16];
+            for (i, &b) in self.bin.iter().enumerate() {
+                if !self.fixed[i] {
+                    depth[((self.levels as usize).saturating_sub(b as usize)).min(15)] += 1;
+                }
+            }
+            let w = self.why_count;
+            log::debug!(
+                "stepstat {} t {:.9e} a {:.9e} active {} end {} block {} accel {} courant {} energy {} align {} limiter {} woken {} depth {:?}",
+                self.steps,
+                info.time,
+                self.a_now,
+                info.active,
+                block_end as u8,
+                w[0],
+                w[1],
+                w[2],
+                w[3],
+                w[4],
+                w[5],
+                w[6],
+                depth
+            );
+        }
+        self.why_count = [0; 7];
     }
 
     /// Drift every non-fixed particle by `dt`: positions with the kicked velocity, and the
@@ -958,6 +1050,7 @@ impl Integrator {
         }
         let ng = self.p.n_gas();
         let dim = self.p.dim as f64;
+        let h_min = self.h_min_at(self.comoving.map_or(1.0, |cm| cm.a(self.t + dt)));
         // Comoving: dx/dt = w/a² (exact factor over the interval). Expanding frames: the SPH ∇·v
         // is the peculiar one; the Hubble flow adds 3H.
         let (dx_dt, hub3) = match self.comoving {
@@ -990,7 +1083,7 @@ impl Integrator {
                 g.psi[i] += self.dpsi_dt[i] * dt;
                 let f = (-(g.div_v[i] + hub3) * dt).clamp(-1.0, 1.0);
                 g.rho[i] *= f.exp();
-                g.h[i] *= (-f / dim).exp();
+                g.h[i] = (g.h[i] * (-f / dim).exp()).max(h_min);
             }
         }
     }
