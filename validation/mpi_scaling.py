@@ -17,6 +17,8 @@ Time it alone on the machine: no build, test, helper or second run beside it.
 """
 import argparse
 import hashlib
+import json
+import math
 import os
 import re
 import subprocess
@@ -27,6 +29,7 @@ from pathlib import Path
 from results_io import ROOT, time_log_stats, write_results
 
 CONFIGS = [(1, 1), (2, 1), (1, 2)]  # (ranks, threads per rank)
+PAPER_PARTICLES = 50061 + 50061 + 20144
 
 
 def cases(quick):
@@ -76,6 +79,43 @@ def run(binary, args, ranks, threads, d):
     return wall, user, rss, steps, float(m.group(1)) if m else None, out
 
 
+# Assumptions of the projection (stated in its notes): an interconnect of BANDWIDTH bytes/s per
+# node and LATENCY s per message stage (log2 P stages per all-gather), EXCHANGES all-gathers per
+# step (density, force, gravity walk, stop flag), NODE_MEMORY bytes per node, 10^6 particles
+# per node, and cost, bytes and memory per step proportional to the particle number.
+BANDWIDTH, LATENCY, EXCHANGES, NODE_MEMORY, PER_NODE = 10e9, 2e-6, 4, 24 * 2**30, 1e6
+
+
+def projection(rows, n0):
+    """Weak-scaling projection of stage 1 from the paper-size rows (1x1, 2x1): a list of rows
+    (nodes, particles, memory per rank GB, compute s/step, communication s/step, efficiency)."""
+    one = next(r for r in rows if r[0].startswith("paper") and r[1] == 1 and r[2] == 1)
+    two = next(r for r in rows if r[0].startswith("paper") and r[1] == 2 and r[2] == 1)
+    steps = one[6]
+    t1 = one[3] / steps  # s per step, one rank
+    serial = min(1.0, max(0.0, 2 * two[3] / one[3] - 1))  # the part every rank repeats (Amdahl)
+    bytes_pp = two[8] * 1e3 / (n0 / 2)  # bytes a rank receives per remote particle per step
+    mem_pp = one[7] * 2**20 / n0
+    out = []
+    base = None
+    for nodes in [1, 2, 64, 256, 1024]:
+        n = PER_NODE * nodes
+        comp = t1 * n / n0 * (serial + (1 - serial) / nodes)
+        comm = 0.0 if nodes == 1 else (nodes - 1) / nodes * n * bytes_pp / BANDWIDTH + EXCHANGES * LATENCY * math.log2(nodes)
+        total = comp + comm
+        base = base or total
+        mem = mem_pp * n / 1e9
+        out.append([nodes, n, mem, "yes" if mem * 1e9 <= NODE_MEMORY else "no", comp, comm, base / total])
+    notes = (f"Stage 1 projected from the paper-size rows above: {t1:.3f} s per step on one rank for {n0:,} "
+             f"particles, a repeated (serial) share {serial:.2f} of it (from the 2-rank wall time), "
+             f"{bytes_pp:.0f} bytes received per remote particle per step, {mem_pp:.0f} bytes per "
+             f"particle per rank. Assumed: 10^6 particles per node, {BANDWIDTH / 1e9:.0f} GB/s and "
+             f"{LATENCY * 1e6:.0f} us per message stage, {EXCHANGES} all-gathers per step, {NODE_MEMORY / 2**30:.0f} GiB "
+             "per node, everything per step proportional to N. Efficiency = time per step on one node "
+             "(10^6 particles) / time per step on P nodes (P x 10^6): 1 would be perfect weak scaling.")
+    return out, notes
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--bin", default=str(ROOT / "target" / "release" / "frozenflux"))
@@ -83,7 +123,11 @@ def main():
     ap.add_argument("--only", default="")
     ap.add_argument("--results", default="")
     ap.add_argument("--note", default="")
+    ap.add_argument("--project-only", action="store_true",
+                    help="recompute the projection from validation/results/mpi_scaling.json")
     a = ap.parse_args()
+    if a.project_only:
+        return write_projection(json.loads((ROOT / "validation/results/mpi_scaling.json").read_text())["rows"])
     only = set(filter(None, a.only.split(",")))
     rows = []
     print("| case | ranks | threads | wall [s] | user CPU [s] | speed-up vs 1x1 (wall) | steps | peak RSS per rank [MB] | exchanged per step, rank 0 [kB] | outputs identical to 1x1 |")
@@ -110,6 +154,16 @@ def main():
         shown = [x for x in sys.argv[1:] if x not in ("--results", a.results, "--note", a.note)]
         notes = "quick mode: not a benchmark. " if a.quick else ""
         write_results(a.results, "python3 validation/mpi_scaling.py " + " ".join(shown), cols, rows, notes + a.note)
+        if any(r[0].startswith("paper") for r in rows):
+            write_projection(rows)
+
+
+def write_projection(rows):
+    """validation/results/mpi_projection.json from the measured rows."""
+    table, notes = projection(rows, PAPER_PARTICLES)
+    cols = [("nodes", "d"), ("particles", ".3g"), ("memory per rank [GB]", ".1f"), ("fits a node", ""),
+            ("compute per step [s]", ".3g"), ("communication per step [s]", ".3g"), ("weak-scaling efficiency", ".3f")]
+    write_results("mpi_projection", "python3 validation/mpi_scaling.py --project-only", cols, table, notes)
 
 
 if __name__ == "__main__":
