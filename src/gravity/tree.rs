@@ -514,6 +514,9 @@ pub struct TreeGravity {
     slots: Vec<Slot>,
     /// End ranks (exclusive, ascending) of the walk groups' tree nodes.
     group_ends: Vec<u32>,
+    /// Interactions of each particle's last walk: how the walk is shared among MPI ranks (by
+    /// work). It decides only who computes what, never a result, so it is not checkpointed.
+    walk_cost: Vec<u32>,
 }
 
 /// One active particle of a call: its index in the call's arrays (`k`), its tree rank, group,
@@ -558,6 +561,7 @@ impl TreeGravity {
             evals_since_build: 0,
             slots: Vec::new(),
             group_ends: Vec::new(),
+            walk_cost: Vec::new(),
         }
     }
 
@@ -648,9 +652,14 @@ impl GravitySolver for TreeGravity {
         // Each group is one task with a fixed list order: results do not depend on the threads.
         // With several MPI ranks each walks a contiguous run of whole groups, then all trade.
         let slots = &mut self.slots;
-        let bounds = crate::parallel::shares_at(slots.len(), crate::parallel::world().size(), |i| {
-            slots[i].group != slots[i - 1].group
-        });
+        self.walk_cost.resize(n, 0);
+        let cost = &self.walk_cost;
+        let bounds = crate::parallel::shares_by_cost(
+            slots.len(),
+            crate::parallel::world().size(),
+            |j| cost[active[slots[j].k]] as f64,
+            |j| slots[j].group != slots[j - 1].group,
+        );
         let me = crate::parallel::world().rank();
         slots[bounds[me]..bounds[me + 1]]
             .par_chunk_by_mut(|a, b| a.group == b.group)
@@ -674,6 +683,7 @@ impl GravitySolver for TreeGravity {
             acc[s.k] = [prm.g * s.a[0], prm.g * s.a[1], prm.g * s.a[2]];
             pot[s.k] = prm.g * s.f;
             inter += s.n;
+            self.walk_cost[active[s.k]] = s.n.min(u32::MAX as u64) as u32;
         }
         if relative {
             for (k, &i) in active.iter().enumerate() {

@@ -62,9 +62,10 @@ impl Comm for Serial {
 
 static WORLD: OnceLock<Box<dyn Comm>> = OnceLock::new();
 
-/// Exchanges made and words this rank received in them (the communication-volume diagnostics).
-static TRAFFIC: [std::sync::atomic::AtomicU64; 2] =
-    [std::sync::atomic::AtomicU64::new(0), std::sync::atomic::AtomicU64::new(0)];
+/// Exchanges made, words this rank received in them, and nanoseconds it spent inside them (the
+/// communication and imbalance diagnostics: a rank that finishes its share early waits there).
+static TRAFFIC: [std::sync::atomic::AtomicU64; 3] =
+    [std::sync::atomic::AtomicU64::new(0), std::sync::atomic::AtomicU64::new(0), std::sync::atomic::AtomicU64::new(0)];
 
 /// (exchanges, bytes received) by this rank so far; zero on one rank.
 pub fn traffic() -> (u64, u64) {
@@ -72,17 +73,24 @@ pub fn traffic() -> (u64, u64) {
     (TRAFFIC[0].load(Relaxed), 8 * TRAFFIC[1].load(Relaxed))
 }
 
-/// A log line of the communication per step (None on one rank).
+/// A log line of the communication per step and of each rank's time inside the exchanges
+/// (waiting for the slowest share, plus the transfer), None on one rank. Collective: every rank
+/// must call it (the waits are gathered).
 pub fn traffic_report(steps: u64) -> Option<String> {
+    use std::sync::atomic::Ordering::Relaxed;
     let w = world();
     (w.size() > 1).then(|| {
         let (n, bytes) = traffic();
+        let waits = w.all_gather(&[TRAFFIC[2].load(Relaxed) as f64 * 1e-9]);
+        let waits: Vec<String> = waits.iter().map(|s| format!("{s:.1}")).collect();
         format!(
-            "MPI: {} ranks, {n} exchanges, {:.1} MB received by rank {} ({:.1} kB per step)",
+            "MPI: {} ranks, {n} exchanges, {:.1} MB received by rank {} ({:.1} kB per step); \
+             time inside exchanges per rank [s]: {}",
             w.size(),
             bytes as f64 / 1e6,
             w.rank(),
-            bytes as f64 / 1e3 / steps.max(1) as f64
+            bytes as f64 / 1e3 / steps.max(1) as f64,
+            waits.join(" ")
         )
     })
 }
@@ -90,7 +98,9 @@ pub fn traffic_report(steps: u64) -> Option<String> {
 /// Every rank's words, counted in [`traffic`].
 fn gather_counted(w: &dyn Comm, local: &[f64]) -> Vec<f64> {
     use std::sync::atomic::Ordering::Relaxed;
+    let t0 = std::time::Instant::now();
     let all = w.all_gather(local);
+    TRAFFIC[2].fetch_add(t0.elapsed().as_nanos() as u64, Relaxed);
     TRAFFIC[0].fetch_add(1, Relaxed);
     TRAFFIC[1].fetch_add((all.len() - local.len()) as u64, Relaxed);
     all
@@ -267,6 +277,32 @@ pub fn shares_at(n: usize, ranks: usize, cut_ok: impl Fn(usize) -> bool) -> Vec<
     b
 }
 
+/// Shares of `n` items with about equal total `cost` per rank (a cost below 1 counts as 1), cut
+/// only where `cut_ok(i)` (between item i−1 and i): each cut at the first allowed place where the
+/// cumulative cost reaches its rank's fraction. Balances by measured work, e.g. the gravity
+/// walk's interactions of the previous step.
+pub fn shares_by_cost(
+    n: usize,
+    ranks: usize,
+    cost: impl Fn(usize) -> f64,
+    cut_ok: impl Fn(usize) -> bool,
+) -> Vec<usize> {
+    let c: Vec<f64> = (0..n).map(|i| cost(i).max(1.0)).collect();
+    let total: f64 = c.iter().sum();
+    let mut b = vec![0; ranks + 1];
+    b[ranks] = n;
+    let (mut i, mut cum) = (0, 0.0);
+    for r in 1..ranks {
+        let goal = total * r as f64 / ranks as f64;
+        while i < n && (cum < goal || (i > 0 && !cut_ok(i))) {
+            cum += c[i];
+            i += 1;
+        }
+        b[r] = i;
+    }
+    b
+}
+
 /// Make `items` whole on every rank when each rank has filled its own share
 /// `bounds[rank]..bounds[rank + 1]`: the shares travel as words (`pack`) and are written into
 /// the others' places (`unpack`). One rank: nothing happens.
@@ -336,6 +372,18 @@ mod tests {
         assert_eq!(shares_at(23, 3, |i| i % 5 == 0), vec![0, 10, 15, 23]);
         // a group longer than a share: some ranks get nothing, never half a group
         assert_eq!(shares_at(10, 4, |i| i == 8), vec![0, 8, 8, 8, 10]);
+    }
+
+    #[test]
+    fn cost_shares_balance_the_work_and_keep_groups_whole() {
+        // 10 items, the first 5 ten times as costly: two ranks split near the half of the cost
+        let cost = |i: usize| if i < 5 { 10.0 } else { 1.0 };
+        assert_eq!(shares_by_cost(10, 2, cost, |_| true), vec![0, 3, 10]);
+        // cuts only at even items: the cut moves on to 4
+        assert_eq!(shares_by_cost(10, 2, cost, |i| i % 2 == 0), vec![0, 4, 10]);
+        // zero costs count as one: equal counts
+        assert_eq!(shares_by_cost(8, 4, |_| 0.0, |_| true), equal_shares(8, 4));
+        assert_eq!(shares_by_cost(0, 3, |_| 1.0, |_| true), vec![0, 0, 0, 0]);
     }
 
     #[test]
