@@ -165,7 +165,7 @@ impl Tree {
     }
 
     /// Lower bound of the distance from x to a node's box.
-    #[inline]
+    #[inline(always)]
     fn box_dist2(&self, n: &Node, x: &[f64; 3]) -> f64 {
         let mut d2 = 0.0;
         for c in 0..3 {
