@@ -76,7 +76,8 @@ def run(binary, args, ranks, threads, d):
         m = re.search(r'"steps": (\d+)', text)
         steps = int(m.group(1)) if m else None
     m = re.search(r"\(([\d.]+) kB per step\)", text)
-    return wall, user, rss, steps, float(m.group(1)) if m else None, out
+    w = re.search(r"time inside exchanges per rank \[s\]: ([\d. ]+)", text)
+    return wall, user, rss, steps, float(m.group(1)) if m else None, w.group(1).strip() if w else None, out
 
 
 # Assumptions of the projection (stated in its notes): an interconnect of BANDWIDTH bytes/s per
@@ -130,27 +131,28 @@ def main():
         return write_projection(json.loads((ROOT / "validation/results/mpi_scaling.json").read_text())["rows"])
     only = set(filter(None, a.only.split(",")))
     rows = []
-    print("| case | ranks | threads | wall [s] | user CPU [s] | speed-up vs 1x1 (wall) | steps | peak RSS per rank [MB] | exchanged per step, rank 0 [kB] | outputs identical to 1x1 |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+    print("| case | ranks | threads | wall [s] | user CPU [s] | speed-up vs 1x1 (wall) | steps | peak RSS per rank [MB] | exchanged per step, rank 0 [kB] | time inside exchanges per rank [s] | outputs identical to 1x1 |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     for name, args, files in cases(a.quick):
         if only and name not in only:
             continue
         base_wall, base_digest = None, None
         for ranks, threads in CONFIGS:
             with tempfile.TemporaryDirectory() as d:
-                wall, user, rss, steps, kb, out = run(a.bin, args, ranks, threads, d)
+                wall, user, rss, steps, kb, waits, out = run(a.bin, args, ranks, threads, d)
                 dig = digest(out, files)
             if base_wall is None:
                 base_wall, base_digest = wall, dig
             same = "yes" if dig is not None and dig == base_digest else "NO"
-            row = [name, ranks, threads, wall, user, base_wall / wall, steps, rss, kb, same]
+            row = [name, ranks, threads, wall, user, base_wall / wall, steps, rss, kb, waits, same]
             rows.append(row)
             cells = ["–" if v is None else (f"{v:.2f}" if isinstance(v, float) else str(v)) for v in row]
             print("| " + " | ".join(cells) + " |", flush=True)
     if a.results:
         cols = [("case", ""), ("ranks", "d"), ("threads", "d"), ("wall [s]", ".1f"), ("user CPU [s]", ".1f"),
                 ("speed-up vs 1x1 (wall)", ".2f"), ("steps", "d"), ("peak RSS per rank [MB]", ".0f"),
-                ("exchanged per step, rank 0 [kB]", ".0f"), ("outputs identical to 1 rank x 1 thread", "")]
+                ("exchanged per step, rank 0 [kB]", ".0f"), ("time inside exchanges per rank [s]", ""),
+                ("outputs identical to 1 rank x 1 thread", "")]
         shown = [x for x in sys.argv[1:] if x not in ("--results", a.results, "--note", a.note)]
         notes = "quick mode: not a benchmark. " if a.quick else ""
         write_results(a.results, "python3 validation/mpi_scaling.py " + " ".join(shown), cols, rows, notes + a.note)
