@@ -28,7 +28,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "validation" / "results"
-ORDER = ["foundation", "sph", "gravity", "gadget2", "mhd", "orszag-tang", "ic", "cluster", "analysis"]
+ORDER = ["headline", "foundation", "sph", "gravity", "gadget2", "mhd", "orszag-tang", "ic", "cluster", "analysis"]
 
 INTRO = {
     "VALIDATION": (
