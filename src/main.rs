@@ -277,7 +277,7 @@ fn main() {
             }
             // every rank stops at the same step; leave together once rank 0's checkpoint is written
             let code = stopped.exit_code();
-            drop(session);
+            session.finish();
             std::process::exit(code);
         }
         eprintln!("error{}: {e:#}", if ranks > 1 { format!(" (rank {rank})") } else { String::new() });

@@ -144,6 +144,9 @@ impl std::fmt::Debug for Session {
 }
 
 impl Session {
+    /// End the session: MPI is finalised (every rank must get here), nothing without MPI.
+    pub fn finish(self) {}
+
     /// This process's place: (rank, ranks).
     pub fn place(&self) -> (usize, usize) {
         (world().rank(), world().size())
