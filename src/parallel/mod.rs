@@ -21,7 +21,7 @@ pub mod mpi;
 use rayon::prelude::*;
 use std::sync::OnceLock;
 
-/// The communication a run needs: who am I, gather everyone's words, agree on a flag.
+/// The communication a run needs: who am I, gather everyone's words, agree on a flag, stop all.
 pub trait Comm: Send + Sync {
     /// This process's rank (0-based).
     fn rank(&self) -> usize;
@@ -31,8 +31,6 @@ pub trait Comm: Send + Sync {
     fn all_gather(&self, local: &[f64]) -> Vec<f64>;
     /// Whether `flag` is set on any rank (on every rank).
     fn any(&self, flag: bool) -> bool;
-    /// Wait for every rank.
-    fn barrier(&self);
     /// End this process with `code`; with several ranks, all of them (a rank that fails must
     /// not leave the others waiting in an exchange).
     fn abort(&self, code: i32) -> ! {
@@ -57,7 +55,6 @@ impl Comm for Serial {
     fn any(&self, flag: bool) -> bool {
         flag
     }
-    fn barrier(&self) {}
 }
 
 static WORLD: OnceLock<Box<dyn Comm>> = OnceLock::new();
@@ -122,9 +119,9 @@ pub fn is_root() -> bool {
 }
 
 /// Number of ranks a launcher (mpirun/srun) started this process among, from its environment
-/// (Open MPI, MPICH/PMI, Slurm); 1 when started alone.
+/// (Open MPI, MPICH/PMI, PMIx launchers such as srun); 1 when started alone.
 pub fn launched_ranks() -> usize {
-    ["OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_SIZE", "MPI_LOCALNRANKS"]
+    ["OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_SIZE"]
         .iter()
         .find_map(|k| std::env::var(k).ok()?.trim().parse().ok())
         .unwrap_or(1)
@@ -266,20 +263,6 @@ pub fn equal_shares(n: usize, ranks: usize) -> Vec<usize> {
     (0..=ranks).map(|r| r * n / ranks).collect()
 }
 
-/// Shares of `n` items that may only be cut where `cut_ok(i)` (between item i−1 and i), each
-/// cut at the first allowed place at or after the equal-count one: whole walk groups per rank.
-pub fn shares_at(n: usize, ranks: usize, cut_ok: impl Fn(usize) -> bool) -> Vec<usize> {
-    let mut b = equal_shares(n, ranks);
-    for r in 1..ranks {
-        let mut i = b[r].max(b[r - 1]);
-        while i > 0 && i < n && !cut_ok(i) {
-            i += 1;
-        }
-        b[r] = i;
-    }
-    b
-}
-
 /// Shares of `n` items with about equal total `cost` per rank (a cost below 1 counts as 1), cut
 /// only where `cut_ok(i)` (between item i−1 and i): each cut at the first allowed place where the
 /// cumulative cost reaches its rank's fraction. Balances by measured work, e.g. the gravity
@@ -371,10 +354,10 @@ mod tests {
             assert!(b.windows(2).all(|w| w[0] <= w[1]), "{b:?}");
         }
         // groups of 5: cuts only at multiples of 5 (or the ends)
-        // equal cuts 7 and 15 move to the next allowed place: 10 and 15
-        assert_eq!(shares_at(23, 3, |i| i % 5 == 0), vec![0, 10, 15, 23]);
+        // unit costs: the cuts past 23/3 and 2·23/3 move on to the next allowed places, 10 and 20
+        assert_eq!(shares_by_cost(23, 3, |_| 1.0, |i| i % 5 == 0), vec![0, 10, 20, 23]);
         // a group longer than a share: some ranks get nothing, never half a group
-        assert_eq!(shares_at(10, 4, |i| i == 8), vec![0, 8, 8, 8, 10]);
+        assert_eq!(shares_by_cost(10, 4, |_| 1.0, |i| i == 8), vec![0, 8, 8, 8, 10]);
     }
 
     #[test]

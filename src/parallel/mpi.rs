@@ -69,10 +69,6 @@ impl Comm for MpiWorld {
         all != 0
     }
 
-    fn barrier(&self) {
-        comm().barrier();
-    }
-
     fn abort(&self, code: i32) -> ! {
         comm().abort(code)
     }
