@@ -197,16 +197,64 @@ pub fn short_range_force_factor(r: f64, rs: f64) -> f64 {
 /// Short-range potential factor `erfc(r/2rs)` (see [`short_range_force_factor`]).
 #[inline]
 pub fn short_range_potential_factor(r: f64, rs: f64) -> f64 {
-    statrs::function::erf::erfc(r / (2.0 * rs))
+    erfc_gauss(r / (2.0 * rs)).0
 }
 
-/// Force and potential factors of the short-range split together (one erfc and one exp per pair,
+/// Force and potential factors of the short-range split together (one table look-up per pair,
 /// as the tree's particle loop needs both).
 #[inline]
 pub fn short_range_factors(r: f64, rs: f64) -> (f64, f64) {
     let x = r / (2.0 * rs);
-    let e = statrs::function::erf::erfc(x);
-    (e + x * std::f64::consts::FRAC_2_SQRT_PI * (-x * x).exp(), e)
+    let (e, g) = erfc_gauss(x);
+    (e + x * std::f64::consts::FRAC_2_SQRT_PI * g, e)
+}
+
+/// Spacing of the [`erfc_gauss`] table in u.
+const ERFC_DU: f64 = 1.0 / 256.0;
+/// End of the table: beyond it erfc(u) < 2.2e-17 and the functions are evaluated directly.
+const ERFC_UMAX: f64 = 6.0;
+
+/// `(erfc u, exp(−u²))` at the nodes u_i = i Δu of [`erfc_gauss`], computed once.
+static ERFC_TABLE: std::sync::LazyLock<Vec<[f64; 2]>> = std::sync::LazyLock::new(|| {
+    let n = (ERFC_UMAX / ERFC_DU).round() as usize;
+    (0..=n + 1)
+        .map(|i| {
+            let u = i as f64 * ERFC_DU;
+            [statrs::function::erf::erfc(u), (-u * u).exp()]
+        })
+        .collect()
+});
+
+/// `(erfc u, exp(−u²))` for u ≥ 0, the two functions of the TreePM short-range split, from a
+/// table: cubic Hermite interpolation between nodes Δu = 1/256 apart, with the exact
+/// derivatives erfc′ = −(2/√π) e^{−u²} and (e^{−u²})′ = −2u e^{−u²}, so the error is
+/// ≲ Δu⁴ max|f⁗|/384 ≈ 3×10⁻¹² absolute (at the level of statrs' own erfc), far below the tree's
+/// force errors (~10⁻³). GADGET-2 tabulates the same factors (nearest node, 1,000 nodes to u = 3);
+/// here one look-up replaces statrs' `erfc` and libm's `exp`, about a third of a TreePM
+/// short-range walk's instructions. Beyond u = 6 (and for a NaN) the functions are evaluated
+/// directly.
+#[inline]
+pub fn erfc_gauss(u: f64) -> (f64, f64) {
+    let s = u / ERFC_DU;
+    if !(s < ERFC_UMAX / ERFC_DU) {
+        return (statrs::function::erf::erfc(u), (-u * u).exp());
+    }
+    let s = s.max(0.0);
+    let i = s as usize;
+    let t = s - i as f64;
+    let tab = &ERFC_TABLE;
+    let ([e0, g0], [e1, g1]) = (tab[i], tab[i + 1]);
+    let u0 = i as f64 * ERFC_DU;
+    let c = std::f64::consts::FRAC_2_SQRT_PI * ERFC_DU;
+    // derivatives times Δu at both nodes
+    let (de0, de1) = (-c * g0, -c * g1);
+    let (dg0, dg1) = (-2.0 * u0 * ERFC_DU * g0, -2.0 * (u0 + ERFC_DU) * ERFC_DU * g1);
+    let t2 = t * t;
+    let h01 = t2 * (3.0 - 2.0 * t);
+    let h00 = 1.0 - h01;
+    let h10 = t * (1.0 - t) * (1.0 - t);
+    let h11 = t2 * (t - 1.0);
+    (h00 * e0 + h01 * e1 + h10 * de0 + h11 * de1, h00 * g0 + h01 * g1 + h10 * dg0 + h11 * dg1)
 }
 
 /// Radial derivative functions `(g0, g1, g2, g3)` (as [`softened_radial_derivatives`]) of the
@@ -225,8 +273,8 @@ pub fn short_range_radial_derivatives(r2: f64, eps: f64, rs: f64) -> (f64, f64, 
 pub fn short_range_radial_derivatives_sq(r2: f64, eps2: f64, rs: f64) -> (f64, f64, f64, f64) {
     let (p0, p1, p2, p3) = softened_radial_derivatives_sq(r2, eps2);
     let r = r2.sqrt();
-    let e0 = short_range_potential_factor(r, rs);
-    let cg = (-r2 / (4.0 * rs * rs)).exp() / (rs * std::f64::consts::PI.sqrt());
+    let (e0, g) = erfc_gauss(r / (2.0 * rs));
+    let cg = g / (rs * std::f64::consts::PI.sqrt());
     let (ir, irs2) = (1.0 / r, 1.0 / (rs * rs));
     let ir3 = ir * ir * ir;
     let e1 = -cg * ir;
@@ -372,6 +420,29 @@ mod tests {
             let grad = (f(dp) - f(dm)) / (2.0 * h);
             assert!((a[c] + grad).abs() < 1e-8 * amag, "component {c}: a {} vs −∇Φ {}", a[c], -grad);
         }
+    }
+
+    #[test]
+    fn erfc_table_matches_the_functions_everywhere() {
+        // Dense, off-node sampling over the table and past its end, against statrs (the table's
+        // source). The interpolation itself is good to ~3e-12; the bound is 1e-10 because statrs'
+        // erfc is only good to ~5e-11 on [0.5, 2] (e.g. 4.795001222363e-1 at u = 0.5 against libm's
+        // 4.795001221870e-1), and the table, being smooth, does not follow its wiggles. A
+        // nearest-node table, or a linear one at this spacing (error ~Δu²/8 ≈ 2e-6), fails.
+        let mut worst = (0.0f64, 0.0f64);
+        for k in 0..=70_000 {
+            let u = k as f64 * 1e-4 + 3.3e-7;
+            let (e, g) = erfc_gauss(u);
+            let (ee, ge) = (statrs::function::erf::erfc(u), (-u * u).exp());
+            worst = (worst.0.max((e - ee).abs()), worst.1.max((g - ge).abs()));
+            // relative accuracy where the force factor still matters (inside GADGET-2's cut-off)
+            if u < 2.25 {
+                assert!((e - ee).abs() < 1e-8 * ee, "u = {u}: erfc {e} vs {ee}");
+            }
+        }
+        assert!(worst.0 < 1e-10 && worst.1 < 1e-11, "max abs errors {worst:?}");
+        assert_eq!(erfc_gauss(0.0), (1.0, 1.0));
+        assert_eq!(erfc_gauss(7.5), (statrs::function::erf::erfc(7.5), (-56.25f64).exp()));
     }
 
     #[test]
