@@ -180,8 +180,27 @@ impl UniformSphere {
     }
 }
 
+/// The statistics table of docs/validation/analysis.md (`python3 validation/test_tables.py
+/// analysis_rm_statistics_tests`), written by the test below next to its assertions.
+const RM_TABLE: results::Table = results::Table {
+    name: "analysis_rm_statistics_tests",
+    columns: &[("statistic", ""), ("analytic", ""), ("measured", ""), ("asserted", "")],
+    rows: &["s90", "rms", "xy", "fractions", "ks_same", "ks_scaled", "ks_observed", "ks_observed_scaled", "radial"],
+    notes: "",
+};
+
 #[test]
 fn uniform_field_sphere_gives_the_analytic_rm_statistics() {
+    use results::{fill, nums, row};
+    const TOL_S90: f64 = 0.01;
+    const TOL_RMS: f64 = 0.02;
+    const TOL_XY: f64 = 1e-9;
+    const TOL_F: f64 = 0.01;
+    const P_SAME: f64 = 0.01;
+    const P_SCALED: f64 = 1e-6;
+    const P_OBS: f64 = 0.01;
+    const P_OBS_SCALED: f64 = 1e-3;
+    const TOL_RADIAL: f64 = 0.035;
     let sph = UniformSphere::PAPER;
     let dir = tempfile::tempdir().unwrap();
     let rmax = sph.rm_max();
@@ -210,23 +229,71 @@ fn uniform_field_sphere_gives_the_analytic_rm_statistics() {
     let area = ax[2]["xray_90_area_kpc2"].as_f64().unwrap();
     let s90 = (area / std::f64::consts::PI).sqrt();
     println!("s90: measured {s90:.1} kpc, analytic {:.1}", sph.s90());
-    assert!((s90 / sph.s90() - 1.0).abs() < 0.01, "s90 {s90} vs {}", sph.s90());
+    assert!((s90 / sph.s90() - 1.0).abs() < TOL_S90, "s90 {s90} vs {}", sph.s90());
+    row(
+        &RM_TABLE,
+        "s90",
+        vec![
+            "s90 (from the 90% X-ray area)".into(),
+            fill("{} kpc", &[sph.s90()], ".1f"),
+            fill("{} kpc", &[s90], ".1f"),
+            fill("{}%", &[100.0 * TOL_S90], ".3g"),
+        ],
+    );
     // rms RM inside it, and nothing along x and y
     let rms = ax[2]["rms_rm_in_xray_90"].as_f64().unwrap();
     let want = rmax * (1.0 - 0.5 * (sph.s90() / sph.r).powi(2)).sqrt();
     println!("rms RM (z, 90% X-ray): {rms:.2} vs analytic {want:.2} rad/m²");
-    assert!((rms / want - 1.0).abs() < 0.02, "rms RM {rms} vs {want}");
+    assert!((rms / want - 1.0).abs() < TOL_RMS, "rms RM {rms} vs {want}");
+    row(
+        &RM_TABLE,
+        "rms",
+        vec![
+            "rms RM inside it, z [rad m⁻²]".into(),
+            fill("2KnB √(R² − s90²/2) = {}", &[want], ".1f"),
+            fill("{}", &[rms], ".1f"),
+            fill("{}%", &[100.0 * TOL_RMS], ".3g"),
+        ],
+    );
+    let mut xy = 0.0f64;
     for a in [0, 1] {
-        assert!(ax[a]["max_abs_rm"].as_f64().unwrap() < 1e-9 * rmax, "RM along axis {a}");
+        assert!(ax[a]["max_abs_rm"].as_f64().unwrap() < TOL_XY * rmax, "RM along axis {a}");
+        xy = xy.max(ax[a]["max_abs_rm"].as_f64().unwrap());
     }
+    row(
+        &RM_TABLE,
+        "xy",
+        vec![
+            "max |RM| along x, y".into(),
+            "0".into(),
+            fill("{} RM_max", &[xy / rmax], ".1e"),
+            fill("< {} RM_max", &[TOL_XY], ".0e"),
+        ],
+    );
     // excursion fractions (mean of the 3 axes = a third of the z axis')
     let f: Vec<f64> =
         s["excursion_fractions_mean_3_axes"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+    let mut wants = Vec::new();
     for (k, t) in t_rel.iter().enumerate() {
         let want = sph.fraction_above(t * rmax) / 3.0;
         println!("F(|RM| > {t} RM_max): {:.4} vs analytic {want:.4}", f[k]);
-        assert!((f[k] - want).abs() < 0.01, "F(> {t} RM_max) = {} vs {want}", f[k]);
+        assert!((f[k] - want).abs() < TOL_F, "F(> {t} RM_max) = {} vs {want}", f[k]);
+        wants.push(want);
     }
+    row(
+        &RM_TABLE,
+        "fractions",
+        vec![
+            format!(
+                "F(|RM| > t·RM_max), 3-axis mean, t = {}",
+                t_rel.iter().map(|t| t.to_string()).collect::<Vec<_>>().join(" / ")
+            )
+            .into(),
+            nums(&wants, ".4f", " / "),
+            nums(&f[..t_rel.len()], ".4f", " / "),
+            fill("{}", &[TOL_F], ".3g"),
+        ],
+    );
     // random beams against a sample of the analytic distribution: same → KS p not small; the
     // analytic distribution scaled by 1.1 → p small. 1000 beams resolve D ≈ 0.06, above what the
     // limb smoothing and the pixelised 90% contour give (measured D = 0.04 with 2000)
@@ -236,21 +303,80 @@ fn uniform_field_sphere_gives_the_analytic_rm_statistics() {
         "KS beams vs analytic: D {:.4} p {:.3}; vs 1.1× analytic: D {:.4} p {:.2e}",
         same.d, same.p, other.d, other.p
     );
-    assert!(same.p > 0.01 && other.p < 1e-6, "KS same {same:?}, scaled {other:?}");
+    assert!(same.p > P_SAME && other.p < P_SCALED, "KS same {same:?}, scaled {other:?}");
+    let n_beams = res.beams.len();
+    row(
+        &RM_TABLE,
+        "ks_same",
+        vec![
+            format!("KS, {n_beams} random beams vs 1000 draws of the analytic distribution").into(),
+            "p uniform".into(),
+            fill("D = {}, p = {}", &[same.d, same.p], ".2g"),
+            fill("p > {}", &[P_SAME], ".3g"),
+        ],
+    );
+    row(
+        &RM_TABLE,
+        "ks_scaled",
+        vec![
+            "same vs the analytic distribution × 1.1".into(),
+            "p small".into(),
+            fill("D = {}, p = {}", &[other.d, other.p], ".3g"),
+            fill("p < {}", &[P_SCALED], ".0e"),
+        ],
+    );
     // beams at the observed radii against the observed (analytic) RMs: p not small; against the
     // observed RMs × 1.1: small. Each radial beam is the analytic RM at its radius to the map's
-    // pixel accuracy (measured: mean −0.4%, extremes −2.9% / +1.6% of RM_max)
+    // pixel accuracy (measured: the last row of the statistics table in docs/validation/analysis.md)
     let ks = &s["ks_vs_observed"];
     let p = ks["p"].as_f64().unwrap();
     let sim: Vec<f64> = res.radial_beams.iter().filter(|x| x.0 < 1.0).map(|x| x.1).collect();
     let off = ks_2samp(&sim, &obs.rm.iter().map(|v| 1.1 * v).collect::<Vec<_>>()).unwrap();
     println!("KS radial beams vs observed: D {} p {p:.3}; vs 1.1 × observed: D {:.3} p {:.2e}", ks["D"], off.d, off.p);
     assert_eq!(ks["observed_n_inside_1_abell"].as_u64(), Some(40));
-    assert!(p > 0.01 && off.p < 1e-3, "radial beams vs the analytic 'observed' RMs: {ks}, vs 1.1×: {off:?}");
+    assert!(p > P_OBS && off.p < P_OBS_SCALED, "radial beams vs the analytic 'observed' RMs: {ks}, vs 1.1×: {off:?}");
+    row(
+        &RM_TABLE,
+        "ks_observed",
+        vec![
+            "KS, radial beams at the observed radii vs the observed RMs (`ks_vs_observed`)".into(),
+            "p not small".into(),
+            fill("D = {}, p = {}", &[ks["D"].as_f64().unwrap(), p], ".2g"),
+            fill("p > {}", &[P_OBS], ".3g"),
+        ],
+    );
+    row(
+        &RM_TABLE,
+        "ks_observed_scaled",
+        vec![
+            "same vs the observed RMs × 1.1".into(),
+            "p small".into(),
+            fill("D = {}, p = {}", &[off.d, off.p], ".2g"),
+            fill("p < {}", &[P_OBS_SCALED], ".0e"),
+        ],
+    );
+    let mut dev = Vec::new();
     for (r_abell, rm) in &res.radial_beams {
         let want = sph.rm_at(r_abell * 3000.0);
-        assert!((rm - want).abs() < 0.035 * rmax, "radial beam at {r_abell} A: {rm} vs {want}");
+        assert!((rm - want).abs() < TOL_RADIAL * rmax, "radial beam at {r_abell} A: {rm} vs {want}");
+        dev.push((rm - want) / rmax);
     }
+    let mean = dev.iter().sum::<f64>() / dev.len() as f64;
+    let (lo, hi) = dev.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
+    row(
+        &RM_TABLE,
+        "radial",
+        vec![
+            "each radial beam vs RM(s)".into(),
+            "0".into(),
+            fill(
+                "mean {}%, extremes {}% / {}% of RM_max (pixel accuracy)",
+                &[100.0 * mean, 100.0 * lo, 100.0 * hi],
+                "+.2g",
+            ),
+            fill("{}% of RM_max", &[100.0 * TOL_RADIAL], ".3g"),
+        ],
+    );
 }
 
 /// The documented demo (docs/validation/analysis.md): two toy clusters (`ic.kind = "toy-cluster"`)

@@ -2,6 +2,29 @@
 //! input within cosmic variance, σ8 of a realisation, ∇·B, slope, ⟨B²⟩, thread independence.
 
 mod results;
+use results::{fill, num, nums, row, Table};
+
+/// The test-summary tables of docs/validation/ic.md (`python3 validation/test_tables.py
+/// ic_gaussian_field_tests ic_seed_field_tests ic_chaotic_seed_tests`): each row is written by the
+/// test that asserts it, next to its assertion.
+const GAUSSIAN: Table = Table {
+    name: "ic_gaussian_field_tests",
+    columns: &[("check", ""), ("measured", ""), ("tolerance", ""), ("test (`cargo test --test ic_field`)", "")],
+    rows: &["power", "sigma8", "threads"],
+    notes: "",
+};
+const SEED: Table = Table {
+    name: "ic_seed_field_tests",
+    columns: &[("check", ""), ("measured", ""), ("tolerance", ".0e")],
+    rows: &["divergence", "slope", "energy", "band"],
+    notes: "Test: `cargo test --test ic_field chaotic_seed_field_is_solenoidal -- --nocapture`.",
+};
+const CHAOTIC: Table = Table {
+    name: "ic_chaotic_seed_tests",
+    columns: &[("check", ""), ("measured", ""), ("asserted", "")],
+    rows: &["slope", "outside", "divergence", "kept", "kept_coarse", "rms", "sph_div_b", "refusals"],
+    notes: "",
+};
 
 use frozenflux::config::CosmologyConfig;
 use frozenflux::cosmology::power::{top_hat_window, PowerSpectrum};
@@ -38,12 +61,17 @@ fn measured_power_matches_input_within_cosmic_variance() {
     let meas = field::measure_power(&field::to_spectrum(&real, &grid), &grid, 40);
     let exp = expected_bins(&grid, |k| ps.p(k), 40);
     let (mut chi2, mut nb, mut worst) = (0.0, 0, 0.0f64);
+    const SIGMAS: f64 = 5.0;
+    const CHI2: (f64, f64) = (0.6, 1.5);
+    const WORST: f64 = 0.1;
+    let mut worst_sigmas = 0.0f64;
     for (b, e) in meas.iter().zip(&exp) {
         // modes counts both members of each ±k pair: independent complex modes = modes/2,
         // each |δ_k|² exponential ⇒ relative σ = sqrt(2/modes).
         let sig = (2.0 / b.modes).sqrt();
         let dev = b.p / e - 1.0;
-        assert!(dev.abs() < 5.0 * sig, "k = {:.3}: measured/input − 1 = {dev:.4} > 5σ = {:.4}", b.k, 5.0 * sig);
+        assert!(dev.abs() < SIGMAS * sig, "k = {:.3}: measured/input − 1 = {dev:.4} > 5σ = {:.4}", b.k, SIGMAS * sig);
+        worst_sigmas = worst_sigmas.max(dev.abs() / sig);
         chi2 += (dev / sig).powi(2);
         nb += 1;
         if b.modes >= 1000.0 {
@@ -52,8 +80,27 @@ fn measured_power_matches_input_within_cosmic_variance() {
     }
     let red = chi2 / nb as f64;
     println!("P(k): {nb} bins, reduced chi2 = {red:.3}, max |dev| in bins with >= 1000 modes = {worst:.4}");
-    assert!(red > 0.6 && red < 1.5, "reduced chi² {red}");
-    assert!(worst < 0.1, "well-sampled bins deviate by {worst}");
+    assert!(red > CHI2.0 && red < CHI2.1, "reduced chi² {red}");
+    assert!(worst < WORST, "well-sampled bins deviate by {worst}");
+    row(
+        &GAUSSIAN,
+        "power",
+        vec![
+            format!(
+                "P(k) of a {}³, {} Mpc BBKS realisation vs bin-averaged input (through real space and back), {nb} bins",
+                grid.n,
+                grid.box_size
+            )
+            .into(),
+            fill(
+                "largest bin deviation {} σ_cv (σ_cv = √(2/modes)); reduced χ² = {}; max deviation in bins with ≥ 1000 modes {}%",
+                &[worst_sigmas, red, 100.0 * worst],
+                ".2f",
+            ),
+            fill("every bin < {} σ_cv; χ² in {}–{}; < {}%", &[SIGMAS, CHI2.0, CHI2.1, 100.0 * WORST], ".3g"),
+            "`measured_power -- --nocapture`".into(),
+        ],
+    );
 }
 
 #[test]
@@ -68,8 +115,20 @@ fn sigma8_of_a_realisation_matches_the_grid_expectation() {
         field::expected_mean_square(&grid, |k| ps.p(k) * top_hat_window(k * r8).powi(2), 0.0, f64::INFINITY).sqrt();
     println!("sigma8: input 1.2, grid expectation {expected:.4}, realised {measured:.4}");
     // The grid misses k < 2π/400 and k > k_Nyquist: expectation within 3 % of the continuum σ8.
-    assert!((expected / 1.2 - 1.0).abs() < 0.03, "{expected}");
-    assert!((measured / expected - 1.0).abs() < 0.03, "{measured} vs {expected}");
+    const TOL: f64 = 0.03;
+    let input = CosmologyConfig::default().sigma8;
+    assert!((expected / input - 1.0).abs() < TOL, "{expected}");
+    assert!((measured / expected - 1.0).abs() < TOL, "{measured} vs {expected}");
+    row(
+        &GAUSSIAN,
+        "sigma8",
+        vec![
+            format!("σ8 of a {}³, {} Mpc realisation", grid.n, grid.box_size).into(),
+            fill("grid expectation {}, realised {} (input {})", &[expected, measured, input], ".5g"),
+            fill("{}% (expectation vs input, realised vs expectation)", &[100.0 * TOL], ".3g"),
+            "`sigma8 -- --nocapture`".into(),
+        ],
+    );
 }
 
 #[test]
@@ -85,6 +144,16 @@ fn fields_are_independent_of_thread_count() {
         })
     };
     assert!(make(1) == make(3), "different results with 1 and 3 threads");
+    row(
+        &GAUSSIAN,
+        "threads",
+        vec![
+            "same seed, 1 vs 3 threads (density spectrum, Zel'dovich field, seed field)".into(),
+            "bit-identical".into(),
+            "exact".into(),
+            "`threads`".into(),
+        ],
+    );
 }
 
 #[test]
@@ -97,11 +166,33 @@ fn chaotic_seed_field_is_solenoidal_with_the_right_slope_and_energy() {
     // the factors of the Hermitian half spectrum and the transverse projection.
     let ms = field::mean_square(&b);
     println!("<B^2>/target = {:.5}", ms / (rms * rms));
-    assert!((ms / (rms * rms) - 1.0).abs() < 0.01, "{}", ms / (rms * rms));
+    const TOL_ENERGY: f64 = 0.01;
+    const TOL_DIV: f64 = 1e-12;
+    const TOL_SLOPE: f64 = 0.05;
+    const TOL_OUTSIDE: f64 = 1e-25;
+    assert!((ms / (rms * rms) - 1.0).abs() < TOL_ENERGY, "{}", ms / (rms * rms));
     // Spectral divergence at round-off.
     let (div, grad) = field::spectral_divergence(&b, &grid);
     println!("max|div B| / rms|grad B| = {:.3e}", div / grad);
-    assert!(div / grad < 1e-12, "{}", div / grad);
+    assert!(div / grad < TOL_DIV, "{}", div / grad);
+    row(
+        &SEED,
+        "divergence",
+        vec![
+            format!("spectral ∇·B on a {}³ grid: max|∇·B| / rms|∇B|", grid.n).into(),
+            fill("{}", &[div / grad], ".1e"),
+            num(TOL_DIV, ".0e"),
+        ],
+    );
+    row(
+        &SEED,
+        "energy",
+        vec![
+            format!("realised grid ⟨B²⟩ / requested (α = 5/3, {}³)", grid.n).into(),
+            fill("{}", &[ms / (rms * rms)], ".5f"),
+            num(TOL_ENERGY, ".0%"),
+        ],
+    );
     // Measured slope of P_B(k) = Σ_c |B_c,k|² V over the resolved range.
     let bins: Vec<Vec<field::PowerBin>> =
         (0..3).map(|c| field::measure_power(&field::to_spectrum(&b[c], &grid), &grid, 60)).collect();
@@ -114,16 +205,36 @@ fn chaotic_seed_field_is_solenoidal_with_the_right_slope_and_energy() {
         .collect();
     let slope = field::log_slope(&total, 3.0 * grid.k_fund(), grid.k_nyquist());
     println!("measured slope {slope:.4} (input {alpha:.4})");
-    assert!((slope - alpha).abs() < 0.05, "slope {slope}");
+    assert!((slope - alpha).abs() < TOL_SLOPE, "slope {slope}");
+    row(
+        &SEED,
+        "slope",
+        vec![
+            "measured slope of P_B(k), 3k_f … k_Ny, α = 5/3".into(),
+            fill("{}", &[slope], ".4f"),
+            fill("±{}", &[TOL_SLOPE], ".3g"),
+        ],
+    );
     // Band limits are honoured: no power outside [k_min, k_max].
     let (kmin, kmax) = (5.0 * grid.k_fund(), 15.0 * grid.k_fund());
     let band = field::divergence_free_field(&grid, 1, |k| k.powf(-11.0 / 3.0), kmin, kmax, Some(1.0));
     let pb = field::measure_power(&field::to_spectrum(&band[0], &grid), &grid, 40);
+    let mut outside = 0.0f64;
     for bin in &pb {
         if bin.k < kmin - grid.k_fund() || bin.k > kmax + grid.k_fund() {
-            assert!(bin.p < 1e-25, "power {} at k = {}", bin.p, bin.k);
+            assert!(bin.p < TOL_OUTSIDE, "power {} at k = {}", bin.p, bin.k);
+            outside = outside.max(bin.p);
         }
     }
+    row(
+        &SEED,
+        "band",
+        vec![
+            "band limits (5–15 k_f, α = −11/3, unit rms): largest shell power outside [k_min, k_max]".into(),
+            fill("{}", &[outside], ".1e"),
+            fill("< {}", &[TOL_OUTSIDE], ".0e"),
+        ],
+    );
 }
 
 #[test]
@@ -235,7 +346,12 @@ fn chaotic_seed_spectrum_follows_alpha_inside_the_band_and_vanishes_outside() {
     // 128³ over 1280 kpc, gas spacing 20 kpc: λ_min = 4 spacings = 80 kpc = 8 cells (k_max = 16 k_f);
     // λ_max = 1280/3 kpc (k_min = 3 k_f).
     let (side, spacing) = (1280.0, 20.0);
-    for alpha in [5.0 / 3.0, -11.0 / 3.0] {
+    const TOL_SLOPE: f64 = 0.2;
+    const TOL_OUTSIDE: f64 = 1e-20;
+    const TOL_DIV: f64 = 1e-12;
+    let alphas = [5.0 / 3.0, -11.0 / 3.0];
+    let (mut slopes, mut outsides, mut divs) = (Vec::new(), Vec::new(), Vec::new());
+    for alpha in alphas {
         let ic = IcConfig { b_grid: 128, b_alpha: alpha, b_lambda_max_kpc: side / 3.0, ..IcConfig::default() };
         let band = seed::resolved_band(&ic, spacing, side).unwrap();
         assert!((band.lambda_min() - 80.0).abs() < 1e-9 && (band.lambda_max() - side / 3.0).abs() < 1e-9);
@@ -260,10 +376,41 @@ fn chaotic_seed_spectrum_follows_alpha_inside_the_band_and_vanishes_outside() {
             div / grad,
             band.modes()
         );
-        assert!((slope - alpha).abs() < 0.2, "alpha {alpha}: fitted slope {slope}");
-        assert!(outside / total < 1e-20, "power outside the band: {}", outside / total);
-        assert!(div / grad < 1e-12, "spectral divergence {}", div / grad);
+        assert!((slope - alpha).abs() < TOL_SLOPE, "alpha {alpha}: fitted slope {slope}");
+        assert!(outside / total < TOL_OUTSIDE, "power outside the band: {}", outside / total);
+        assert!(div / grad < TOL_DIV, "spectral divergence {}", div / grad);
+        slopes.push(slope);
+        outsides.push(outside / total);
+        divs.push(div / grad);
     }
+    row(
+        &CHAOTIC,
+        "slope",
+        vec![
+            "fitted slope of the shell power inside the band (128³, band 3–16 k_f, bins wholly inside), α = +5/3 / −11/3"
+                .into(),
+            nums(&slopes, "+.3f", " / "),
+            fill("±{}", &[TOL_SLOPE], ".3g"),
+        ],
+    );
+    row(
+        &CHAOTIC,
+        "outside",
+        vec![
+            "power outside the band / total, α = +5/3 / −11/3".into(),
+            nums(&outsides, ".1e", " / "),
+            fill("< {}", &[TOL_OUTSIDE], ".0e"),
+        ],
+    );
+    row(
+        &CHAOTIC,
+        "divergence",
+        vec![
+            "spectral max|∇·B| / rms|∇B| of the grid field, α = +5/3 / −11/3".into(),
+            nums(&divs, ".1e", " / "),
+            fill("< {}", &[TOL_DIV], ".0e"),
+        ],
+    );
 }
 
 /// A small zoom at the paper's particle mass, centred on the highest peak (the seed tests are
@@ -316,24 +463,60 @@ fn particles_keep_most_of_a_seed_that_starts_at_four_spacings() {
     // The same set-up on the coarsest grid allowed (λ_min just above 6 cells).
     let n_min = (6.05 * side / lambda_min).ceil() as usize;
     let (_, coarse) = ic::generate(&zoom_cfg(&[&format!("ic.b_grid={n_min}")])).unwrap();
-    for (name, s) in [(format!("b_grid {n}"), s), (format!("b_grid {n_min}"), &coarse.seed)] {
+    const BOUND_SLACK: f64 = 0.02;
+    const KEPT_MIN: f64 = 0.8;
+    const TOL_EXPECTED: f64 = 0.02;
+    const TOL_RMS: f64 = 1e-10;
+    let mut worst_rms = 0.0f64;
+    for (key, name, s) in [("kept", format!("b_grid {n}"), s), ("kept_coarse", format!("b_grid {n_min}"), &coarse.seed)]
+    {
         let (kept, expected, bound) =
             (s.interpolation_kept.unwrap(), s.interpolation_kept_expected.unwrap(), cic_bound(s));
         println!("{name}: kept {kept:.4}, expected from the CIC transfer {expected:.4}, lower bound {bound:.4}");
         // Every band mode keeps at least `bound` (its CIC transfer); sampling the sphere by
         // particles instead of nodes adds ~1 % scatter.
-        assert!(kept >= bound - 0.02 && kept >= 0.8, "{name}: kept {kept} (bound {bound})");
-        assert!((kept - expected).abs() < 0.02, "{name}: kept {kept} vs CIC expectation {expected}");
+        assert!(kept >= bound - BOUND_SLACK && kept >= KEPT_MIN, "{name}: kept {kept} (bound {bound})");
+        assert!((kept - expected).abs() < TOL_EXPECTED, "{name}: kept {kept} vs CIC expectation {expected}");
         // The particle field carries the requested <B²>^½ = 1e-9 G comoving exactly.
-        assert!((s.b_rms_comoving_gauss / 1e-9 - 1.0).abs() < 1e-10, "{}", s.b_rms_comoving_gauss);
+        assert!((s.b_rms_comoving_gauss / 1e-9 - 1.0).abs() < TOL_RMS, "{}", s.b_rms_comoving_gauss);
+        worst_rms = worst_rms.max((s.b_rms_comoving_gauss / 1e-9 - 1.0).abs());
+        let (grid_n, grid_side) = s.grid.unwrap();
+        let cells = lambda_min / (grid_side / grid_n as f64);
+        let check = if key == "kept" {
+            format!(
+                "CIC kept, {}-particle zoom, λ_min = 4 spacings, {grid_n}³ ({cells:.3} cells per λ_min)",
+                zoom_cfg(&[]).ic.n_high_res
+            )
+        } else {
+            format!("the same on the coarsest allowed grid, {grid_n}³ ({cells:.3} cells)")
+        };
+        row(
+            &CHAOTIC,
+            key,
+            vec![
+                check.into(),
+                fill("{} (expected {}; smallest T(k) in the band {})", &[kept, expected, bound], ".3f"),
+                fill("≥ min T − {} and ≥ {}; |kept − expected| < {}", &[BOUND_SLACK, KEPT_MIN, TOL_EXPECTED], ".3g"),
+            ],
+        );
     }
+    row(
+        &CHAOTIC,
+        "rms",
+        vec![
+            "particle ⟨B²⟩^½ = target (both grids)".into(),
+            fill("largest relative error {}", &[worst_rms], ".1e"),
+            fill("{}", &[TOL_RMS], ".0e"),
+        ],
+    );
     assert!(info.lines().iter().any(|l| l.contains("CIC interpolation kept") && l.contains("G physical")));
 }
 
 #[test]
 fn sph_div_b_at_z_init_is_reported_and_falls_as_the_band_is_resolved() {
     let mut medians = Vec::new();
-    for n in [2.0, 4.0, 8.0] {
+    let spacings = [2.0, 4.0, 8.0];
+    for n in spacings {
         let (_, info) = ic::generate(&zoom_cfg(&[&format!("ic.b_lambda_min_spacings={n}"), "ic.b_grid=96"])).unwrap();
         let d = info.seed.sph_div_b.unwrap();
         println!(
@@ -352,6 +535,15 @@ fn sph_div_b_at_z_init_is_reported_and_falls_as_the_band_is_resolved() {
     let (_, h) = ic::generate(&zoom_cfg(&["ic.b_kind=\"homogeneous\""])).unwrap();
     let d = h.seed.sph_div_b.unwrap();
     assert_eq!((d.median, d.mean), (0.0, 0.0));
+    row(
+        &CHAOTIC,
+        "sph_div_b",
+        vec![
+            "SPH median h|∇·B|/|B| at 2, 4, 8 spacings (2000-particle zoom, 96³)".into(),
+            nums(&medians, ".3f", ", "),
+            "decreasing; homogeneous seed exactly 0".into(),
+        ],
+    );
 }
 
 #[test]
@@ -375,6 +567,17 @@ fn a_seed_the_particles_cannot_resolve_is_refused_with_the_numbers() {
     // The explicit override above the limit is accepted; lowering the limit admits shorter waves.
     assert!(err(&["ic.b_lambda_min_kpc=600"]).is_empty());
     assert!(err(&["ic.b_lambda_min_kpc=300", "ic.b_lambda_min_spacings=2.5", "ic.b_grid=96"]).is_empty());
+    row(
+        &CHAOTIC,
+        "refusals",
+        vec![
+            "refusals (below): λ_min under the limit, too coarse a grid, no mode in the band, an empty band; \
+             an override above the limit and a lowered limit"
+                .into(),
+            "4 refused, 2 accepted".into(),
+            "the message names key, value, limit".into(),
+        ],
+    );
 }
 
 #[test]

@@ -12,6 +12,7 @@
 //!   deviations of cosmic variance (computed mode by mode for the box, each |δ_k|² exponentially
 //!   distributed) of the grid expectation, and that within 1% of the request.
 #![allow(clippy::needless_range_loop)]
+mod results;
 use frozenflux::config::Config;
 use frozenflux::cosmology::power::{top_hat_window, PowerSpectrum};
 use frozenflux::cosmology::Cosmology;
@@ -131,14 +132,49 @@ fn second_order_term_grows_as_d_squared_with_velocity_factor_f2() {
     // their ratio scales as D Ω_m^{−1/143}; ψ1, ψ2 are the same fields at both redshifts.
     let omega_f = (late.omega / early.omega).powf(-1.0 / 143.0);
     let want2 = late.a / early.a * d_ratio * d_ratio * omega_f;
-    assert!((r2 / want2 - 1.0).abs() < 1e-6, "2LPT term ∝ a D²: grew {r2}, expected {want2}");
-    assert!((r_rel / (d_ratio * omega_f) - 1.0).abs() < 1e-6, "2LPT/1LPT ∝ D: {r_rel} vs {d_ratio}");
+    const TOL: f64 = 1e-6;
+    assert!((r2 / want2 - 1.0).abs() < TOL, "2LPT term ∝ a D²: grew {r2}, expected {want2}");
+    assert!((r_rel / (d_ratio * omega_f) - 1.0).abs() < TOL, "2LPT/1LPT ∝ D: {r_rel} vs {d_ratio}");
     for l in [&early, &late] {
-        assert!((l.f2_fit / l.f2 - 1.0).abs() < 1e-6, "f2 {} vs {}", l.f2_fit, l.f2);
-        assert!(l.vel_err < 1e-6, "per-particle velocity error {}", l.vel_err);
+        assert!((l.f2_fit / l.f2 - 1.0).abs() < TOL, "f2 {} vs {}", l.f2_fit, l.f2);
+        assert!(l.vel_err < TOL, "per-particle velocity error {}", l.vel_err);
         // size: (3/7) D δ_rms on the grid scale; a few per cent at z = 30, not zero
         assert!(l.d2_rms / l.d1_rms > 1e-3 && l.d2_rms / l.d1_rms < 0.1);
     }
+    results::row(
+        &results::tables::IC_LPT,
+        "lpt2_growth",
+        vec![
+            "2LPT − 1LPT position difference Δr of the reduced zoom, z_init = 30 vs 60, same seed".into(),
+            results::fill(
+                "grows as a·D²·Ω_m^{{−1/143}} ({}×); relative to the 1LPT displacement as D ({}×)",
+                &[want2, d_ratio * omega_f],
+                ".4f",
+            ),
+            results::fill(
+                "{}× and {}× (relative errors {}, {})",
+                &[r2, r_rel, (r2 / want2 - 1.0).abs(), (r_rel / (d_ratio * omega_f) - 1.0).abs()],
+                ".4g",
+            ),
+            results::fill("{}", &[TOL], ".0e"),
+            "`ic_lpt`".into(),
+        ],
+    );
+    results::row(
+        &results::tables::IC_LPT,
+        "lpt2_velocity",
+        vec![
+            "2LPT − 1LPT velocity difference, per particle (z = 30 / 60)".into(),
+            results::fill("Δv = (1 + f₂) H Δr, f₂ = 2Ω_m^{{6/11}} (= {} here)", &[late.f2], ".5f"),
+            results::fill(
+                "fitted f₂ / f₂ − 1 = {} / {}; max per-particle error {} / {}",
+                &[late.f2_fit / late.f2 - 1.0, early.f2_fit / early.f2 - 1.0, late.vel_err, early.vel_err],
+                ".1e",
+            ),
+            results::fill("{}", &[TOL], ".0e"),
+            "`ic_lpt`".into(),
+        ],
+    );
 }
 
 #[test]
@@ -177,8 +213,33 @@ fn sigma8_of_the_realisation_within_cosmic_variance_of_the_request() {
         mean.sqrt(),
         100.0 * sd / mean
     );
+    const SIGMAS: f64 = 4.0;
+    const TOL_GRID: f64 = 0.01;
     assert!((mean.sqrt() / expected - 1.0).abs() < 1e-6, "grid expectation {expected} vs {}", mean.sqrt());
-    assert!((measured * measured - mean).abs() < 4.0 * sd, "σ8² {} vs {mean} ± {sd}", measured * measured);
-    // the box's modes hold σ8 but for k < 2π/L and k > k_Nyquist (measured 1.1993 of 1.2)
-    assert!((expected / input - 1.0).abs() < 0.01, "grid expectation {expected} vs input {input}");
+    assert!((measured * measured - mean).abs() < SIGMAS * sd, "σ8² {} vs {mean} ± {sd}", measured * measured);
+    // the box's modes hold σ8 but for k < 2π/L and k > k_Nyquist (docs/validation/ic.md, ic_lpt_tests)
+    assert!((expected / input - 1.0).abs() < TOL_GRID, "grid expectation {expected} vs input {input}");
+    results::row(
+        &results::tables::IC_LPT,
+        "sigma8",
+        vec![
+            format!(
+                "σ8 of the zoom's realisation in a {:.0} Mpc, {n}³ parent grid (`ic.box_mpc`, `ic.grid`)",
+                grid.n as f64 * grid.cell()
+            )
+            .into(),
+            results::fill(
+                "grid expectation {} (input {}); cosmic variance of σ8², mode by mode: σ = {}% of σ8²",
+                &[expected, input, 100.0 * sd / mean],
+                ".5g",
+            ),
+            results::fill("realised {} ({}σ)", &[measured, (measured * measured - mean) / sd], ".4f"),
+            results::fill(
+                "expectation within {}% of the input; realised σ8² within {}σ",
+                &[100.0 * TOL_GRID, SIGMAS],
+                ".3g",
+            ),
+            "`ic_lpt`".into(),
+        ],
+    );
 }

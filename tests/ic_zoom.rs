@@ -119,7 +119,23 @@ fn velocities_are_zeldovich_consistent_and_growth_is_linear() {
             den += want * want;
         }
     }
-    assert!((num / den).sqrt() < 1e-9, "relative velocity-displacement mismatch {}", (num / den).sqrt());
+    const TOL: f64 = 1e-9;
+    assert!((num / den).sqrt() < TOL, "relative velocity-displacement mismatch {}", (num / den).sqrt());
+    results::row(
+        &results::tables::IC_LPT,
+        "two_redshifts",
+        vec![
+            format!(
+                "two starting redshifts (z = {}, {}), same seed: Δx = (D₂/D₁ − 1) s₁ and v_pec = a H f s₁ per particle",
+                c1.cosmology.z_init, c2.cosmology.z_init
+            )
+            .into(),
+            "EdS D = a, f = 1".into(),
+            results::fill("relative mismatch {}", &[(num / den).sqrt()], ".1e"),
+            results::fill("{}", &[TOL], ".0e"),
+            "`ic_zoom`".into(),
+        ],
+    );
 }
 
 #[test]
@@ -257,5 +273,17 @@ fn second_order_lpt_is_a_small_correction() {
     let rel = (d2 / dd).sqrt();
     println!("2LPT / 1LPT displacement rms = {rel:.4}");
     // second order ~ (3/7) D δ_rms: a few per cent at z = 30, but not zero
-    assert!(rel > 1e-4 && rel < 0.2, "{rel}");
+    const RANGE: (f64, f64) = (1e-4, 0.2);
+    assert!(rel > RANGE.0 && rel < RANGE.1, "{rel}");
+    results::row(
+        &results::tables::IC_LPT,
+        "lpt2_size",
+        vec![
+            format!("2LPT/1LPT displacement difference, reduced zoom at z = {}", c1.cosmology.z_init).into(),
+            "small, non-zero".into(),
+            results::fill("{}%", &[100.0 * rel], ".2g"),
+            results::fill("in {} – {}", &[RANGE.0, RANGE.1], ".0e"),
+            "`ic_zoom`".into(),
+        ],
+    );
 }

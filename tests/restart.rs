@@ -5,9 +5,39 @@
 //! checkpoint and exits cleanly, and a SIGKILL in the middle of a snapshot or checkpoint write
 //! leaves the previous files intact and the restart still exact.
 
+mod results;
 use frozenflux::config::Config;
 use frozenflux::run::{run, RunOptions, Stopped};
 use std::path::{Path, PathBuf};
+
+/// The exact-restart table of docs/validation/run.md (`python3 validation/test_tables.py
+/// run_restart_tests`): one row per test below, written after its byte-for-byte comparison.
+const TABLE: results::Table = results::Table {
+    name: "run_restart_tests",
+    columns: &[("run", ""), ("set-up", ""), ("steps", "d"), ("stopped at step", ""), ("outputs compared", "")],
+    rows: &["hydro", "mhd", "cosmological", "extension"],
+    notes: "",
+};
+
+/// `--set` overrides as the set-up column shows them.
+fn shown(list: &[&str]) -> String {
+    list.iter().map(|s| format!("`{s}`")).collect::<Vec<_>>().join(", ")
+}
+
+/// Record the row of one stopped-and-restarted run.
+fn restart_row(key: &str, run: &str, setup: String, steps: u64, stopped: String, files: usize) {
+    results::row(
+        &TABLE,
+        key,
+        vec![
+            run.into(),
+            setup.into(),
+            (steps as f64).into(),
+            stopped.into(),
+            format!("{files} files byte-identical").into(),
+        ],
+    );
+}
 
 fn example(name: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("examples").join(name)
@@ -43,19 +73,21 @@ fn outputs(dir: &Path) -> Vec<(String, Vec<u8>)> {
     v
 }
 
-fn assert_same_outputs(a: &Path, b: &Path) {
+/// Asserts that the two directories hold the same files, byte for byte; returns their number.
+fn assert_same_outputs(a: &Path, b: &Path) -> usize {
     let (oa, ob) = (outputs(a), outputs(b));
     let names = |o: &[(String, Vec<u8>)]| o.iter().map(|x| x.0.clone()).collect::<Vec<_>>();
     assert_eq!(names(&oa), names(&ob), "the same files");
     for ((name, x), (_, y)) in oa.iter().zip(&ob) {
         assert!(x == y, "{name} differs between the uninterrupted and the restarted run");
     }
+    oa.len()
 }
 
 /// Uninterrupted run vs the same run stopped by `run.max_steps = stop_at` and restarted
-/// (with the limit lifted); returns the steps of the uninterrupted run.
-/// With `mid_block`, the stop must fall inside a block of several occupied time bins.
-fn stop_and_restart_is_exact(params: &Path, common: &[&str], stop_at: u64, mid_block: bool) -> u64 {
+/// (with the limit lifted); returns the steps of the uninterrupted run and the number of output
+/// files compared. With `mid_block`, the stop must fall inside a block of several occupied time bins.
+fn stop_and_restart_is_exact(params: &Path, common: &[&str], stop_at: u64, mid_block: bool) -> (u64, usize) {
     let (straight, stopped) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
     let report = run_here(straight.path(), params, &sets(common), false).unwrap();
     assert!(report.steps > stop_at, "the run must outlast the stop ({} steps)", report.steps);
@@ -82,8 +114,8 @@ fn stop_and_restart_is_exact(params: &Path, common: &[&str], stop_at: u64, mid_b
     unlimited.push("run.max_steps=0".into());
     let rest = run_here(stopped.path(), params, &unlimited, true).unwrap();
     assert_eq!(rest.steps, report.steps, "same number of steps in all");
-    assert_same_outputs(straight.path(), stopped.path());
-    report.steps
+    let files = assert_same_outputs(straight.path(), stopped.path());
+    (report.steps, files)
 }
 
 #[test]
@@ -93,7 +125,20 @@ fn hydro_gassphere_restart_is_bit_identical() {
     // is rebuilt only after 5 N force evaluations and refreshed in between, so its kept structure
     // is part of the state (with the default 0.1 every call of this all-active run rebuilds).
     let common = ["run.t_end=0.4", "output.n_snapshots=1", "timestep.courant=0.05", "gravity.tree_rebuild_fraction=5"];
-    stop_and_restart_is_exact(&example("gadget2-gassphere.toml"), &common, 27, true);
+    const STOP: u64 = 27;
+    let (steps, files) = stop_and_restart_is_exact(&example("gadget2-gassphere.toml"), &common, STOP, true);
+    restart_row(
+        "hydro",
+        "hydro",
+        format!(
+            "`examples/gadget2-gassphere.toml` (1,472 gas, grad-h, tree with relative criterion) with {}: \
+             the particles spread over several time bins",
+            shown(&common)
+        ),
+        steps,
+        format!("{STOP}, inside a block (asserted)"),
+        files,
+    );
 }
 
 #[test]
@@ -108,7 +153,10 @@ fn mhd_with_cleaning_restart_is_bit_identical() {
         // blocks of 2e-4: ten sub-targets per output interval, so the stop falls mid-run
         "timestep.max_dt=0.0002",
     ];
-    stop_and_restart_is_exact(&example("dbl99-toy-cluster.toml"), &common, 5, false);
+    const STOP: u64 = 5;
+    let (steps, files) = stop_and_restart_is_exact(&example("dbl99-toy-cluster.toml"), &common, STOP, false);
+    let setup = format!("`examples/dbl99-toy-cluster.toml` with {}", shown(&common));
+    restart_row("mhd", "MHD + cleaning", setup, steps, STOP.to_string(), files);
 }
 
 #[test]
@@ -123,7 +171,16 @@ fn cosmological_zoom_restart_is_bit_identical() {
         "output.n_snapshots=2",
         "ic.resim_select=\"highest-peak\"",
     ];
-    stop_and_restart_is_exact(&example("dbl99-chaotic-small.toml"), &common, 5, false);
+    const STOP: u64 = 5;
+    let (steps, files) = stop_and_restart_is_exact(&example("dbl99-chaotic-small.toml"), &common, STOP, false);
+    restart_row(
+        "cosmological",
+        "cosmological",
+        format!("`examples/dbl99-chaotic-small.toml` (zoom, chaotic seed field, z = 15 →) with {}", shown(&common)),
+        steps,
+        STOP.to_string(),
+        files,
+    );
 }
 
 /// The CLI on the gassphere example with a checkpoint after every sub-target (so a kill always
@@ -233,10 +290,24 @@ fn extending_a_finished_run_matches_a_straight_run() {
     // snapshots (the same output times up to T), against a straight run to 2T.
     let params = example("gadget2-gassphere.toml");
     let (straight, extended) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
-    run_here(straight.path(), &params, &sets(&["run.t_end=0.06", "output.n_snapshots=4"]), false).unwrap();
-    run_here(extended.path(), &params, &sets(&["run.t_end=0.03", "output.n_snapshots=2"]), false).unwrap();
-    run_here(extended.path(), &params, &sets(&["run.t_end=0.06", "output.n_snapshots=4"]), true).unwrap();
-    assert_same_outputs(straight.path(), extended.path());
+    let (first, second) = (["run.t_end=0.03", "output.n_snapshots=2"], ["run.t_end=0.06", "output.n_snapshots=4"]);
+    let report = run_here(straight.path(), &params, &sets(&second), false).unwrap();
+    let part = run_here(extended.path(), &params, &sets(&first), false).unwrap();
+    run_here(extended.path(), &params, &sets(&second), true).unwrap();
+    let files = assert_same_outputs(straight.path(), extended.path());
+    restart_row(
+        "extension",
+        "extension",
+        format!(
+            "gassphere with {}, then `--restart` with {}, against a straight run with {}",
+            shown(&first),
+            shown(&second),
+            shown(&second)
+        ),
+        report.steps,
+        format!("{} (end of the first run)", part.steps),
+        files,
+    );
 }
 
 /// Particles in a periodic unit box with a deterministic scatter.

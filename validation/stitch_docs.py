@@ -17,7 +17,10 @@ tests, through tests/results/mod.rs):
      "rows": [[100, 0.0229, ...], ...], "notes": "optional sentence under the table"}
 
 Numbers are formatted with the column's Python format spec (default ".4g"); strings are printed as
-they are ('|' escaped); null prints as "–". So a table cannot silently go stale: re-running the measurement
+they are ('|' escaped); null prints as "–"; {"value": x, "format": f} is a number with its own spec
+{"values": [...], "format": f, "sep": s} several, {"template": "text {} …", "values": [...],
+"format": f} a sentence with numbers in it (validation/test_tables.py merges such rows,
+written by CI tests through tests/results/mod.rs::row). So a table cannot silently go stale: re-running the measurement
 rewrites the JSON, and `python3 validation/stitch_docs.py --check` (exit 1) reports any doc whose
 tables or stitched files differ from what the JSON files give.
 """
@@ -57,14 +60,33 @@ def escape(text: str) -> str:
 
 
 def cell(value, fmt: str) -> str:
-    """One table cell: numbers through the column's format spec, strings as they are."""
+    """One table cell: numbers through the column's format spec, strings as they are; a dict
+    {"value": x, "format": f} is x through its own spec f, {"values": [...], "format": f,
+    "sep": s} those numbers through f joined by s, and {"template": t, "values": [...], "format": f}
+    the text t with its {} filled by those numbers (cells of the test-summary tables, whose
+    exponents are written short: 2.9e-3)."""
     if value is None:
         return "–"
+    if isinstance(value, dict):
+        f = value.get("format", fmt)
+        if "template" in value:
+            return escape(value["template"].format(*(short(v, f) for v in value["values"])))
+        if "values" in value:
+            return value.get("sep", ", ").join(short(v, f) for v in value["values"])
+        return short(value["value"], f)
     if isinstance(value, bool) or isinstance(value, str):
         return escape(str(value))
     if fmt == "d":
         return f"{int(round(value)):d}"
     return format(value, fmt)
+
+
+def short(value, fmt: str) -> str:
+    """A number of a dict cell: `cell`, with the exponent written short (2.9e-3, 9.95e13; 0 as 0)."""
+    if isinstance(value, (int, float)) and not isinstance(value, bool) and value == 0 and "e" in fmt:
+        return "0"
+    text = cell(value, fmt)
+    return re.sub(r"e([+-])0*(\d)", lambda m: "e" + ("-" if m.group(1) == "-" else "") + m.group(2), text)
 
 
 def render(name: str) -> str:
