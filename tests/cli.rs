@@ -1,7 +1,17 @@
 //! The command-line contract: params round trip, validation messages, info, convert, refusals.
 
+mod results;
 use std::path::PathBuf;
 use std::process::Command;
+
+/// The command-line table of docs/validation/analysis.md (`python3 validation/test_tables.py
+/// analysis_cli_tests`): rows written by the `analyse` tests below after their assertions.
+const ANALYSE_TABLE: results::Table = results::Table {
+    name: "analysis_cli_tests",
+    columns: &[("check", ""), ("measured", "")],
+    rows: &["default_framing", "gas_only", "flags", "params", "nbody"],
+    notes: "",
+};
 
 fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_frozenflux"))
@@ -288,7 +298,21 @@ fn analyse_flags_frame_the_maps() {
     assert!(o.status.success(), "{}", stderr(&o));
     let s = json(&dir.path().join("a/summary.json"));
     let r200 = s["r200_kpc"].as_f64().unwrap();
-    assert!((s["map_width_kpc"].as_f64().unwrap() - 1.2 * r200).abs() < 1e-9 * r200, "{s}");
+    const TOL_FRAME: f64 = 1e-9;
+    let width = s["map_width_kpc"].as_f64().unwrap();
+    assert!((width - 1.2 * r200).abs() < TOL_FRAME * r200, "{s}");
+    results::row(
+        &ANALYSE_TABLE,
+        "default_framing",
+        vec![
+            "default framing = 1.2 R200 of the main halo (with dark matter)".into(),
+            results::fill(
+                "map side {} kpc = {} R200 (R200 = {} kpc; asserted to {})",
+                &[width, width / r200, r200, TOL_FRAME],
+                ".6g",
+            ),
+        ],
+    );
     // a gas-only object has no virial R200: one Abell radius (1.5/h Mpc = 3 Mpc for h = 0.5)
     let gas_only = dir.path().join("gas.hdf5");
     toy_snapshot(&gas_only, &eds_meta(0.0), 0.0);
@@ -296,6 +320,18 @@ fn analyse_flags_frame_the_maps() {
     assert!(o.status.success(), "{}", stderr(&o));
     let s = json(&dir.path().join("g/summary.json"));
     assert_eq!(s["map_width_kpc"].as_f64().unwrap(), 3000.0, "{}", s["map_width_rule"]);
+    results::row(
+        &ANALYSE_TABLE,
+        "gas_only",
+        vec![
+            "gas-only object (no virial R200)".into(),
+            results::fill(
+                "map side = one Abell radius = {} kpc (h = 0.5)",
+                &[s["map_width_kpc"].as_f64().unwrap()],
+                ".0f",
+            ),
+        ],
+    );
     // explicit width, centre, one axis, top-hat beam
     let o = analyse(
         &snap,
@@ -309,6 +345,19 @@ fn analyse_flags_frame_the_maps() {
     assert_eq!(s["axes"].as_array().unwrap().len(), 1);
     assert_eq!(s["beam"]["shape"], "tophat");
     assert!(dir.path().join("b/sigma_z.fits").exists() && !dir.path().join("b/sigma_x.fits").exists());
+    let centre: Vec<f64> = s["map_centre_kpc"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+    results::row(
+        &ANALYSE_TABLE,
+        "flags",
+        vec![
+            "`--width \"0.5 Mpc\" --centre 10,0,-10 --axes z --beam tophat --beam-width 20`".into(),
+            results::fill(
+                "side {} kpc, centre ({}, {}, {}), only z maps, top-hat beam in summary",
+                &[s["map_width_kpc"].as_f64().unwrap(), centre[0], centre[1], centre[2]],
+                ".6g",
+            ),
+        ],
+    );
     // the same from a parameter file
     let f = dir.path().join("an.toml");
     std::fs::write(&f, "[analysis]\nmap_width = \"2 abell\"\naxes = [\"x\"]\naxis = \"x\"\n").unwrap();
@@ -318,6 +367,14 @@ fn analyse_flags_frame_the_maps() {
     assert_eq!(s["map_width_kpc"].as_f64().unwrap(), 2.0 * 3000.0);
     assert_eq!(s["primary_axis"], "x");
     assert!(dir.path().join("c/fig3_bslice_x.png").exists());
+    results::row(
+        &ANALYSE_TABLE,
+        "params",
+        vec![
+            "`--params` with `map_width = \"2 abell\"`, `axis = \"x\"`".into(),
+            results::fill("side {} kpc, slice `fig3_bslice_x.png`", &[s["map_width_kpc"].as_f64().unwrap()], ".0f"),
+        ],
+    );
 }
 
 #[test]
@@ -398,4 +455,17 @@ fn analyse_an_nbody_snapshot_gives_its_halo_catalogue_and_dm_map() {
     for f in ["a/dm_sigma_z.fits", "a/dm_sigma_z.png"] {
         assert!(dir.path().join(f).exists(), "{f} missing");
     }
+    results::row(
+        &ANALYSE_TABLE,
+        "nbody",
+        vec![
+            "N-body snapshot (GADGET-2 `galaxy`, collisionless particles only)".into(),
+            results::fill(
+                "`halos.csv` ({} halos) and `summary.json` (M200 = {} M☉, `gas_products_skipped`), no gas maps; \
+                 a dark-matter surface density map `dm_sigma_z`",
+                &[(halos.lines().count() - 1) as f64, s["m200_msun"].as_f64().unwrap()],
+                ".3g",
+            ),
+        ],
+    );
 }

@@ -11,3 +11,23 @@ pub const IC_LPT: Table = Table {
     rows: &["two_redshifts", "lpt2_size", "lpt2_growth", "lpt2_velocity", "sigma8"],
     notes: "",
 };
+
+/// docs/validation/foundation.md: rows from tests/foundation.rs and tests/gadget2_examples.rs
+/// (`python3 validation/test_tables.py foundation_tests`).
+pub const FOUNDATION: Table = Table {
+    name: "foundation_tests",
+    columns: &[("check", ""), ("reference", ""), ("measured", ""), ("tolerance", "")],
+    rows: &[
+        "rm_factor",
+        "gravity",
+        "magnetic",
+        "rho_crit",
+        "gas",
+        "round_trip",
+        "round_trip_cosmological",
+        "gassphere",
+        "galaxy",
+        "lcdm_gas",
+    ],
+    notes: "Tests: `cargo test --test foundation --test gadget2_examples`.",
+};
