@@ -21,9 +21,9 @@ def git(*args):
 
 
 def commit():
-    """HEAD, with '+dirty' when tracked files are modified."""
+    """HEAD, with '+dirty' when tracked files outside validation/results/ (the outputs) are modified."""
     c = git("rev-parse", "HEAD")
-    if c and git("status", "--porcelain", "--untracked-files=no"):
+    if c and git("status", "--porcelain", "--untracked-files=no", "--", ".", ":!validation/results"):
         c += "+dirty"
     return c
 

@@ -94,7 +94,8 @@ pub fn row(table: &Table, key: &str, cells: Vec<Value>) {
         .unwrap_or_else(|e| panic!("writing {}: {e}", path.display()));
 }
 
-/// The commit (with "+dirty" when tracked files are modified) and the UTC date, when known.
+/// The commit (with "+dirty" when tracked files outside validation/results/ are modified) and the
+/// UTC date, when known.
 fn provenance() -> (Option<String>, Option<String>) {
     let run = |args: &[&str], prog: &str| {
         std::process::Command::new(prog)
@@ -105,8 +106,18 @@ fn provenance() -> (Option<String>, Option<String>) {
             .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
     };
     let commit = run(&["-C", env!("CARGO_MANIFEST_DIR"), "rev-parse", "HEAD"], "git");
-    let dirty = run(&["-C", env!("CARGO_MANIFEST_DIR"), "status", "--porcelain", "--untracked-files=no"], "git")
-        .map(|s| !s.is_empty());
+    // the results files are outputs: rewriting them does not make the measured source dirty
+    let status = [
+        "-C",
+        env!("CARGO_MANIFEST_DIR"),
+        "status",
+        "--porcelain",
+        "--untracked-files=no",
+        "--",
+        ".",
+        ":!validation/results",
+    ];
+    let dirty = run(&status, "git").map(|s| !s.is_empty());
     let date = run(&["-u", "+%Y-%m-%d"], "date");
     (commit.map(|c| if dirty == Some(true) { format!("{c}+dirty") } else { c }), date)
 }
