@@ -51,8 +51,8 @@ fn gravitational_constant_in_cluster_units() {
         vec![
             "G in kpc, 10¹⁰ M☉, km/s".into(),
             fill("GADGET-2 prints {} (M☉ = 1.989e33 g, G = 6.672e-8 cgs)", &[GADGET2], ".6g"),
-            fill("{} with the IAU 2015 M☉ and CODATA G (relative difference {})", &[u.g, rel(u.g, GADGET2)], ".7g"),
-            fill("{}", &[TOL], ".0e"),
+            fill("{} with the IAU 2015 M☉ and CODATA G", &[u.g], ".7g"),
+            fill("{} (relative difference {})", &[TOL, rel(u.g, GADGET2)], ".1e"),
         ],
     );
 }
