@@ -303,7 +303,7 @@ fn eh_no_wiggle_is_close_to_bbks_without_baryons() {
         "eh_vs_bbks",
         vec![
             fill("EH98 no-wiggle (Ω_b → 0) vs BBKS Γ = 0.5, k = {}–{} Mpc⁻¹", &[ks[0], ks[ks.len() - 1]], ".2g"),
-            "the same transfer function".into(),
+            "the zero-baryon limit of EH98 is BBKS with Γ = Ω_m h (EH98 fig. 1)".into(),
             fill("largest |T_EH/T_BBKS − 1| = {}%", &[100.0 * worst], ".2g"),
             fill("{}%", &[100.0 * TOL], ".3g"),
         ],
