@@ -236,7 +236,7 @@ static ERFC_TABLE: std::sync::LazyLock<Vec<[f64; 2]>> = std::sync::LazyLock::new
 #[inline]
 pub fn erfc_gauss(u: f64) -> (f64, f64) {
     let s = u / ERFC_DU;
-    if !(s < ERFC_UMAX / ERFC_DU) {
+    if s.is_nan() || s >= ERFC_UMAX / ERFC_DU {
         return (statrs::function::erf::erfc(u), (-u * u).exp());
     }
     let s = s.max(0.0);
