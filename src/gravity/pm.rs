@@ -26,7 +26,10 @@ pub struct PmMesh {
     n: usize,
     box_size: f64,
     g: f64,
-    /// Green's function × deconvolution × 1/n³ per complex mesh cell (n × n × (n/2+1)).
+    /// Green's function × deconvolution × 1/n³ for |k_x|, |k_y| ≤ n/2 and k_z ≤ n/2 (in units of
+    /// the fundamental mode; (n/2+1)³ values): it depends on the wave vector only through k² and
+    /// the three sinc factors, all even, so the negative frequencies share these values (a quarter
+    /// of the memory of a full n × n × (n/2+1) table; the same numbers).
     green: Vec<f64>,
     r2c: Arc<dyn RealToComplex<f64>>,
     c2r: Arc<dyn ComplexToReal<f64>>,
@@ -55,7 +58,7 @@ impl PmMesh {
     pub fn new(n: usize, box_size: f64, rs: f64, g: f64) -> Self {
         assert!(n >= 8 && n.is_multiple_of(2), "PM mesh size must be even and ≥ 8");
         let nz = n / 2 + 1;
-        let mut green = vec![0.0; n * n * nz];
+        let mut green = vec![0.0; nz * nz * nz];
         let kf = 2.0 * std::f64::consts::PI / box_size;
         let norm = 1.0 / (n * n * n) as f64;
         let sinc = |i: i64| {
@@ -66,18 +69,17 @@ impl PmMesh {
                 x.sin() / x
             }
         };
-        let wrap = |i: usize| if i <= n / 2 { i as i64 } else { i as i64 - n as i64 };
-        for ix in 0..n {
-            for iy in 0..n {
+        for ix in 0..nz {
+            for iy in 0..nz {
                 for iz in 0..nz {
-                    let (a, b, c) = (wrap(ix), wrap(iy), iz as i64);
+                    let (a, b, c) = (ix as i64, iy as i64, iz as i64);
                     if a == 0 && b == 0 && c == 0 {
                         continue;
                     }
                     let k2 = kf * kf * (a * a + b * b + c * c) as f64;
                     let w = sinc(a) * sinc(b) * sinc(c);
                     let w4 = w * w * w * w;
-                    green[(ix * n + iy) * nz + iz] =
+                    green[(ix * nz + iy) * nz + iz] =
                         -4.0 * std::f64::consts::PI * g * (-k2 * rs * rs).exp() / k2 / w4 * norm;
                 }
             }
@@ -156,7 +158,14 @@ impl PmMesh {
             },
         );
         self.complex_passes(&mut spec, false);
-        spec.par_iter_mut().zip(self.green.par_iter()).for_each(|(s, g)| *s *= *g);
+        // |frequency| of mesh index i along x or y: the Green's table row of a spectrum line
+        let fold = |i: usize| i.min(n - i);
+        let green = &self.green;
+        spec.par_chunks_mut(nz).enumerate().for_each(|(line, s)| {
+            let (ix, iy) = (line / n, line % n);
+            let row = &green[(fold(ix) * nz + fold(iy)) * nz..][..nz];
+            s.iter_mut().zip(row).for_each(|(s, g)| *s *= *g);
+        });
         self.complex_passes(&mut spec, true);
         let c2r = &self.c2r;
         rho.par_chunks_mut(n).zip(spec.par_chunks_mut(nz)).for_each_init(
