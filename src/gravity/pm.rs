@@ -35,6 +35,8 @@ pub struct PmMesh {
     c2r: Arc<dyn ComplexToReal<f64>>,
     fwd: Arc<dyn Fft<f64>>,
     inv: Arc<dyn Fft<f64>>,
+    /// The long-range potential of the last solve, in the padded layout of the solve's buffer:
+    /// line (i, j) holds its n values at `(i n + j) (n + 2)` (see [`PmMesh::solve`]).
     phi: Vec<f64>,
 }
 
@@ -104,9 +106,11 @@ impl PmMesh {
         self.n
     }
 
-    /// The long-range potential of the last [`PmMesh::solve`] (n³ values; empty before one).
-    pub fn potential(&self) -> &[f64] {
-        &self.phi
+    /// The long-range potential of the last [`PmMesh::solve`] (n³ values in x-major order; empty
+    /// before one).
+    pub fn potential(&self) -> Vec<f64> {
+        let (n, np) = (self.n, self.n + 2);
+        self.phi.chunks(np).flat_map(|line| &line[..n]).copied().collect()
     }
 
     /// Replace the mesh potential by one saved with [`PmMesh::potential`] (exact restarts).
@@ -115,7 +119,8 @@ impl PmMesh {
         if !phi.is_empty() && phi.len() != n3 {
             return Err(format!("PM potential has {} values, the {}³ mesh needs {n3}", phi.len(), self.n));
         }
-        self.phi = phi.to_vec();
+        let n = self.n;
+        self.phi = phi.chunks(n).flat_map(|line| line.iter().copied().chain([0.0, 0.0])).collect();
         Ok(())
     }
 
@@ -126,15 +131,20 @@ impl PmMesh {
 
     /// Assign the masses, solve for the long-range potential on the mesh (kept until the next call).
     /// Positions must lie in `[0, box_size)` (they are wrapped if not).
+    ///
+    /// One buffer of n × n lines of n + 2 reals serves the whole solve (FFTW's in-place r2c
+    /// layout): the density is assigned to the first n reals of each line, each line is replaced
+    /// by its n/2 + 1 complex z-modes, the complex passes, the Green's function and the inverse
+    /// run on the buffer viewed as complex numbers, and each line comes back as n reals of
+    /// potential. The padded buffer is kept as the potential (no second mesh at the peak).
     pub fn solve(&mut self, pos: &[[f64; 3]], mass: &[f64]) {
         let n = self.n;
-        let nz = n / 2 + 1;
+        let (nz, np) = (n / 2 + 1, n + 2);
         let inv_dx = n as f64 / self.box_size;
         let vol = (self.box_size / n as f64).powi(3);
-        // Reuse the previous potential's buffer for the density (one mesh less at the peak).
-        let mut rho = std::mem::take(&mut self.phi);
-        rho.clear();
-        rho.resize(n * n * n, 0.0);
+        let mut buf = std::mem::take(&mut self.phi);
+        buf.clear();
+        buf.resize(n * n * np, 0.0);
         for (x, &m) in pos.iter().zip(mass) {
             let (i, fx) = cell(x[0], inv_dx, n);
             let (j, fy) = cell(x[1], inv_dx, n);
@@ -143,21 +153,23 @@ impl PmMesh {
             for (a, wa) in [(i, 1.0 - fx), ((i + 1) % n, fx)] {
                 for (b, wb) in [(j, 1.0 - fy), ((j + 1) % n, fy)] {
                     for (c, wc) in [(k, 1.0 - fz), ((k + 1) % n, fz)] {
-                        rho[(a * n + b) * n + c] += w * wa * wb * wc;
+                        buf[(a * n + b) * np + c] += w * wa * wb * wc;
                     }
                 }
             }
         }
-        // r2c along z.
-        let mut spec = vec![Complex::new(0.0, 0.0); n * n * nz];
+        // r2c along z, line by line in place.
         let r2c = &self.r2c;
-        rho.par_chunks_mut(n).zip(spec.par_chunks_mut(nz)).for_each_init(
-            || r2c.make_scratch_vec(),
-            |scr, (line, out)| {
-                r2c.process_with_scratch(line, out, scr).expect("FFT lengths fixed at construction");
+        buf.par_chunks_mut(np).for_each_init(
+            || (vec![0.0; n], r2c.make_output_vec(), r2c.make_scratch_vec()),
+            |(re, out, scr), line| {
+                re.copy_from_slice(&line[..n]);
+                r2c.process_with_scratch(re, out, scr).expect("FFT lengths fixed at construction");
+                line.copy_from_slice(bytemuck::cast_slice(out));
             },
         );
-        self.complex_passes(&mut spec, false);
+        let spec: &mut [Complex<f64>] = bytemuck::cast_slice_mut(&mut buf);
+        self.complex_passes(spec, false);
         // |frequency| of mesh index i along x or y: the Green's table row of a spectrum line
         let fold = |i: usize| i.min(n - i);
         let green = &self.green;
@@ -166,18 +178,21 @@ impl PmMesh {
             let row = &green[(fold(ix) * nz + fold(iy)) * nz..][..nz];
             s.iter_mut().zip(row).for_each(|(s, g)| *s *= *g);
         });
-        self.complex_passes(&mut spec, true);
+        self.complex_passes(spec, true);
         let c2r = &self.c2r;
-        rho.par_chunks_mut(n).zip(spec.par_chunks_mut(nz)).for_each_init(
-            || c2r.make_scratch_vec(),
-            |scr, (line, inp)| {
+        buf.par_chunks_mut(np).for_each_init(
+            || (c2r.make_input_vec(), vec![0.0; n], c2r.make_scratch_vec()),
+            |(inp, re, scr), line| {
+                inp.copy_from_slice(bytemuck::cast_slice(line));
                 // The x/y transforms leave round-off in the (real) DC and Nyquist terms.
                 inp[0].im = 0.0;
                 inp[nz - 1].im = 0.0;
-                c2r.process_with_scratch(inp, line, scr).expect("FFT lengths fixed at construction");
+                c2r.process_with_scratch(inp, re, scr).expect("FFT lengths fixed at construction");
+                line[..n].copy_from_slice(re);
+                line[n..].fill(0.0);
             },
         );
-        self.phi = rho;
+        self.phi = buf;
     }
 
     /// Complex FFTs along y (within each x-plane) then x (row by row), or the inverse
@@ -246,7 +261,7 @@ impl PmMesh {
         let (j, fy) = cell(x[1], inv_dx, n);
         let (k, fz) = cell(x[2], inv_dx, n);
         let phi = &self.phi;
-        let at = |a: usize, b: usize, c: usize| phi[(a * n + b) * n + c];
+        let at = |a: usize, b: usize, c: usize| phi[(a * n + b) * (n + 2) + c];
         let p = |i: usize, d: i64| ((i as i64 + d).rem_euclid(n as i64)) as usize;
         let (mut acc, mut pot) = ([0.0; 3], 0.0);
         for (a, wa) in [(i, 1.0 - fx), (p(i, 1), fx)] {
