@@ -4,12 +4,14 @@ their `analysis/` from `analysis.after_run` or `frozenflux analyse`) and write t
 docs/validation/cluster.md as validation/results/cluster_*.json (rendered by stitch_docs.py).
 
     python3 validation/cluster_runs.py LABEL=RUN_DIR[,LOG[,ANALYSIS]] ... [--compare DIR] [--commit C]
-                                       [--ablations | --by-z NAME]
+                                       [--ablations | --by-z NAME | --zoom NAME]
 
 LABEL names the run in the tables (e.g. "homogeneous 1x"); LOG is the run's log written under
 `/usr/bin/time -v` (wall, user CPU, peak memory; optional); ANALYSIS the analysis directory inside
 RUN_DIR (default `analysis`). `--ablations` writes only cluster_ablations.json; `--by-z NAME`
-only cluster_NAME.json, the runs side by side at each output redshift they share. `--compare DIR` is an `analyse` of the
+only cluster_NAME.json, the runs side by side at each output redshift they share; `--zoom NAME` only
+NAME.json, how clean each run's zoom is (the site the log predicted, the z = 0 main halo, where its
+dark matter started; docs/validation/ic.md). `--compare DIR` is an `analyse` of the
 homogeneous and chaotic z = 0 snapshots together (its KS test is Fig. 6's). Every number comes
 from the files; nothing is typed in except the paper's values, which are quoted beside them.
 """
@@ -220,11 +222,77 @@ def by_z(runs, name, command, commit):
           "Each run's own analysis at the output redshifts the runs share (z ≤ 2); RM of the primary axis.", commit)
 
 
+def log_zoom(text):
+    """(set-up command, predicted M [M☉], R_L [Mpc], R_L/r_high, r_high [Mpc]) from a run log."""
+    cmd = re.search(r'Command being timed: "(.*)"', text)
+    site = re.search(r"zoom site: predicted halo ([\d.e+-]+) Msun .*Lagrangian radius ([\d.]+) Mpc comoving = ([\d.]+) r_high", text)
+    rh = re.search(r"high-res radius ([\d.]+) Mpc comoving", text)
+    pred = tuple(float(v) for v in site.groups()) if site else (None,) * 3
+    return (cmd.group(1) if cmd else None, *pred, float(rh.group(1)) if rh else None)
+
+
+def lagrangian_radii(run, halo):
+    """Comoving distances [Mpc] from the zoom centre (the box centre) in snap_000 of the dark-matter
+    particles inside R200 of `halo` (a halos_*.csv row) in the last snapshot, matched by id; and the
+    halo's own distance from the centre [Mpc]."""
+    import h5py
+    import numpy as np
+
+    def dm(path):
+        with h5py.File(path, "r") as f:
+            h = float(f["Header"].attrs["HubbleParam"])
+            a = float(f["Header"].attrs["Time"])
+            box = float(f["Header"].attrs["BoxSize"]) / h  # comoving kpc (GADGET kpc/h)
+            return f["PartType1/ParticleIDs"][:], f["PartType1/Coordinates"][:] / h, a, box
+    snaps = sorted(run.glob("snap_*.hdf5"))
+    id1, x1, a1, box = dm(snaps[-1])
+    id0, x0, _, _ = dm(snaps[0])
+    c = np.full(3, box / 2)
+    hc = np.array([float(halo[k]) for k in ("x_kpc", "y_kpc", "z_kpc")]) / a1  # halo catalogue: physical kpc
+    inside = np.linalg.norm(x1 - hc, axis=1) * a1 < float(halo["r200_kpc"])
+    _, i0, _ = np.intersect1d(id0, id1[inside], return_indices=True)
+    r0 = np.linalg.norm(x0[i0] - c, axis=1) / 1e3
+    return r0, float(np.linalg.norm(hc - c)) * a1 / 1e3
+
+
+def zoom(runs, name, command, commit):
+    """One row per run: the site its log predicted, the z = 0 main halo, where its dark matter started."""
+    import numpy as np
+    rows = []
+    for label, run, log in runs:
+        text = Path(log).read_text(errors="replace") if log and Path(log).exists() else ""
+        setup, m_pred, r_l, r_l_frac, r_high = log_zoom(text)
+        final = sorted(run.glob("halos_*.csv"))[-1]
+        h = read_csv(final)[0]
+        r0, dist = lagrangian_radii(run, h)
+        steps, _, user, _ = log_stats(log)
+        p50, p90, rmax = (np.percentile(r0, 50), np.percentile(r0, 90), r0.max()) if len(r0) else (None,) * 3
+        rows.append([label, setup, m_pred, r_l, r_l_frac, float(h["m200_msun"]), float(h["r200_kpc"]) / 1e3,
+                     int(h["n_particles"]), dist, float(h["m200_boundary_frac"]), len(r0), p50, p90, rmax, r_high,
+                     rmax / r_high if rmax is not None and r_high else None, user, steps])
+    cols = [("run", ""), ("command (from the log)", ""), ("site: predicted M [M☉]", ".3e"), ("R_L [Mpc]", ".2f"),
+            ("R_L / r_high", ".3f"), ("z=0 main halo M200 [M☉]", ".3e"), ("R200 [Mpc]", ".2f"),
+            ("particles in R200", "d"), ("from centre [Mpc]", ".1f"), ("m200_boundary_frac", ".3f"),
+            ("its DM particles", "d"), ("Lagrangian r p50 [Mpc]", ".1f"), ("p90", ".1f"), ("max", ".1f"),
+            ("r_high [Mpc]", ".1f"), ("max / r_high", ".3f"), ("user CPU [s]", ".0f"), ("steps", "d")]
+    table(name, command, cols, rows,
+          "Site and r_high from the log's `ic: zoom site:` and `high-res radius` lines; the main halo is the first row "
+          "of the last `halos_*.csv` (ranked by high-resolution mass); \"Lagrangian r\" = comoving distance from the "
+          "zoom centre (the box centre) in snap_000 of the dark-matter particles inside R200 of that halo in the last "
+          "snapshot, matched by id. User CPU and steps from the log (`/usr/bin/time -v`, one thread, shared 2-core "
+          "machine).", commit)
+
+
 def main():
     args = sys.argv[1:]
     only_ablations = "--ablations" in args
     if only_ablations:
         args.remove("--ablations")
+    zoom_name = None
+    if "--zoom" in args:
+        i = args.index("--zoom")
+        zoom_name = args[i + 1]
+        del args[i:i + 2]
     by_z_name = None
     if "--by-z" in args:
         i = args.index("--by-z")
@@ -253,6 +321,9 @@ def main():
     command = "python3 validation/cluster_runs.py " + __import__("shlex").join(shown)
     if only_ablations:
         ablations(runs, command + " --ablations", commit)
+        return
+    if zoom_name:
+        zoom(runs, zoom_name, command + f" --zoom {zoom_name}", commit)
         return
     if by_z_name:
         by_z(runs, by_z_name, command + f" --by-z {by_z_name}", commit)
