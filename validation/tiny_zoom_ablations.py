@@ -23,10 +23,13 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
+from cluster_runs import log_zoom
 from results_io import BIN, ROOT, time_log_stats, write_results
 
+# run.seed = 5: with the demo's own seed (1999) the 512-cell region has no site passing the dominance
+# criterion (`run` refuses: every candidate has a bigger neighbour); seed 5 has one.
 BASE = ["--set", "ic.n_high_res=512", "--set", "ic.n_boundary=512", "--set", "output.n_snapshots=5",
-        "--set", "run.threads=1", "--set", "analysis.after_run=false"]
+        "--set", "run.seed=5", "--set", "run.threads=1", "--set", "analysis.after_run=false"]
 # (key, label, extra --set options); the demo's seed is chaotic (ic.b_kind's default)
 VARIANTS = [
     ("chaotic", "chaotic seed (demo default, paper scheme)", []),
@@ -68,7 +71,8 @@ def run_one(out, key, base, extra, reuse):
                            check=True, stdout=subprocess.DEVNULL)
         ff = json.loads(js.read_text())
     last = [l for l in text.splitlines() if l.strip() and not l.startswith("\t") and "Command being timed" not in l]
-    return {"key": key, "ok": ok, "ff": ff, "steps": steps, "user": user, "snaps": [s.name for s in snaps],
+    _, m_pred, _, rl_frac, _ = log_zoom(text)
+    return {"key": key, "ok": ok, "site": (m_pred, rl_frac), "ff": ff, "steps": steps, "user": user, "snaps": [s.name for s in snaps],
             "last_line": last[-1] if last else ""}
 
 
@@ -128,10 +132,11 @@ def main(argv):
         cf = f["cauchy_fell"] or {}
         rows.append([label, f["excess"]["p50"], f["excess"]["p10"], f["excess"]["p90"], f["fell_fraction"],
                      fell.get("p50"), f["core_excess"]["p50"], f["cauchy"]["p50"], cf.get("p50"), r["steps"],
-                     r["user"], f"{r['snaps'][0]} → {r['snaps'][-1]}, {f['n']} gas matched"])
-    cols = [("variant", ""), ("median excess, all gas", ".1f"), ("p10", ".1f"), ("p90", ".0f"),
-            ("density fell: fraction", ".3f"), ("density fell: median excess", ".1f"),
-            ("core (inner half) median excess", ".1f"), ("Cauchy ratio p50", ".2f"),
+                     r["user"], f"{r['snaps'][0]} → {r['snaps'][-1]}, {f['n']} gas matched; site predicted "
+                     f"{r['site'][0]:.3g} M☉, R_L = {r['site'][1]:.3f} r_high"])
+    cols = [("variant", ""), ("median excess, all gas", ".2f"), ("p10", ".2f"), ("p90", ".1f"),
+            ("density fell: fraction", ".3f"), ("density fell: median excess", ".2f"),
+            ("core (inner half) median excess", ".2f"), ("Cauchy ratio p50", ".2f"),
             ("Cauchy p50, density fell", ".2f"), ("steps", "d"), ("user CPU [s]", ".1f"), ("run", "")]
     notes = ("Excess = (B a²)₁/(B a²)₀ over [(ρ a³)₁/(ρ a³)₀]^{2/3} per gas particle matched by id from z = 15 "
              "(snap_000) to z = 0; Cauchy ratio = |B₁| / |F B₀ / det F| with F fitted to 32 initial neighbours "
