@@ -642,6 +642,11 @@ impl Integrator {
 
     /// The force loop over `gas_active` (hydro, plus the MHD hook when there is a field).
     fn sph_forces(&mut self, tree: &Tree, pos: &[[f64; 3]], vel: &[[f64; 3]], hubble: f64, gas_active: &[usize]) {
+        // The loop returns new neighbour lists for `gas_active`: free the old ones first, so the
+        // two sets never coexist (nothing reads them before they are replaced).
+        for &a in gas_active {
+            self.ngb[a] = Vec::new();
+        }
         let ng = self.p.n_gas();
         let g = &self.p.gas;
         let inp = ForceInput {
