@@ -5,7 +5,7 @@
                                 [--only NAME,...] [--results NAME] [--note TEXT]
 
 Cases: GADGET-2's gassphere and lcdm_gas examples (`run examples/gadget2-*.toml`), Evrard with
-10^5 particles to t = 0.5 and Sedov with 100^3 = 10^6 (`problem`), and the demo (`run`, its analysis
+10^5 particles to t = 0.5 and Sedov with 100^3 = 10^6 to t = 0.005 (`problem`), and the demo (`run`, its analysis
 switched off so that the simulation is timed). Each case runs under `/usr/bin/time -v` for every
 thread count, in a fresh temporary directory. For each it prints wall, user CPU, steps, force
 evaluations (runs) and peak memory (RSS), and with `--results NAME` writes them (with the commit
@@ -37,7 +37,8 @@ def cases(quick):
         # to t = 0.5 (the infall, before the bounce): a 1-thread run to t = 3 takes > 15 min here
         ("evrard_1e5", ["problem", "evrard", "--n", "2000" if q else "100000", "--t-end", "0.05" if q else "0.5"],
          2000 if q else 100000),
-        ("sedov_1e6", ["problem", "sedov", "--n", "16" if q else "100", "--t-end", "0.01" if q else "0.1"],
+        # the first steps at 10^6 (cost per step and memory; to t = 0.1 takes over an hour here)
+        ("sedov_1e6", ["problem", "sedov", "--n", "16" if q else "100", "--t-end", "0.005"],
          16**3 if q else 100**3),
         ("demo", ["run", "--set", "analysis.after_run=false"]
          + (["--set", "ic.n_high_res=512", "--set", "ic.n_boundary=512", "--set", "run.seed=5"] if q else []),
