@@ -187,6 +187,9 @@ fn force_in<K: KernelEval, V: ViscosityLaw, const GRAD_H: bool, H: ForceHook>(
             sum.min_bin = sum.min_bin.min(inp.bin[b]);
             sum.neighbours.push(b as u32);
         });
+        // pushes leave up to twice the length allocated, and every active particle's list is
+        // held until the loop ends (then kept for the time-bin limiter): return it tight
+        sum.neighbours.shrink_to_fit();
         sum
     })
 }
