@@ -138,11 +138,23 @@ impl PmMesh {
     /// run on the buffer viewed as complex numbers, and each line comes back as n reals of
     /// potential. The padded buffer is kept as the potential (no second mesh at the peak).
     pub fn solve(&mut self, pos: &[[f64; 3]], mass: &[f64]) {
-        let n = self.n;
-        let (nz, np) = (n / 2 + 1, n + 2);
+        let mut buf = std::mem::take(&mut self.phi);
+        self.assign(pos, mass, &mut buf);
+        self.forward_z(&mut buf);
+        let spec: &mut [Complex<f64>] = bytemuck::cast_slice_mut(&mut buf);
+        self.complex_passes(spec, false);
+        self.apply_green(spec);
+        self.complex_passes(spec, true);
+        self.inverse_z(&mut buf);
+        self.phi = buf;
+    }
+
+    /// Cloud-in-cell density of the masses into the first n reals of each padded line of `buf`
+    /// (resized to n² (n + 2) and zeroed first).
+    fn assign(&self, pos: &[[f64; 3]], mass: &[f64], buf: &mut Vec<f64>) {
+        let (n, np) = (self.n, self.n + 2);
         let inv_dx = n as f64 / self.box_size;
         let vol = (self.box_size / n as f64).powi(3);
-        let mut buf = std::mem::take(&mut self.phi);
         buf.clear();
         buf.resize(n * n * np, 0.0);
         for (x, &m) in pos.iter().zip(mass) {
@@ -158,9 +170,12 @@ impl PmMesh {
                 }
             }
         }
-        // r2c along z, line by line in place.
-        let r2c = &self.r2c;
-        buf.par_chunks_mut(np).for_each_init(
+    }
+
+    /// r2c along z, line by line in place: n reals in, n/2 + 1 complex modes out.
+    fn forward_z(&self, buf: &mut [f64]) {
+        let (n, r2c) = (self.n, &self.r2c);
+        buf.par_chunks_mut(n + 2).for_each_init(
             || (vec![0.0; n], r2c.make_output_vec(), r2c.make_scratch_vec()),
             |(re, out, scr), line| {
                 re.copy_from_slice(&line[..n]);
@@ -168,19 +183,23 @@ impl PmMesh {
                 line.copy_from_slice(bytemuck::cast_slice(out));
             },
         );
-        let spec: &mut [Complex<f64>] = bytemuck::cast_slice_mut(&mut buf);
-        self.complex_passes(spec, false);
-        // |frequency| of mesh index i along x or y: the Green's table row of a spectrum line
+    }
+
+    /// Multiply the spectrum by the Green's function (the table row of each line's |k_x|, |k_y|).
+    fn apply_green(&self, spec: &mut [Complex<f64>]) {
+        let (n, nz, green) = (self.n, self.n / 2 + 1, &self.green);
         let fold = |i: usize| i.min(n - i);
-        let green = &self.green;
         spec.par_chunks_mut(nz).enumerate().for_each(|(line, s)| {
             let (ix, iy) = (line / n, line % n);
             let row = &green[(fold(ix) * nz + fold(iy)) * nz..][..nz];
             s.iter_mut().zip(row).for_each(|(s, g)| *s *= *g);
         });
-        self.complex_passes(spec, true);
-        let c2r = &self.c2r;
-        buf.par_chunks_mut(np).for_each_init(
+    }
+
+    /// c2r along z, line by line in place: n/2 + 1 modes in, n reals out (the padding zeroed).
+    fn inverse_z(&self, buf: &mut [f64]) {
+        let (n, nz, c2r) = (self.n, self.n / 2 + 1, &self.c2r);
+        buf.par_chunks_mut(n + 2).for_each_init(
             || (c2r.make_input_vec(), vec![0.0; n], c2r.make_scratch_vec()),
             |(inp, re, scr), line| {
                 inp.copy_from_slice(bytemuck::cast_slice(line));
@@ -192,7 +211,6 @@ impl PmMesh {
                 line[n..].fill(0.0);
             },
         );
-        self.phi = buf;
     }
 
     /// Complex FFTs along y (within each x-plane) then x (row by row), or the inverse
