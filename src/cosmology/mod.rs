@@ -192,84 +192,9 @@ impl Cosmology {
 
 #[cfg(test)]
 mod tests {
+    // The closed forms, the inverse age, the growth against an ODE and the EdS units checks are
+    // in tests/cosmology.rs (whose rows make the background-cosmology table of docs/validation/ic.md).
     use super::*;
-    use approx::assert_relative_eq;
-
-    #[test]
-    fn eds_closed_forms() {
-        let c = Cosmology::eds(0.5);
-        for &a in &[1e-3f64, 0.0625, 0.3, 1.0, 2.0] {
-            // H0 t = (2/3) a^{3/2}, D = a, f = 1.
-            assert_relative_eq!(c.age_h0(a), 2.0 / 3.0 * a.powf(1.5), max_relative = 1e-11);
-            assert_relative_eq!(c.growth_eds_norm(a), a, max_relative = 1e-11);
-            assert_relative_eq!(c.growth(a), a, max_relative = 1e-11);
-            assert_relative_eq!(c.growth_rate(a), 1.0, max_relative = 1e-10);
-            assert_relative_eq!(c.a_of_age_h0(c.age_h0(a)), a, max_relative = 1e-12);
-        }
-        // a ∝ t^{2/3}: doubling t multiplies a by 2^{2/3}.
-        let u = UnitSystem::cluster();
-        let t1 = c.time(0.1, &u);
-        assert_relative_eq!(c.a_of_time(2.0 * t1, &u), 0.1 * 2f64.powf(2.0 / 3.0), max_relative = 1e-12);
-        // Age of EdS with H0 = 50: 2/(3 H0) = 13.04 Gyr.
-        let gyr = 1e9 * crate::units::cgs::YEAR / u.time_s();
-        assert_relative_eq!(c.time(1.0, &u) / gyr, 13.04, max_relative = 1e-3);
-        // ρ_crit(z) = ρ_crit,0 (1+z)³ in EdS.
-        assert_relative_eq!(c.rho_crit(15.0, &u), c.rho_crit(0.0, &u) * 16f64.powi(3), max_relative = 1e-12);
-    }
-
-    #[test]
-    fn flat_lcdm_age_closed_form() {
-        let (om, ol) = (0.3f64, 0.7f64);
-        let c = Cosmology::new(om, ol, 0.7).unwrap();
-        for &a in &[0.01f64, 0.2, 0.5, 1.0, 1.5] {
-            let exact = 2.0 / (3.0 * ol.sqrt()) * ((ol / om).sqrt() * a.powf(1.5)).asinh();
-            assert_relative_eq!(c.age_h0(a), exact, max_relative = 1e-11);
-            assert_relative_eq!(c.a_of_age_h0(exact), a, max_relative = 1e-11);
-        }
-    }
-
-    /// Growth ODE D'' + (3/a + E'/E) D' − 3Ω_m/(2a⁵E²) D = 0, integrated by RK4 in ln a from the
-    /// growing mode D = a at a = 1e-4: an independent check of the Heath integral and of f.
-    fn growth_ode(c: &Cosmology, a_end: f64) -> (f64, f64) {
-        let n = 20000;
-        let (x0, x1) = (1e-4f64.ln(), a_end.ln());
-        let dx = (x1 - x0) / n as f64;
-        // y = (D, dD/dln a); d²D/dlna² = −(2 + dlnE/dlna) D' + 1.5 Ω_m(a) D.
-        let rhs = |x: f64, y: [f64; 2]| {
-            let a = x.exp();
-            [y[1], -(2.0 + c.dlne_dlna(a)) * y[1] + 1.5 * c.omega_m_at(a) * y[0]]
-        };
-        let mut y = [1e-4, 1e-4];
-        let mut x = x0;
-        for _ in 0..n {
-            let k1 = rhs(x, y);
-            let k2 = rhs(x + 0.5 * dx, [y[0] + 0.5 * dx * k1[0], y[1] + 0.5 * dx * k1[1]]);
-            let k3 = rhs(x + 0.5 * dx, [y[0] + 0.5 * dx * k2[0], y[1] + 0.5 * dx * k2[1]]);
-            let k4 = rhs(x + dx, [y[0] + dx * k3[0], y[1] + dx * k3[1]]);
-            for i in 0..2 {
-                y[i] += dx / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-            }
-            x += dx;
-        }
-        (y[0], y[1] / y[0])
-    }
-
-    #[test]
-    fn growth_matches_ode_for_lcdm_open_and_closed() {
-        for (om, ol) in [(0.3, 0.7), (0.3, 0.0), (1.5, 0.2), (0.25, 0.6)] {
-            let c = Cosmology::new(om, ol, 0.7).unwrap();
-            for &a in &[0.1, 0.5, 1.0] {
-                let (d, f) = growth_ode(&c, a);
-                assert_relative_eq!(c.growth_eds_norm(a), d, max_relative = 2e-4);
-                assert_relative_eq!(c.growth_rate(a), f, max_relative = 2e-4);
-            }
-            assert_relative_eq!(c.growth(1.0), 1.0, max_relative = 1e-14);
-        }
-        // Known value: flat ΛCDM Ω_m = 0.3 has D(1)/a→0 normalisation 0.779 and f ≈ Ω_m^0.55.
-        let c = Cosmology::new(0.3, 0.7, 0.7).unwrap();
-        assert_relative_eq!(c.growth_eds_norm(1.0), 0.779, max_relative = 2e-3);
-        assert_relative_eq!(c.growth_rate(1.0), 0.3f64.powf(0.55), max_relative = 1e-2);
-    }
 
     #[test]
     fn bad_parameters_are_rejected_by_name() {
