@@ -227,3 +227,40 @@ fn softening_floor_on_h_is_comoving() {
     let held = run(0.5);
     assert!((held / floor - 1.0).abs() < 1e-9, "comoving h {held} vs the floor {floor}");
 }
+
+/// The blob with a tangled magnetic field (MHD with divergence cleaning), to t = 0.02.
+fn run_magnetised_blob(loop_chunk: Option<usize>) -> Particles {
+    let mut p = blob();
+    for (i, b) in p.gas.b.iter_mut().enumerate() {
+        let x = p.pos[i];
+        *b = [0.3 * (6.0 * x[1]).sin(), 0.2 * (6.0 * x[2]).cos(), 0.1 + 0.1 * (6.0 * x[0]).sin()];
+    }
+    let toml =
+        "[run]\nunits = \"dimensionless\"\ncosmological = false\n[timestep]\nmax_dt = 0.05\n[mhd]\ncleaning = true\n";
+    let cfg = Config::from_str_with(toml, "test", &[]).unwrap();
+    let mut it = Integrator::new(p, &cfg, None, Boundary::periodic([1.0; 3])).unwrap();
+    if let Some(n) = loop_chunk {
+        it = it.with_loop_chunk(n);
+    }
+    while it.time() < 0.02 - 1e-12 || !it.is_synchronised() {
+        it.step().unwrap();
+    }
+    it.into_particles()
+}
+
+/// The density and force loops store their results chunk by chunk (bounded memory). That is
+/// exact only while no loop reads what an earlier chunk has stored (today a particle's density
+/// reads only its own old h, and the force loop none of its outputs): chunks of 7 particles
+/// against the default (all 512 in one chunk), MHD with cleaning, bit-identical.
+#[test]
+fn loop_chunks_do_not_change_results() {
+    let (a, b) = (run_magnetised_blob(None), run_magnetised_blob(Some(7)));
+    assert!(a.gas.psi.iter().any(|&p| p != 0.0), "cleaning ran");
+    assert_eq!(a.pos, b.pos);
+    assert_eq!(a.vel, b.vel);
+    assert_eq!(a.gas.u, b.gas.u);
+    assert_eq!(a.gas.h, b.gas.h);
+    assert_eq!(a.gas.rho, b.gas.rho);
+    assert_eq!(a.gas.b, b.gas.b);
+    assert_eq!(a.gas.psi, b.gas.psi);
+}

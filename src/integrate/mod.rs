@@ -83,6 +83,7 @@ impl EnergyRow {
     }
 }
 use crate::tree::Tree;
+use rayon::prelude::*;
 
 mod state;
 
@@ -149,6 +150,19 @@ struct Block {
 /// Largest block length as a function of time (replaces `timestep.max_dt`).
 pub type BlockCap = Box<dyn Fn(f64) -> f64 + Send + Sync>;
 
+/// The density and force loops run over chunks of this many particles, each chunk's results
+/// stored before the next one starts: their transient memory stays bounded (a few MB) however
+/// many particles are active. Each particle's sums are independent of the chunking.
+const LOOP_CHUNK: usize = 1 << 16;
+
+/// The leapfrog's MHD variables of the gas: B and ψ as kicked, and dψ/dt (the cleaning rate).
+#[derive(Debug, Clone)]
+struct MhdKick {
+    b: Vec<[f64; 3]>,
+    psi: Vec<f64>,
+    dpsi_dt: Vec<f64>,
+}
+
 /// The KDK leapfrog with hierarchical time bins over a [`Particles`] set.
 pub struct Integrator {
     comoving: Option<Comoving>,
@@ -169,9 +183,10 @@ pub struct Integrator {
     max_steps: u64,
     vel_kick: Vec<[f64; 3]>,
     u_kick: Vec<f64>,
-    b_kick: Vec<[f64; 3]>,
-    psi_kick: Vec<f64>,
-    dpsi_dt: Vec<f64>,
+    /// The leapfrog's MHD variables, only when MHD runs (pure hydro stores none of them).
+    mhd_kick: Option<MhdKick>,
+    /// Particles per chunk of the density and force loops ([`LOOP_CHUNK`]).
+    loop_chunk: usize,
     omega: Vec<f64>,
     vsig: Vec<f64>,
     min_nb_bin: Vec<u8>,
@@ -179,8 +194,13 @@ pub struct Integrator {
     ti_begin: Vec<u64>,
     ti_end: Vec<u64>,
     state: GasState,
-    /// Neighbours of each gas particle from its last force computation (bin limiter).
-    ngb: Vec<Vec<u32>>,
+    /// Largest neighbour bin of each gas particle at its last force computation: the bin
+    /// limiter searches the tree only around particles whose neighbours may need waking.
+    max_nb_bin: Vec<u8>,
+    /// The SPH tree of the last force computation (positions and 2h supports of that moment),
+    /// kept for the bin limiter until the particles drift; rebuilt when missing (after a
+    /// restart).
+    sph_tree: Option<Tree>,
     t: f64,
     block: Option<Block>,
     initialised: bool,
@@ -258,9 +278,11 @@ impl Integrator {
             mhd,
             vel_kick: particles.vel.clone(),
             u_kick: particles.gas.u.clone(),
-            b_kick: particles.gas.b.clone(),
-            psi_kick: particles.gas.psi.clone(),
-            dpsi_dt: vec![0.0; ng],
+            mhd_kick: mhd.map(|_| MhdKick {
+                b: particles.gas.b.clone(),
+                psi: particles.gas.psi.clone(),
+                dpsi_dt: vec![0.0; ng],
+            }),
             omega: vec![1.0; ng],
             vsig: vec![0.0; ng],
             min_nb_bin: vec![u8::MAX; ng],
@@ -268,7 +290,9 @@ impl Integrator {
             ti_begin: vec![0; n],
             ti_end: vec![0; n],
             state: GasState::default(),
-            ngb: vec![Vec::new(); ng],
+            max_nb_bin: vec![0; ng],
+            sph_tree: None,
+            loop_chunk: LOOP_CHUNK,
             fixed: vec![false; n],
             lambda: 0.0,
             block_cap: None,
@@ -309,6 +333,13 @@ impl Integrator {
         }
         self.fixed = fixed;
         Ok(self)
+    }
+
+    /// Run the density and force loops over chunks of `n` particles instead of [`LOOP_CHUNK`]
+    /// (results do not depend on it: a test checks that bit for bit).
+    pub fn with_loop_chunk(mut self, n: usize) -> Self {
+        self.loop_chunk = n.max(1);
+        self
     }
 
     /// Add the cosmological-constant acceleration Ω_Λ H0² x (paper eq. 14) for runs in physical
@@ -511,7 +542,7 @@ impl Integrator {
         if let Some(cm) = self.comoving {
             let a = self.a_now;
             return SphView {
-                pos: Some(self.p.pos[..ng].iter().map(|x| [a * x[0], a * x[1], a * x[2]]).collect()),
+                pos: Some((0..ng).map(|i| self.sph_position(i)).collect()),
                 vel: Some(self.p.vel[..ng].iter().map(|v| [v[0] / a, v[1] / a, v[2] / a]).collect()),
                 boundary: Some(Boundary::periodic([a * cm.box_size; 3])),
                 hubble: cm.hubble(a),
@@ -580,6 +611,7 @@ impl Integrator {
         let pos = view.pos.unwrap_or_else(|| std::mem::take(&mut self.p.pos));
         let vel = view.vel.unwrap_or_else(|| std::mem::take(&mut self.p.vel));
         let (sph_pos, sph_vel) = (&pos[..ng], &vel[..ng]);
+        self.sph_tree = None; // the previous step's tree goes before this one is built
         let mut tree = Tree::build(sph_pos, &vec![0.0; ng], None, boundary);
         let mut dens_set = gas_active.to_vec();
         if !self.initialised {
@@ -587,21 +619,23 @@ impl Integrator {
             dens_set.extend((0..ng).filter(|&i| self.fixed[i] && (self.p.gas.rho[i] <= 0.0 || self.p.gas.h[i] <= 0.0)));
         }
         let h_default = self.default_h(sph_pos, &dens_set);
-        let inp = DensityInput { pos: sph_pos, vel: sph_vel, mass: &self.p.mass[..ng], h: &self.p.gas.h };
-        match &self.mhd {
-            Some(_) => {
-                let hook = crate::mhd::hooks::DivB { b: &self.p.gas.b };
-                let res = density_with(&self.par, &tree, &inp, &hook, &dens_set, h_default);
-                self.store_density(&dens_set, &res, |&div_b| div_b);
-            }
-            None => {
-                let res = density(&self.par, &tree, &inp, &dens_set, h_default);
-                self.store_density(&dens_set, &res, |_| 0.0);
+        // (a particle's density reads only its own h, as the starting guess: chunks are free)
+        for chunk in dens_set.chunks(self.loop_chunk) {
+            let inp = DensityInput { pos: sph_pos, vel: sph_vel, mass: &self.p.mass[..ng], h: &self.p.gas.h };
+            match &self.mhd {
+                Some(_) => {
+                    let hook = crate::mhd::hooks::DivB { b: &self.p.gas.b };
+                    let res = density_with(&self.par, &tree, &inp, &hook, chunk, h_default);
+                    self.store_density(chunk, &res, |&div_b| div_b);
+                }
+                None => {
+                    let res = density(&self.par, &tree, &inp, chunk, h_default);
+                    self.store_density(chunk, &res, |_| 0.0);
+                }
             }
         }
         self.update_gas_state();
-        let supp: Vec<f64> = self.p.gas.h.iter().map(|h| 2.0 * h).collect();
-        tree.set_radius(&supp);
+        tree.set_radius(&self.gas_support());
         self.sph_forces(&tree, sph_pos, sph_vel, view.hubble, gas_active);
         if lent_pos {
             self.p.pos = pos;
@@ -610,6 +644,36 @@ impl Integrator {
             self.p.vel = vel;
         }
         self.add_frame_terms(gas_active, view.hubble);
+        self.sph_tree = Some(tree);
+    }
+
+    /// The kernel supports 2h of all gas (the SPH tree's search radii).
+    fn gas_support(&self) -> Vec<f64> {
+        self.p.gas.h.iter().map(|h| 2.0 * h).collect()
+    }
+
+    /// Gas particle i's position as the SPH loops see it (see [`frame`]; comoving: a·x).
+    #[inline]
+    fn sph_position(&self, i: usize) -> [f64; 3] {
+        let x = self.p.pos[i];
+        match self.comoving {
+            Some(_) => {
+                let a = self.a_now;
+                [a * x[0], a * x[1], a * x[2]]
+            }
+            None => x,
+        }
+    }
+
+    /// The SPH tree at the current positions with supports 2h, as the last force loop had it
+    /// (positions and h have not changed since: the bin limiter runs before the next drift).
+    fn limiter_tree(&self) -> Tree {
+        let ng = self.p.n_gas();
+        let view = self.sph_view();
+        let pos = view.pos.as_deref().unwrap_or(&self.p.pos[..ng]);
+        let mut tree = Tree::build(pos, &vec![0.0; ng], None, view.boundary.unwrap_or(self.boundary));
+        tree.set_radius(&self.gas_support());
+        tree
     }
 
     /// Keep the density loop's results for `set`; `div_b` reads the hook's ∇·B.
@@ -631,7 +695,7 @@ impl Integrator {
     /// Pressure, wave speed (fast magnetosonic with MHD) and viscosity switch of all gas.
     fn update_gas_state(&mut self) {
         let g = &self.p.gas;
-        self.state = GasState::compute(&self.par, &g.u, &g.rho, &g.h, &g.div_v, &g.curl_v);
+        self.state.update(&self.par, &g.u, &g.rho, &g.h, &g.div_v, &g.curl_v);
         if let Some(m) = &self.mhd {
             // fast magnetosonic speed in the Courant condition and viscosity signal speed
             for i in 0..g.len() {
@@ -640,16 +704,41 @@ impl Integrator {
         }
     }
 
-    /// The force loop over `gas_active` (hydro, plus the MHD hook when there is a field).
+    /// The force loop over `gas_active` (hydro, plus the MHD hook when there is a field), one
+    /// chunk at a time.
     fn sph_forces(&mut self, tree: &Tree, pos: &[[f64; 3]], vel: &[[f64; 3]], hubble: f64, gas_active: &[usize]) {
-        // The loop returns new neighbour lists for `gas_active`: free the old ones first, so the
-        // two sets never coexist (nothing reads them before they are replaced).
-        for &a in gas_active {
-            self.ngb[a] = Vec::new();
+        for chunk in gas_active.chunks(self.loop_chunk) {
+            let inp = self.force_input(pos, vel, hubble);
+            match self.mhd {
+                Some(m) => {
+                    let g = &self.p.gas;
+                    let hook = crate::mhd::hooks::MhdForce { par: &m, b: &g.b, psi: &g.psi };
+                    let sums = force_with(&self.par, tree, &inp, &hook, chunk);
+                    for (&a, s) in chunk.iter().zip(sums) {
+                        let g = &mut self.p.gas;
+                        g.db_dt[a] = s.extra.db_dt;
+                        let div_v = g.div_v[a] + 3.0 * hubble; // the full ∇·v dilutes ψ
+                        let rate = m.psi_rate(g.psi[a], self.state.c[a], s.extra.div_b, div_v, g.h[a]);
+                        self.mhd_kick.as_mut().expect("MHD runs with its leapfrog variables").dpsi_dt[a] = rate;
+                        self.store_force(a, s);
+                    }
+                }
+                None => {
+                    let sums = force(&self.par, tree, &inp, chunk);
+                    for (&a, s) in chunk.iter().zip(sums) {
+                        self.p.gas.db_dt[a] = [0.0; 3];
+                        self.store_force(a, s);
+                    }
+                }
+            }
         }
+    }
+
+    /// What the force loop reads: the frame's positions and velocities, the rest from the gas.
+    fn force_input<'a>(&'a self, pos: &'a [[f64; 3]], vel: &'a [[f64; 3]], hubble: f64) -> ForceInput<'a> {
         let ng = self.p.n_gas();
         let g = &self.p.gas;
-        let inp = ForceInput {
+        ForceInput {
             pos,
             vel,
             mass: &self.p.mass[..ng],
@@ -660,26 +749,6 @@ impl Integrator {
             state: &self.state,
             bin: &self.bin[..ng],
             hubble,
-        };
-        match self.mhd {
-            Some(m) => {
-                let hook = crate::mhd::hooks::MhdForce { par: &m, b: &g.b, psi: &g.psi };
-                let sums = force_with(&self.par, tree, &inp, &hook, gas_active);
-                for (&a, s) in gas_active.iter().zip(sums) {
-                    let g = &mut self.p.gas;
-                    g.db_dt[a] = s.extra.db_dt;
-                    let div_v = g.div_v[a] + 3.0 * hubble; // the full ∇·v dilutes ψ
-                    self.dpsi_dt[a] = m.psi_rate(g.psi[a], self.state.c[a], s.extra.div_b, div_v, g.h[a]);
-                    self.store_force(a, s);
-                }
-            }
-            None => {
-                let sums = force(&self.par, tree, &inp, gas_active);
-                for (&a, s) in gas_active.iter().zip(sums) {
-                    self.p.gas.db_dt[a] = [0.0; 3];
-                    self.store_force(a, s);
-                }
-            }
         }
     }
 
@@ -689,7 +758,7 @@ impl Integrator {
         self.p.gas.du_dt[a] = s.du_dt;
         self.vsig[a] = s.vsig;
         self.min_nb_bin[a] = s.min_bin;
-        self.ngb[a] = s.neighbours;
+        self.max_nb_bin[a] = s.max_bin;
     }
 
     /// The frame's exact terms (see [`frame`]): the Hubble flow's share of du/dt and dB/dt, and
@@ -771,8 +840,8 @@ impl Integrator {
                         return Err(bad("dB/dt", g.db_dt[i][c]));
                     }
                 }
-                if !self.dpsi_dt[i].is_finite() {
-                    return Err(bad("dψ/dt", self.dpsi_dt[i]));
+                if let Some(k) = self.mhd_kick.as_ref().filter(|k| !k.dpsi_dt[i].is_finite()) {
+                    return Err(bad("dψ/dt", k.dpsi_dt[i]));
                 }
             }
         }
@@ -868,10 +937,12 @@ impl Integrator {
         if i < self.p.n_gas() {
             let u_old = self.u_kick[i];
             self.u_kick[i] = (u_old + self.p.gas.du_dt[i] * dt).max(0.5 * u_old).max(self.par.u_min);
-            for c in 0..3 {
-                self.b_kick[i][c] += self.p.gas.db_dt[i][c] * dt;
+            if let Some(k) = &mut self.mhd_kick {
+                for c in 0..3 {
+                    k.b[i][c] += self.p.gas.db_dt[i][c] * dt;
+                }
+                k.psi[i] += k.dpsi_dt[i] * dt;
             }
-            self.psi_kick[i] += self.dpsi_dt[i] * dt;
         }
     }
 
@@ -879,35 +950,54 @@ impl Integrator {
         self.p.vel[i] = self.vel_kick[i];
         if i < self.p.n_gas() {
             self.p.gas.u[i] = self.u_kick[i];
-            self.p.gas.b[i] = self.b_kick[i];
-            self.p.gas.psi[i] = self.psi_kick[i];
+            if let Some(k) = &self.mhd_kick {
+                self.p.gas.b[i] = k.b[i];
+                self.p.gas.psi[i] = k.psi[i];
+            }
         }
     }
 
-    /// Wake inactive gas neighbours of the active particles whose bins exceed the limiter.
-    /// Saitoh–Makino limiter: wake the neighbours of `active` whose bin exceeds theirs by more
-    /// than `bin_limiter`. Uses the neighbour lists of the force loop, which ran for every
-    /// particle in `active` at the current positions.
-    fn wake_neighbours(&mut self, active: &[usize], blk: &Block, kick: bool) {
+    /// Saitoh–Makino limiter: wake the gas neighbours of `active` whose bin exceeds theirs by
+    /// more than `bin_limiter`; returns the particles woken. The neighbours are those of the
+    /// force loop, which ran for every particle in `active` at the current positions: the kept
+    /// SPH tree is searched again (SWIFT's way; no lists are stored), and only around particles
+    /// that can wake anyone. Mid-block (`kick`), only particles inside a running step are woken,
+    /// so the force loop's largest neighbour bin bounds what a search could find.
+    fn wake_neighbours(&mut self, active: &[usize], blk: &Block, kick: bool) -> Vec<usize> {
         let ng = self.p.n_gas();
         let lim = self.ts.bin_limiter as u32;
-        let mut wake: Vec<(usize, u8)> = Vec::new();
-        for &a in active {
-            if a >= ng {
-                continue;
-            }
-            let allowed = (self.bin[a] as u32 + lim).min(self.levels) as u8;
-            for &b in &self.ngb[a] {
-                let b = b as usize;
-                if !self.fixed[b] && self.bin[b] > allowed && (!kick || self.ti_begin[b] != blk.ti) {
-                    wake.push((b, allowed));
-                }
-            }
+        let allowed = |a: usize| (self.bin[a] as u32 + lim).min(self.levels) as u8;
+        let top = (0..ng).filter(|&b| !self.fixed[b]).map(|b| self.bin[b]).max().unwrap_or(0);
+        let wakers: Vec<usize> = active
+            .iter()
+            .copied()
+            .filter(|&a| a < ng && allowed(a) < top && (!kick || self.max_nb_bin[a] > allowed(a)))
+            .collect();
+        if wakers.is_empty() {
+            return Vec::new();
         }
+        if self.sph_tree.is_none() {
+            self.sph_tree = Some(self.limiter_tree());
+        }
+        let tree = self.sph_tree.as_ref().expect("tree set above");
+        let wakeable = |b: usize, k: u8| !self.fixed[b] && self.bin[b] > k && (!kick || self.ti_begin[b] != blk.ti);
+        let mut wake: Vec<(usize, u8)> = wakers
+            .par_iter()
+            .flat_map_iter(|&a| {
+                let k = allowed(a);
+                let mut found = Vec::new();
+                tree.for_each_symmetric(self.sph_position(a), 2.0 * self.p.gas.h[a], |hit| {
+                    if hit.j != a && hit.r > 0.0 && wakeable(hit.j, k) {
+                        found.push((hit.j, k));
+                    }
+                });
+                found
+            })
+            .collect();
         wake.sort_unstable();
         wake.dedup_by(|x, y| x.0 == y.0); // keeps the smallest allowed bin per particle
         self.why_count[Limit::Woken as usize] += wake.len() as u64;
-        for (b, k) in wake {
+        for &(b, k) in &wake {
             if kick {
                 // mid-block: shorten the running step and correct its opening kick
                 let step = 1u64 << k;
@@ -923,6 +1013,7 @@ impl Integrator {
                 self.ti_end[b] = self.ti_begin[b] + (1u64 << k);
             }
         }
+        wake.into_iter().map(|(b, _)| b).collect()
     }
 
     fn start_block(&mut self, target: f64) -> Result<(), IntegrateError> {
@@ -949,10 +1040,10 @@ impl Integrator {
                 self.ti_end[i] = u64::MAX;
             }
         }
-        // two passes propagate the limiter by two neighbour generations
-        for _ in 0..2 {
-            self.wake_neighbours(&movers, &blk, false);
-        }
+        // two passes propagate the limiter by two neighbour generations; in the second only
+        // the particles woken by the first can wake anyone (the others' neighbours already fit)
+        let woken = self.wake_neighbours(&movers, &blk, false);
+        self.wake_neighbours(&woken, &blk, false);
         for &i in &movers {
             let dt = (self.ti_end[i] - self.ti_begin[i]) as f64 * blk.tick * 0.5;
             self.kick(i, dt);
@@ -1053,6 +1144,7 @@ impl Integrator {
         if dt == 0.0 {
             return;
         }
+        self.sph_tree = None; // its positions and supports are about to change
         let ng = self.p.n_gas();
         let dim = self.p.dim as f64;
         let h_min = self.h_min_at(self.comoving.map_or(1.0, |cm| cm.a(self.t + dt)));
@@ -1082,10 +1174,12 @@ impl Integrator {
                 let g = &mut self.p.gas;
                 let u_old = g.u[i];
                 g.u[i] = (u_old + g.du_dt[i] * dt).max(0.5 * u_old).max(self.par.u_min);
-                for c in 0..3 {
-                    g.b[i][c] += g.db_dt[i][c] * dt;
+                if let Some(k) = &self.mhd_kick {
+                    for c in 0..3 {
+                        g.b[i][c] += g.db_dt[i][c] * dt;
+                    }
+                    g.psi[i] += k.dpsi_dt[i] * dt;
                 }
-                g.psi[i] += self.dpsi_dt[i] * dt;
                 let f = (-(g.div_v[i] + hub3) * dt).clamp(-1.0, 1.0);
                 g.rho[i] *= f.exp();
                 g.h[i] = (g.h[i] * (-f / dim).exp()).max(h_min);

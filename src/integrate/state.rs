@@ -1,8 +1,8 @@
 //! Export and import of the integrator's complete state, for exact restarts: a run continued
 //! from a checkpoint takes exactly the steps, and produces exactly the bits, of a run that was
 //! never stopped. Saved: the particles (every field, predicted values included), the leapfrog's
-//! kicked v, u, B, ψ, the rates dψ/dt, Ω, v_sig, the time bins, step starts and ends, neighbour
-//! lists and minimum neighbour bins of the bin limiter, the current block (a checkpoint may fall
+//! kicked v, u, B, ψ, the rates dψ/dt, Ω, v_sig, the time bins, step starts and ends, the
+//! minimum neighbour bins of the bin limiter, the current block (a checkpoint may fall
 //! inside one), time, scale factor, counters, and the gravity solver's own state. Not saved: what
 //! the configuration determines (SPH/MHD parameters, time-step criteria, the block cap, Λ, the
 //! comoving background), and the per-call scratch recomputed at every force call.
@@ -29,23 +29,17 @@ impl Integrator {
         r.put_u8s("fixed", self.fixed.iter().map(|&f| f as u8).collect::<Vec<_>>());
         r.put_vec3s("vel_kick", &self.vel_kick);
         r.put_f64s("u_kick", &self.u_kick);
-        r.put_vec3s("b_kick", &self.b_kick);
-        r.put_f64s("psi_kick", &self.psi_kick);
-        r.put_f64s("dpsi_dt", &self.dpsi_dt);
+        if let Some(k) = &self.mhd_kick {
+            r.put_vec3s("b_kick", &k.b);
+            r.put_f64s("psi_kick", &k.psi);
+            r.put_f64s("dpsi_dt", &k.dpsi_dt);
+        }
         r.put_f64s("omega", &self.omega);
         r.put_f64s("vsig", &self.vsig);
         r.put_u8s("min_nb_bin", &self.min_nb_bin);
         r.put_u8s("bin", &self.bin);
         r.put_u64s("ti_begin", &self.ti_begin);
         r.put_u64s("ti_end", &self.ti_end);
-        let offsets: Vec<u64> = std::iter::once(0)
-            .chain(self.ngb.iter().scan(0u64, |s, l| {
-                *s += l.len() as u64;
-                Some(*s)
-            }))
-            .collect();
-        r.put_u64s("ngb_offsets", offsets);
-        r.put_u64s("ngb", self.ngb.iter().flatten().map(|&j| j as u64).collect::<Vec<_>>());
         if let Some(b) = &self.block {
             r.put_f64s("block", vec![b.t0, b.dt, b.tick]);
             r.put_u64s("block_ticks", vec![b.ti, b.len]);
@@ -80,9 +74,12 @@ impl Integrator {
         let u64s = |name: &str| r.u64s(name, Some(n)).map(<[u64]>::to_vec).map_err(setup);
         self.vel_kick = v3("vel_kick", n)?;
         self.u_kick = f("u_kick", ng)?;
-        self.b_kick = v3("b_kick", ng)?;
-        self.psi_kick = f("psi_kick", ng)?;
-        self.dpsi_dt = f("dpsi_dt", ng)?;
+        if let Some(k) = &mut self.mhd_kick {
+            // (a pure-hydro run stores none; older checkpoints of one hold unused copies)
+            k.b = v3("b_kick", ng)?;
+            k.psi = f("psi_kick", ng)?;
+            k.dpsi_dt = f("dpsi_dt", ng)?;
+        }
         self.omega = f("omega", ng)?;
         self.vsig = f("vsig", ng)?;
         self.min_nb_bin = u8s("min_nb_bin", ng)?;
@@ -90,7 +87,8 @@ impl Integrator {
         self.fixed = u8s("fixed", n)?.into_iter().map(|x| x != 0).collect();
         self.ti_begin = u64s("ti_begin")?;
         self.ti_end = u64s("ti_end")?;
-        self.ngb = saved_neighbours(r, ng)?;
+        self.max_nb_bin = vec![0; ng]; // set again by the next force loop, before it is read
+        self.sph_tree = None; // rebuilt from the restored positions when the limiter needs it
         self.t = r.f64("t").map_err(setup)?;
         self.a_now = r.f64("a_now").map_err(setup)?;
         self.steps = r.u64("steps").map_err(setup)?;
@@ -117,14 +115,4 @@ impl Integrator {
         }
         Ok(Some(Block { t0: b[0], dt: b[1], tick: b[2], ti: k[0], len: k[1] }))
     }
-}
-
-/// The bin limiter's neighbour lists (gas indices) from their flattened form.
-fn saved_neighbours(r: &Record, ng: usize) -> Result<Vec<Vec<u32>>, IntegrateError> {
-    let off = r.u64s("ngb_offsets", Some(ng + 1)).map_err(setup)?;
-    let flat = r.u64s("ngb", off.last().map(|&l| l as usize)).map_err(setup)?;
-    if off[0] != 0 || off.windows(2).any(|w| w[0] > w[1]) || flat.iter().any(|&j| j >= ng as u64) {
-        return Err(setup("neighbour lists are inconsistent".into()));
-    }
-    Ok(off.windows(2).map(|w| flat[w[0] as usize..w[1] as usize].iter().map(|&j| j as u32).collect()).collect())
 }

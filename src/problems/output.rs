@@ -1,11 +1,12 @@
 //! The output contract of `frozenflux problem NAME --out DIR` (DESIGN.md): `final.csv`,
 //! `summary.json`, `energies.csv`; PNG profiles are written by each problem.
 
-use crate::io::atomic_write;
+use crate::io::{atomic_write, atomic_write_with};
 use crate::particles::Particles;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
+use std::io::Write as _;
 use std::path::Path;
 use std::time::Instant;
 
@@ -26,28 +27,32 @@ pub fn write_energies(dir: &Path, rows: &[EnergyRow]) -> std::io::Result<()> {
 /// `b_scale` converts the internal field to the problem's field unit (e.g. 1/√(4π) for
 /// Heaviside–Lorentz test problems).
 pub fn write_final_csv(dir: &Path, p: &Particles, pressure: &[f64], b_scale: f64) -> std::io::Result<()> {
-    let mut s = String::from("id,x,y,z,vx,vy,vz,rho,p,u,h,Bx,By,Bz,divB\n");
-    let ng = p.n_gas();
-    for i in 0..p.len() {
-        let [x, y, z] = p.pos[i];
-        let [vx, vy, vz] = p.vel[i];
-        let (rho, pr, u, h, b, db) = if i < ng {
-            let g = &p.gas;
-            (g.rho[i], pressure[i], g.u[i], g.h[i], g.b[i], g.div_b[i])
-        } else {
-            (0.0, 0.0, 0.0, 0.0, [0.0; 3], 0.0)
-        };
-        let _ = writeln!(
-            s,
-            "{},{x},{y},{z},{vx},{vy},{vz},{rho},{pr},{u},{h},{},{},{},{}",
-            p.id[i],
-            b[0] * b_scale,
-            b[1] * b_scale,
-            b[2] * b_scale,
-            db * b_scale
-        );
-    }
-    atomic_write(&dir.join("final.csv"), s.as_bytes())
+    // streamed row by row: at 10⁶ particles the whole text would be ~350 MB, the run's peak
+    atomic_write_with(&dir.join("final.csv"), |f| {
+        let mut w = std::io::BufWriter::with_capacity(1 << 20, f);
+        writeln!(w, "id,x,y,z,vx,vy,vz,rho,p,u,h,Bx,By,Bz,divB")?;
+        let ng = p.n_gas();
+        for i in 0..p.len() {
+            let [x, y, z] = p.pos[i];
+            let [vx, vy, vz] = p.vel[i];
+            let (rho, pr, u, h, b, db) = if i < ng {
+                let g = &p.gas;
+                (g.rho[i], pressure[i], g.u[i], g.h[i], g.b[i], g.div_b[i])
+            } else {
+                (0.0, 0.0, 0.0, 0.0, [0.0; 3], 0.0)
+            };
+            writeln!(
+                w,
+                "{},{x},{y},{z},{vx},{vy},{vz},{rho},{pr},{u},{h},{},{},{},{}",
+                p.id[i],
+                b[0] * b_scale,
+                b[1] * b_scale,
+                b[2] * b_scale,
+                db * b_scale
+            )?;
+        }
+        w.flush()
+    })
 }
 
 /// `summary.json`: the contract's fields plus problem-specific extras.

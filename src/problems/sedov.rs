@@ -92,6 +92,7 @@ pub fn run(args: &ProblemArgs) -> anyhow::Result<Summary> {
     for (i, w) in weights.iter().enumerate() {
         p.gas.u[i] = u0 + E_BLAST * w / (wsum * m);
     }
+    drop(weights); // 8 bytes per particle, not needed during the run
     std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
     log::info!("sedov: {} particles, {}", p.len(), par.describe());
     let mut integ = Integrator::new(p, &cfg, None, Boundary::periodic([1.0; 3]))?;

@@ -1,6 +1,6 @@
 //! The force loop (gather–scatter over max(2h_a, 2h_b)): dv/dt eq. (6), du/dt eq. (7), the
-//! maximum signal velocity for the Courant condition, and the smallest time bin among the
-//! neighbours (for the Saitoh & Makino limiter).
+//! maximum signal velocity for the Courant condition, and the smallest and largest time bins
+//! among the neighbours (for the Saitoh & Makino limiter).
 //!
 //! Each active particle's sums are formed by one thread in the tree's fixed neighbour order, so
 //! the result does not depend on the number of threads. Other physics adds its pair terms
@@ -55,9 +55,9 @@ pub struct ForceSum<E = ()> {
     pub vsig: f64,
     /// Smallest time bin among the neighbours.
     pub min_bin: u8,
-    /// The neighbours interacted with (gas indices, tree order): the integrator's time-bin
-    /// limiter reuses them instead of searching the tree again.
-    pub neighbours: Vec<u32>,
+    /// Largest time bin among the neighbours: the integrator's time-bin limiter searches the
+    /// tree again only for particles whose neighbours may need waking (no lists are kept).
+    pub max_bin: u8,
 }
 
 impl<E: Pack> Pack for ForceSum<E> {
@@ -67,7 +67,7 @@ impl<E: Pack> Pack for ForceSum<E> {
         self.extra.pack(out);
         self.vsig.pack(out);
         self.min_bin.pack(out);
-        self.neighbours.pack(out);
+        self.max_bin.pack(out);
     }
     fn unpack(w: &mut &[f64]) -> Self {
         ForceSum {
@@ -76,7 +76,7 @@ impl<E: Pack> Pack for ForceSum<E> {
             extra: E::unpack(w),
             vsig: f64::unpack(w),
             min_bin: u8::unpack(w),
-            neighbours: Vec::unpack(w),
+            max_bin: u8::unpack(w),
         }
     }
 }
@@ -185,11 +185,8 @@ fn force_in<K: KernelEval, V: ViscosityLaw, const GRAD_H: bool, H: ForceHook>(
                 sum.du_dt += du;
             }
             sum.min_bin = sum.min_bin.min(inp.bin[b]);
-            sum.neighbours.push(b as u32);
+            sum.max_bin = sum.max_bin.max(inp.bin[b]);
         });
-        // pushes leave up to twice the length allocated, and every active particle's list is
-        // held until the loop ends (then kept for the time-bin limiter): return it tight
-        sum.neighbours.shrink_to_fit();
         sum
     })
 }

@@ -133,16 +133,22 @@ pub struct GasState {
 impl GasState {
     /// Equation of state and switch for every gas particle from u, ρ, h, ∇·v, ∇×v.
     pub fn compute(par: &SphParams, u: &[f64], rho: &[f64], h: &[f64], div_v: &[f64], curl_v: &[f64]) -> Self {
-        let n = u.len();
-        let mut s = Self { p: vec![0.0; n], c: vec![0.0; n], f_visc: vec![1.0; n] };
-        for i in 0..n {
-            s.p[i] = pressure(par.gamma, u[i], rho[i]);
-            s.c[i] = sound_speed(par.gamma, u[i]);
-            if par.balsara {
-                s.f_visc[i] = balsara_factor(div_v[i], curl_v[i], s.c[i], h[i]);
-            }
-        }
+        let mut s = Self::default();
+        s.update(par, u, rho, h, div_v, curl_v);
         s
+    }
+
+    /// [`GasState::compute`] into the existing arrays (no second copy alive during a step).
+    pub fn update(&mut self, par: &SphParams, u: &[f64], rho: &[f64], h: &[f64], div_v: &[f64], curl_v: &[f64]) {
+        let n = u.len();
+        self.p.resize(n, 0.0);
+        self.c.resize(n, 0.0);
+        self.f_visc.resize(n, 1.0);
+        for i in 0..n {
+            self.p[i] = pressure(par.gamma, u[i], rho[i]);
+            self.c[i] = sound_speed(par.gamma, u[i]);
+            self.f_visc[i] = if par.balsara { balsara_factor(div_v[i], curl_v[i], self.c[i], h[i]) } else { 1.0 };
+        }
     }
 }
 
