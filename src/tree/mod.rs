@@ -77,7 +77,7 @@ impl Boundary {
 
 const LEAF: usize = 8;
 
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Default, PartialEq)]
 struct Node {
     lo: [f64; 3],
     hi: [f64; 3],
@@ -122,9 +122,9 @@ impl Tree {
             Some(ix) => ix.to_vec(),
             None => (0..pos.len()).collect(),
         };
-        let mut nodes = Vec::with_capacity(2 * order.len() / LEAF + 2);
+        let mut nodes = vec![Node::default(); if order.is_empty() { 0 } else { node_count(order.len()) }];
         if !order.is_empty() {
-            build_node(pos, radius, &mut order, 0, &mut nodes);
+            build_into(pos, radius, &mut order, 0, &mut nodes, 0);
         }
         let pts = order.iter().map(|&i| pos[i]).collect();
         let radius = order.iter().map(|&i| radius[i]).collect();
@@ -240,7 +240,24 @@ impl Tree {
     }
 }
 
-fn build_node(pos: &[[f64; 3]], radius: &[f64], order: &mut [usize], offset: usize, nodes: &mut Vec<Node>) -> usize {
+/// Nodes of the tree over `n` points: a node splits at the median until at most [`LEAF`] remain
+/// (fewer are used only where all of a node's points coincide, which leaves unused slots).
+fn node_count(n: usize) -> usize {
+    if n <= LEAF {
+        1
+    } else {
+        1 + node_count(n / 2) + node_count(n - n / 2)
+    }
+}
+
+/// Subtrees at least this large are built in parallel (rayon), below it serially.
+const PAR_BUILD: usize = 1 << 14;
+
+/// Build the subtree over `order` (the points `offset..` in tree order) into `slots`, its nodes
+/// in pre-order with the root at `slots[0]`, whose global index is `id`. Each subtree's slots
+/// are known in advance ([`node_count`]), so the two halves of a large node are built in
+/// parallel into their own parts of the array: the tree is the same for any thread count.
+fn build_into(pos: &[[f64; 3]], radius: &[f64], order: &mut [usize], offset: usize, slots: &mut [Node], id: usize) {
     let mut lo = [f64::INFINITY; 3];
     let mut hi = [f64::NEG_INFINITY; 3];
     let mut rmax: f64 = 0.0;
@@ -251,23 +268,31 @@ fn build_node(pos: &[[f64; 3]], radius: &[f64], order: &mut [usize], offset: usi
         }
         rmax = rmax.max(radius[i]);
     }
-    let id = nodes.len();
-    nodes.push(Node { lo, hi, start: offset, end: offset + order.len(), left: 0, right: 0, rmax });
+    let (root, rest) = slots.split_first_mut().expect("a slot for every node");
+    *root = Node { lo, hi, start: offset, end: offset + order.len(), left: 0, right: 0, rmax };
     if order.len() <= LEAF {
-        return id;
+        return;
     }
     let axis = (0..3).max_by(|&a, &b| (hi[a] - lo[a]).total_cmp(&(hi[b] - lo[b]))).unwrap_or(0);
     if hi[axis] - lo[axis] <= 0.0 {
-        return id; // all points coincide: keep as one (large) leaf
+        return; // all points coincide: keep as one (large) leaf
     }
     let mid = order.len() / 2;
     order.select_nth_unstable_by(mid, |&a, &b| pos[a][axis].total_cmp(&pos[b][axis]).then(a.cmp(&b)));
     let (l, r) = order.split_at_mut(mid);
-    let left = build_node(pos, radius, l, offset, nodes);
-    let right = build_node(pos, radius, r, offset + mid, nodes);
-    nodes[id].left = left;
-    nodes[id].right = right;
-    id
+    let (ls, rs) = rest.split_at_mut(node_count(mid));
+    let (left, right) = (id + 1, id + 1 + ls.len());
+    root.left = left;
+    root.right = right;
+    if l.len() + r.len() >= PAR_BUILD {
+        rayon::join(
+            || build_into(pos, radius, l, offset, ls, left),
+            || build_into(pos, radius, r, offset + mid, rs, right),
+        );
+    } else {
+        build_into(pos, radius, l, offset, ls, left);
+        build_into(pos, radius, r, offset + mid, rs, right);
+    }
 }
 
 #[cfg(test)]
@@ -275,6 +300,63 @@ mod tests {
     use super::*;
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
+
+    /// The serial pre-order build without precomputed slots (the reference for the slotted one).
+    fn pushed_build(
+        pos: &[[f64; 3]],
+        radius: &[f64],
+        order: &mut [usize],
+        offset: usize,
+        nodes: &mut Vec<Node>,
+    ) -> usize {
+        let mut nd = Node { lo: [f64::INFINITY; 3], hi: [f64::NEG_INFINITY; 3], start: offset, ..Node::default() };
+        nd.end = offset + order.len();
+        for &i in order.iter() {
+            for c in 0..3 {
+                nd.lo[c] = nd.lo[c].min(pos[i][c]);
+                nd.hi[c] = nd.hi[c].max(pos[i][c]);
+            }
+            nd.rmax = nd.rmax.max(radius[i]);
+        }
+        let id = nodes.len();
+        let (lo, hi) = (nd.lo, nd.hi);
+        nodes.push(nd);
+        let axis = (0..3).max_by(|&a, &b| (hi[a] - lo[a]).total_cmp(&(hi[b] - lo[b]))).unwrap();
+        if order.len() <= LEAF || hi[axis] - lo[axis] <= 0.0 {
+            return id;
+        }
+        let mid = order.len() / 2;
+        order.select_nth_unstable_by(mid, |&a, &b| pos[a][axis].total_cmp(&pos[b][axis]).then(a.cmp(&b)));
+        let (l, r) = order.split_at_mut(mid);
+        nodes[id].left = pushed_build(pos, radius, l, offset, nodes);
+        nodes[id].right = pushed_build(pos, radius, r, offset + mid, nodes);
+        id
+    }
+
+    /// Above [`PAR_BUILD`] points the halves are built in parallel: the tree must be the one a
+    /// single thread builds, node for node (and its slot count the one [`node_count`] says).
+    #[test]
+    fn parallel_build_is_the_serial_tree() {
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let n = 3 * PAR_BUILD + 5;
+        let mut pos: Vec<[f64; 3]> = (0..n).map(|_| [rng.random(), rng.random(), rng.random()]).collect();
+        pos[7] = pos[3]; // a coincident pair
+        let rad: Vec<f64> = (0..n).map(|_| 0.01 * rng.random::<f64>()).collect();
+        let build = |threads| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            pool.install(|| Tree::build(&pos, &rad, None, Boundary::open()))
+        };
+        let (one, two) = (build(1), build(2));
+        assert_eq!(one.nodes.len(), node_count(n));
+        assert!(one.nodes == two.nodes && one.order == two.order);
+        // and the tree the plain recursive, push-as-you-go build gives
+        let mut order: Vec<usize> = (0..n).collect();
+        let mut nodes = Vec::new();
+        pushed_build(&pos, &rad, &mut order, 0, &mut nodes);
+        assert!(nodes == two.nodes && order == two.order);
+        assert!(one.nodes.iter().skip(1).all(|nd| nd.end > nd.start), "no unused slots here");
+        check(&pos, &rad, Boundary::open());
+    }
 
     fn brute(pos: &[[f64; 3]], rad: &[f64], x: [f64; 3], r: f64, sym: bool, b: Boundary) -> Vec<usize> {
         let mut v: Vec<usize> = (0..pos.len())
