@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """The speed and scaling targets of issues 12 and 13 against the latest measurements.
 
-    python3 validation/targets.py [--paper-log LOG] [--x8-log LOG]
+    python3 validation/targets.py [--paper-log LOG] [--x8-log LOG [RESTART_LOG ...]]
 
 Reads the benchmark results already in validation/results/ (gadget2_side_by_side.json,
 bench.json, mpi_scaling.json) and, optionally, the log of a paper-size run z = 15 -> 0 made under
@@ -91,26 +91,36 @@ def paper_row(log):
             measured, verdict(wall / 60 if wall else None, 20.0, False), Path(log).name]
 
 
-def x8_row(log):
-    text = Path(log).read_text()
-    steps, wall, user, _ = time_log_stats(text)
-    parts = re.search(r"particles: gas (\d+), dark matter (\d+), boundary (\d+)", text)
+def x8_row(logs):
+    """The 8x run from its logs in order (the first run, then each `run --restart`): particle
+    counts from the first, progress from the last; the wall time is summed over the logs, so it
+    includes the steps redone after each restart from the latest checkpoint."""
+    texts = [Path(log).read_text() for log in logs]
+    parts = re.search(r"particles: gas (\d+), dark matter (\d+), boundary (\d+)", texts[0])
     n = sum(int(x) for x in parts.groups()) if parts else None
-    if steps is not None and "Exit status: 0" in text:
-        measured, status = f"z = 0 reached: {steps} steps, {wall / 3600:.2f} h wall", "met"
+    elapsed = 0.0
+    for t in texts:
+        _, wall, _, _ = time_log_stats(t)
+        last = re.findall(r"elapsed (\d+) s", t)
+        elapsed += wall if wall else (int(last[-1]) if last else 0)
+    steps, _, _, _ = time_log_stats(texts[-1])
+    sessions = f"{len(logs)} sittings, " if len(logs) > 1 else ""
+    if steps is not None and "Exit status: 0" in texts[-1]:
+        measured, status = f"z = 0 reached: {steps} steps, {sessions}{elapsed / 3600:.2f} h wall", "met"
     else:
-        last = re.findall(r"step (\d+) z=([\d.]+), elapsed (\d+) s", text)
-        measured = (f"running: step {last[-1][0]} at z = {last[-1][1]} after {int(last[-1][2]) / 3600:.2f} h"
+        last = re.findall(r"step (\d+) z=([\d.]+), elapsed (\d+) s", texts[-1])
+        measured = (f"running: step {last[-1][0]} at z = {last[-1][1]} after {sessions}{elapsed / 3600:.2f} h"
                     if last else "started")
         status = "not yet"
     return [f"the chaotic cluster at 8× the paper's mass resolution ({n:,} particles) to z = 0" if n else
-            "the chaotic cluster at 8× the paper's mass resolution to z = 0", "run to z = 0", measured, status, Path(log).name]
+            "the chaotic cluster at 8× the paper's mass resolution to z = 0", "run to z = 0", measured, status,
+            ", ".join(Path(log).name for log in logs)]
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--paper-log", help="log of a paper-size run z = 15 -> 0 under /usr/bin/time -v")
-    ap.add_argument("--x8-log", help="log of the 8x chaotic-cluster run")
+    ap.add_argument("--x8-log", nargs="+", help="logs of the 8x chaotic-cluster run, first run then restarts")
     a = ap.parse_args()
     rows = gadget_rows() + bench_rows()
     if a.paper_log:
@@ -119,7 +129,7 @@ def main():
         rows.append(x8_row(a.x8_log))
     rows += mpi_rows()
     cmd = "python3 validation/targets.py" + (f" --paper-log {a.paper_log}" if a.paper_log else "") + (
-        f" --x8-log {a.x8_log}" if a.x8_log else "")
+        f" --x8-log {' '.join(a.x8_log)}" if a.x8_log else "")
     write_results("targets", cmd, [("target", ""), ("goal", ""), ("measured", ""), ("status", ""), ("from", "")], rows,
                   notes="Each row is read from the result file or run log named in its last column; nothing is "
                         "measured by this script.")
