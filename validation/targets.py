@@ -108,8 +108,8 @@ def x8_row(logs):
     if steps is not None and "Exit status: 0" in texts[-1]:
         measured, status = f"z = 0 reached: {steps} steps, {sessions}{elapsed / 3600:.2f} h wall", "met"
     else:
-        last = re.findall(r"step (\d+) z=([\d.]+), elapsed (\d+) s", texts[-1])
-        measured = (f"running: step {last[-1][0]} at z = {last[-1][1]} after {sessions}{elapsed / 3600:.2f} h"
+        last = [m for t in texts for m in re.findall(r"step (\d+) z=([\d.]+), elapsed (\d+) s", t)]
+        measured = (f"running: step {last[-1][0]} at z = {last[-1][1]} after {sessions}{elapsed / 3600:.2f} h wall (pauses for benchmarks included)"
                     if last else "started")
         status = "not yet"
     return [f"the chaotic cluster at 8× the paper's mass resolution ({n:,} particles) to z = 0" if n else
