@@ -53,7 +53,7 @@ use crate::config::{Config, TimestepConfig};
 use crate::gravity::GravitySolver;
 use crate::particles::{Kind, ParticleError, Particles};
 use crate::sph::density::{density, density_with, DensityInput, DensityResult};
-use crate::sph::force::{force, force_with, ForceInput, ForceSum};
+use crate::sph::force::{for_each_neighbour, force, force_with, ForceInput, ForceSum};
 use crate::sph::{GasState, SphParams};
 pub use crate::tree::Boundary;
 use frame::SphView;
@@ -958,12 +958,37 @@ impl Integrator {
     }
 
     /// Saitoh–Makino limiter: wake the gas neighbours of `active` whose bin exceeds theirs by
-    /// more than `bin_limiter`; returns the particles woken. The neighbours are those of the
-    /// force loop, which ran for every particle in `active` at the current positions: the kept
-    /// SPH tree is searched again (SWIFT's way; no lists are stored), and only around particles
-    /// that can wake anyone. Mid-block (`kick`), only particles inside a running step are woken,
-    /// so the force loop's largest neighbour bin bounds what a search could find.
+    /// more than `bin_limiter`; returns the particles woken. Mid-block (`kick`), only particles
+    /// inside a running step are woken, and the woken steps are shortened in place.
     fn wake_neighbours(&mut self, active: &[usize], blk: &Block, kick: bool) -> Vec<usize> {
+        let wake = self.wake_list(active, blk, kick);
+        self.why_count[Limit::Woken as usize] += wake.len() as u64;
+        for &(b, k) in &wake {
+            if kick {
+                // mid-block: shorten the running step and correct its opening kick
+                let step = 1u64 << k;
+                let new_end = (blk.ti / step + 1) * step;
+                if new_end < self.ti_end[b] {
+                    let dt = (new_end as f64 - self.ti_end[b] as f64) * blk.tick * 0.5;
+                    self.kick(b, dt);
+                    self.ti_end[b] = new_end;
+                }
+                self.bin[b] = k;
+            } else {
+                self.bin[b] = k;
+                self.ti_end[b] = self.ti_begin[b] + (1u64 << k);
+            }
+        }
+        wake.into_iter().map(|(b, _)| b).collect()
+    }
+
+    /// The limiter's wake list: (particle, bin it must drop to), sorted, one entry per particle
+    /// with the smallest bin. The neighbours are the force loop's ([`for_each_neighbour`]), which
+    /// ran for every particle in `active` at the current positions: the kept SPH tree is
+    /// searched again (SWIFT's way; no lists are stored), and only around particles that can
+    /// wake anyone. Mid-block the force loop's largest neighbour bin bounds what a search
+    /// could find, since the neighbours that can be woken have not changed bin since.
+    fn wake_list(&mut self, active: &[usize], blk: &Block, kick: bool) -> Vec<(usize, u8)> {
         let ng = self.p.n_gas();
         let lim = self.ts.bin_limiter as u32;
         let allowed = |a: usize| (self.bin[a] as u32 + lim).min(self.levels) as u8;
@@ -986,8 +1011,8 @@ impl Integrator {
             .flat_map_iter(|&a| {
                 let k = allowed(a);
                 let mut found = Vec::new();
-                tree.for_each_symmetric(self.sph_position(a), 2.0 * self.p.gas.h[a], |hit| {
-                    if hit.j != a && hit.r > 0.0 && wakeable(hit.j, k) {
+                for_each_neighbour(tree, a, self.sph_position(a), self.p.gas.h[a], |hit| {
+                    if wakeable(hit.j, k) {
                         found.push((hit.j, k));
                     }
                 });
@@ -996,24 +1021,7 @@ impl Integrator {
             .collect();
         wake.sort_unstable();
         wake.dedup_by(|x, y| x.0 == y.0); // keeps the smallest allowed bin per particle
-        self.why_count[Limit::Woken as usize] += wake.len() as u64;
-        for &(b, k) in &wake {
-            if kick {
-                // mid-block: shorten the running step and correct its opening kick
-                let step = 1u64 << k;
-                let new_end = (blk.ti / step + 1) * step;
-                if new_end < self.ti_end[b] {
-                    let dt = (new_end as f64 - self.ti_end[b] as f64) * blk.tick * 0.5;
-                    self.kick(b, dt);
-                    self.ti_end[b] = new_end;
-                }
-                self.bin[b] = k;
-            } else {
-                self.bin[b] = k;
-                self.ti_end[b] = self.ti_begin[b] + (1u64 << k);
-            }
-        }
-        wake.into_iter().map(|(b, _)| b).collect()
+        wake
     }
 
     fn start_block(&mut self, target: f64) -> Result<(), IntegrateError> {

@@ -14,7 +14,7 @@ use super::{GasState, SphParams};
 use crate::config::{KernelKind, ViscosityForm};
 use crate::kernel::{CubicSplineShape, KernelEval, Static3, WendlandC2Shape, WendlandC4Shape};
 use crate::parallel::Pack;
-use crate::tree::Tree;
+use crate::tree::{Hit, Tree};
 
 /// Inputs of the force loop (arrays indexed by gas index).
 #[derive(Debug, Clone, Copy)]
@@ -108,6 +108,18 @@ pub fn side(inp: &ForceInput, i: usize) -> Side {
     }
 }
 
+/// The neighbours b of gas particle `a` (at `x`, smoothing length `h`) that the force loop
+/// sums over, in tree order: |x − x_b| < max(2h_a, 2h_b) (the tree's radii), b ≠ a, at a
+/// nonzero distance. The integrator's time-bin limiter searches the same set.
+#[inline]
+pub fn for_each_neighbour(tree: &Tree, a: usize, x: [f64; 3], h: f64, mut f: impl FnMut(Hit)) {
+    tree.for_each_symmetric(x, 2.0 * h, |hit| {
+        if hit.j != a && hit.r > 0.0 {
+            f(hit)
+        }
+    });
+}
+
 /// Run the force loop for the gas particles `active`. The tree must hold the gas particles with
 /// search radius 2h. Results come in the order of `active`. Pure hydro: [`force_with`] and
 /// [`NoHook`].
@@ -168,11 +180,8 @@ fn force_in<K: KernelEval, V: ViscosityLaw, const GRAD_H: bool, H: ForceHook>(
     crate::parallel::map_shared(active, |&a| {
         let sa = side(inp, a);
         let mut sum = ForceSum { vsig: 2.0 * sa.c, min_bin: u8::MAX, ..Default::default() };
-        tree.for_each_symmetric(inp.pos[a], 2.0 * sa.h, |hit| {
+        for_each_neighbour(tree, a, inp.pos[a], sa.h, |hit| {
             let b = hit.j;
-            if b == a || hit.r <= 0.0 {
-                return;
-            }
             let sb = side(inp, b);
             let g = PairGeometry::with(&k, hit.dx, hit.r, sa.h, sb.h);
             let f = hydro_with::<V, GRAD_H>(par, &sa, &sb, &g, inp.hubble);
