@@ -9,7 +9,7 @@
 //!     target/release/deps/gravity_profile-HASH profile --ignored --exact --test-threads=1
 //! ```
 //! Workloads (`GRAVITY_PROFILE`): `tree-all`, `tree-inner`, `tree-sparse`, `treepm-all`,
-//! `treepm-inner` (see [`workload`]); `GRAVITY_GROUP_SIZE` overrides the walk group size (isolated tree only: TreePM walks per particle), `GRAVITY_ALPHA` the relative criterion's α. Errors (written to
+//! `treepm-inner` (see [`workload`]); `GRAVITY_GROUP_SIZE` overrides the walk group size (isolated tree only: TreePM's is fixed by `TreePm::new`), `GRAVITY_ALPHA` the relative criterion's α. Errors (written to
 //! validation/results/gravity_profile_errors.json): `cargo test --release --test gravity_profile
 //! error_table -- --ignored --nocapture`. The default (non-ignored) test runs every workload
 //! once at a small size as a smoke test of the same code path.
@@ -68,8 +68,8 @@ fn innermost(p: &Particles, centre: [f64; 3], frac: f64, box_size: Option<f64>) 
 /// * `treepm-*`: the clustered periodic box, TreePM with a 64³ mesh (default split and cut-off);
 ///   `all` as above, `inner`: 10 calls with the 1% closest to the first clump centre.
 ///
-/// `GRAVITY_GROUP_SIZE` sets the walk group size of the isolated tree (TreePM always walks per
-/// particle: `TreePm::new` sets it to 1).
+/// `GRAVITY_GROUP_SIZE` sets the walk group size of the isolated tree (TreePM's is fixed:
+/// `TreePm::new` sets it to `TREEPM_GROUP_SIZE`).
 fn workload(name: &str, n: usize) -> Workload {
     let group = std::env::var("GRAVITY_GROUP_SIZE")
         .ok()
@@ -164,17 +164,19 @@ fn pct(e: &[f64], q: f64) -> f64 {
 
 /// The force-error table of docs/performance/gravity.md: |Δa|/|a| of the last measured call of
 /// every workload against direct summation (tree) or Ewald (TreePM), for the walk group sizes 1
-/// (per-particle walk), the default and 16 (TreePM: its fixed 1), written to
+/// (per-particle walk), the default and 16 (TreePM: its fixed `TREEPM_GROUP_SIZE`), written to
 /// validation/results/gravity_profile_errors.json.
 #[test]
 #[ignore = "force-error table of docs/performance/gravity.md (release, ~2 min)"]
 fn error_table() {
     use frozenflux::gravity::tree::DEFAULT_GROUP_SIZE;
+    use frozenflux::gravity::TREEPM_GROUP_SIZE;
     use results::col;
     let mut references: Vec<(bool, Vec<[f64; 3]>)> = Vec::new();
     let mut rows = Vec::new();
     for name in ["tree-all", "tree-inner", "tree-sparse", "treepm-all", "treepm-inner"] {
-        let groups: &[usize] = if name.starts_with("treepm") { &[1] } else { &[1, DEFAULT_GROUP_SIZE, 16] };
+        let groups: &[usize] =
+            if name.starts_with("treepm") { &[TREEPM_GROUP_SIZE] } else { &[1, DEFAULT_GROUP_SIZE, 16] };
         for &group in groups {
             let mut w = workload_with_group(name, N, Some(group));
             let periodic = w.periodic;
@@ -227,7 +229,7 @@ fn error_table() {
         rows,
         &format!(
             "N = {N}; last measured call of each workload; reference: direct summation (tree), Ewald (TreePM). \
-             TreePM always walks per particle (group size 1, set by `TreePm::new`)."
+             TreePM walks in groups of {TREEPM_GROUP_SIZE} (set by `TreePm::new`)."
         ),
     );
 }

@@ -8,7 +8,9 @@ bench.json, mpi_scaling.json) and, optionally, the log of a paper-size run z = 1
 `/usr/bin/time -v` (`--paper-log`) and the log of the 8x chaotic-cluster run (`--x8-log`, finished
 or still running), and writes validation/results/targets.json: one row per target with the goal,
 the measured value, whether it is met (or by what factor it is missed) and where the number comes
-from. Nothing is measured here; re-run the benchmarks first, then this, then stitch_docs.py.
+from. Without a log, the row of the previous targets.json is kept and marked so (the logs live on
+the machine of the run, not in the repository). Nothing is measured here; re-run the benchmarks
+first, then this, then stitch_docs.py.
 """
 import argparse
 import json
@@ -117,16 +119,28 @@ def x8_row(logs):
             ", ".join(Path(log).name for log in logs)]
 
 
+def previous_row(prefix):
+    """The row of the current targets.json whose target starts with `prefix`, marked as kept."""
+    try:
+        rows, _ = table("targets")
+    except FileNotFoundError:
+        return None
+    r = next((r for r in rows if r["target"].startswith(prefix)), None)
+    if r is None:
+        return None
+    kept = " (kept: no log given)"
+    return [r["target"], r["goal"], r["measured"], r["status"], r["from"] if r["from"].endswith(kept) else r["from"] + kept]
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--paper-log", help="log of a paper-size run z = 15 -> 0 under /usr/bin/time -v")
     ap.add_argument("--x8-log", nargs="+", help="logs of the 8x chaotic-cluster run, first run then restarts")
     a = ap.parse_args()
     rows = gadget_rows() + bench_rows()
-    if a.paper_log:
-        rows.append(paper_row(a.paper_log))
-    if a.x8_log:
-        rows.append(x8_row(a.x8_log))
+    paper = paper_row(a.paper_log) if a.paper_log else previous_row("paper-size set-up")
+    x8 = x8_row(a.x8_log) if a.x8_log else previous_row("the chaotic cluster at 8×")
+    rows += [r for r in (paper, x8) if r]
     rows += mpi_rows()
     cmd = "python3 validation/targets.py" + (f" --paper-log {a.paper_log}" if a.paper_log else "") + (
         f" --x8-log {' '.join(a.x8_log)}" if a.x8_log else "")

@@ -205,7 +205,13 @@ pub fn short_range_potential_factor(r: f64, rs: f64) -> f64 {
 #[inline]
 pub fn short_range_factors(r: f64, rs: f64) -> (f64, f64) {
     let x = r / (2.0 * rs);
-    let (e, g) = erfc_gauss(x);
+    short_range_factors_with(x, erfc_gauss(x))
+}
+
+/// [`short_range_factors`] at x = r/2rs given `(erfc x, exp(−x²))`.
+#[inline(always)]
+pub fn short_range_factors_with(x: f64, eg: (f64, f64)) -> (f64, f64) {
+    let (e, g) = eg;
     (e + x * std::f64::consts::FRAC_2_SQRT_PI * g, e)
 }
 
@@ -214,15 +220,16 @@ const ERFC_DU: f64 = 1.0 / 256.0;
 /// End of the table: beyond it erfc(u) < 2.2e-17 and the functions are evaluated directly.
 const ERFC_UMAX: f64 = 6.0;
 
-/// `(erfc u, exp(−u²))` at the nodes u_i = i Δu of [`erfc_gauss`], computed once.
-static ERFC_TABLE: std::sync::LazyLock<Vec<[f64; 2]>> = std::sync::LazyLock::new(|| {
-    let n = (ERFC_UMAX / ERFC_DU).round() as usize;
-    (0..=n + 1)
-        .map(|i| {
-            let u = i as f64 * ERFC_DU;
-            [statrs::function::erf::erfc(u), (-u * u).exp()]
-        })
-        .collect()
+/// Nodes of the [`erfc_gauss`] table: u_i = i Δu for i ≤ 6/Δu, and one more for the last interval.
+const ERFC_NODES: usize = (ERFC_UMAX / ERFC_DU) as usize + 2;
+
+/// `(erfc u, exp(−u²))` at the nodes u_i = i Δu of [`erfc_gauss`], computed once (a fixed-size
+/// array, so that the clamped look-ups need no bounds check and vectorise).
+static ERFC_TABLE: std::sync::LazyLock<Box<[[f64; 2]; ERFC_NODES]>> = std::sync::LazyLock::new(|| {
+    Box::new(std::array::from_fn(|i| {
+        let u = i as f64 * ERFC_DU;
+        [statrs::function::erf::erfc(u), (-u * u).exp()]
+    }))
 });
 
 /// `(erfc u, exp(−u²))` for u ≥ 0, the two functions of the TreePM short-range split, from a
@@ -235,15 +242,61 @@ static ERFC_TABLE: std::sync::LazyLock<Vec<[f64; 2]>> = std::sync::LazyLock::new
 /// directly.
 #[inline]
 pub fn erfc_gauss(u: f64) -> (f64, f64) {
-    let s = u / ERFC_DU;
-    if s.is_nan() || s >= ERFC_UMAX / ERFC_DU {
+    if !in_erfc_table(u) {
         return (statrs::function::erf::erfc(u), (-u * u).exp());
     }
-    let s = s.max(0.0);
-    let i = s as usize;
+    erfc_gauss_table(u)
+}
+
+/// Whether [`erfc_gauss_table`] serves `u` (0 ≤ u < 6 after clamping negatives; false for NaN).
+#[inline(always)]
+pub fn in_erfc_table(u: f64) -> bool {
+    u / ERFC_DU < ERFC_UMAX / ERFC_DU
+}
+
+/// The table part of [`erfc_gauss`], without branches or calls: exact for the u it serves
+/// ([`in_erfc_table`]), a finite value at the clamped end of the table otherwise (the caller must
+/// then take [`erfc_gauss`]).
+#[inline(always)]
+pub fn erfc_gauss_table(u: f64) -> (f64, f64) {
+    let (s, i) = erfc_node(u);
+    let tab: &[[f64; 2]; ERFC_NODES] = &ERFC_TABLE;
+    erfc_hermite(s, i, tab[i], tab[i + 1])
+}
+
+/// [`erfc_gauss_table`] for `N` arguments at once, in phases (positions in the table, the
+/// look-ups, the interpolation) so that the tree's lane loops vectorise all but the look-ups.
+#[inline(always)]
+pub fn erfc_gauss_lanes<const N: usize>(u: [f64; N]) -> ([f64; N], [f64; N]) {
+    // plain loops over arrays: `array::from_fn` is not always inlined
+    let tab: &[[f64; 2]; ERFC_NODES] = &ERFC_TABLE;
+    let (mut s, mut i) = ([0.0; N], [0usize; N]);
+    for k in 0..N {
+        (s[k], i[k]) = erfc_node(u[k]);
+    }
+    let (mut lo, mut hi) = ([[0.0; 2]; N], [[0.0; 2]; N]);
+    for k in 0..N {
+        (lo[k], hi[k]) = (tab[i[k]], tab[i[k] + 1]);
+    }
+    let (mut e, mut g) = ([0.0; N], [0.0; N]);
+    for k in 0..N {
+        (e[k], g[k]) = erfc_hermite(s[k], i[k], lo[k], hi[k]);
+    }
+    (e, g)
+}
+
+/// Position s = u/Δu in the table, clamped to it, and the node i ≤ s of its interval.
+#[inline(always)]
+fn erfc_node(u: f64) -> (f64, usize) {
+    let s = (u / ERFC_DU).clamp(0.0, ERFC_UMAX / ERFC_DU);
+    (s, (s as usize).min(ERFC_NODES - 2))
+}
+
+/// Cubic Hermite interpolation at s between the table entries `lo` (node i) and `hi` (node i+1).
+#[inline(always)]
+fn erfc_hermite(s: f64, i: usize, lo: [f64; 2], hi: [f64; 2]) -> (f64, f64) {
     let t = s - i as f64;
-    let tab = &ERFC_TABLE;
-    let ([e0, g0], [e1, g1]) = (tab[i], tab[i + 1]);
+    let ([e0, g0], [e1, g1]) = (lo, hi);
     let u0 = i as f64 * ERFC_DU;
     let c = std::f64::consts::FRAC_2_SQRT_PI * ERFC_DU;
     // derivatives times Δu at both nodes
@@ -271,9 +324,17 @@ pub fn short_range_radial_derivatives(r2: f64, eps: f64, rs: f64) -> (f64, f64, 
 /// [`short_range_radial_derivatives`] for a given ε².
 #[inline]
 pub fn short_range_radial_derivatives_sq(r2: f64, eps2: f64, rs: f64) -> (f64, f64, f64, f64) {
+    let r = r2.sqrt();
+    short_range_radial_derivatives_with(r2, eps2, rs, erfc_gauss(r / (2.0 * rs)))
+}
+
+/// [`short_range_radial_derivatives_sq`] given `(erfc, exp(−u²))` at u = r/2rs (from
+/// [`erfc_gauss`], or from [`erfc_gauss_table`] in the tree's lane loops).
+#[inline(always)]
+pub fn short_range_radial_derivatives_with(r2: f64, eps2: f64, rs: f64, eg: (f64, f64)) -> (f64, f64, f64, f64) {
     let (p0, p1, p2, p3) = softened_radial_derivatives_sq(r2, eps2);
     let r = r2.sqrt();
-    let (e0, g) = erfc_gauss(r / (2.0 * rs));
+    let (e0, g) = eg;
     let cg = g / (rs * std::f64::consts::PI.sqrt());
     let (ir, irs2) = (1.0 / r, 1.0 / (rs * rs));
     let ir3 = ir * ir * ir;

@@ -26,7 +26,7 @@ pub mod treepm;
 pub use direct::DirectSum;
 pub use kernel::SofteningKernel;
 pub use tree::{ShortRange, TreeGravity, TreeParams};
-pub use treepm::{TreePm, TreePmParams};
+pub use treepm::{TreePm, TreePmParams, TREEPM_GROUP_SIZE};
 
 use crate::config::{BoundarySoftening, Config, GravityConfig, IcKind, Opening, Solver};
 use crate::particles::{Kind, Particles};

@@ -46,6 +46,8 @@ use walk::{with_lists, GroupBox, Sum, Target};
 
 mod walk;
 
+mod lanes;
+
 mod state;
 
 /// Hard limit of the tree depth (the root has depth 0).

@@ -51,6 +51,9 @@ pub struct TreePm {
     mesh_solves: u64,
 }
 
+/// Walk group size of the short-range tree (see [`TreePm::new`]).
+pub const TREEPM_GROUP_SIZE: usize = 16;
+
 impl TreePm {
     /// A solver; panics if the cut-off is not well inside the box (r_cut < L/4).
     pub fn new(params: TreePmParams) -> Self {
@@ -59,10 +62,10 @@ impl TreePm {
         let r_cut = params.rcut * rs;
         assert!(r_cut < 0.25 * params.box_size, "TreePM cut-off {r_cut} must be below a quarter of the box");
         let sr = ShortRange { box_size: params.box_size, rs, r_cut };
-        // One walk per particle: the short-range lists are short and each pair costs an erfc, so
-        // the extra interactions of grouped walks cost more than the walks they save
-        // (docs/performance/gravity.md: +3% instructions at group 8, +11% at 16).
-        let tree = TreeGravity::new(TreeParams { short_range: Some(sr), group_size: 1, ..params.tree });
+        // Walks grouped by 16: with the lists evaluated in SIMD lanes (tree/lanes.rs) the extra
+        // interactions of a group's conservative list cost less than the walks they save
+        // (docs/performance/gravity.md: lcdm_gas 251 s at group 1, 196 s at group 16).
+        let tree = TreeGravity::new(TreeParams { short_range: Some(sr), group_size: TREEPM_GROUP_SIZE, ..params.tree });
         let pm = PmMesh::new(params.pm_grid, params.box_size, rs, params.tree.g);
         TreePm { params, tree, pm, solved: false, mesh_solves: 0 }
     }

@@ -11,6 +11,7 @@
 //! arrays); then each member sums the lists in their fixed order. A group of one particle walks
 //! exactly the per-particle criterion. Lists live in a per-thread buffer reused across calls.
 
+use super::lanes::Lanes;
 use super::{wrap_sep, Crit, Node, Octree, ShortRange};
 use crate::gravity::kernel::{
     multipole_accel_pot, short_range_factors, short_range_radial_derivatives_sq, softened_radial_derivatives_sq,
@@ -18,11 +19,13 @@ use crate::gravity::kernel::{
 };
 use std::cell::RefCell;
 
-/// Interaction lists of one group: accepted node indices and particle index ranges.
+/// Interaction lists of one group: accepted node indices and particle index ranges, and for
+/// TreePM their copy in SIMD lanes ([`Lanes`]).
 #[derive(Debug, Default)]
 pub(super) struct Lists {
     nodes: Vec<u32>,
     ranges: Vec<(u32, u32)>,
+    lanes: Lanes,
 }
 
 thread_local! {
@@ -171,6 +174,9 @@ impl Octree {
         lists.nodes.clear();
         lists.ranges.clear();
         self.walk(b, crit, sr, lists);
+        if let Some(s) = sr {
+            lists.lanes.fill(self, &lists.nodes, &lists.ranges, s);
+        }
     }
 
     /// Force on a lone target `t` (a group of one): the walk sums as it goes.
@@ -226,14 +232,15 @@ impl Octree {
     }
 
     /// Acceleration and potential (per unit G) of target `t` from `lists`; the target itself is
-    /// skipped. Dispatches once per target to loops monomorphised over the kernel and the
-    /// periodic mode, so that no option is matched per interaction.
+    /// skipped. Dispatches once per target to loops monomorphised over the kernel, so that no
+    /// option is matched per interaction: TreePM's short-range lists in SIMD lanes, isolated
+    /// ones entry by entry (measured faster there: docs/performance/gravity.md).
     pub(super) fn evaluate(&self, t: Target, lists: &Lists, kernel: SofteningKernel, sr: Option<ShortRange>) -> Sum {
-        match (kernel, sr.is_some()) {
-            (SofteningKernel::Plummer, false) => self.evaluate_in::<false, false>(t, lists, None),
-            (SofteningKernel::Spline, false) => self.evaluate_in::<true, false>(t, lists, None),
-            (SofteningKernel::Plummer, true) => self.evaluate_in::<false, true>(t, lists, sr),
-            (SofteningKernel::Spline, true) => self.evaluate_in::<true, true>(t, lists, sr),
+        match (kernel, sr) {
+            (SofteningKernel::Plummer, None) => self.evaluate_in::<false, false>(t, lists, None),
+            (SofteningKernel::Spline, None) => self.evaluate_in::<true, false>(t, lists, None),
+            (SofteningKernel::Plummer, Some(s)) => lists.lanes.evaluate::<false>(t, s),
+            (SofteningKernel::Spline, Some(s)) => lists.lanes.evaluate::<true>(t, s),
         }
     }
 
@@ -257,7 +264,7 @@ impl Octree {
 
     /// Add node `n`'s multipole term for target `t` to `sum` (nothing beyond the cut-off).
     #[inline(always)]
-    fn add_node<const SPLINE: bool, const PERIODIC: bool>(
+    pub(super) fn add_node<const SPLINE: bool, const PERIODIC: bool>(
         &self,
         sum: &mut Sum,
         t: Target,
@@ -285,7 +292,7 @@ impl Octree {
 
     /// Add the pair terms of the particles of ranks `first..end` (except `t` itself) to `sum`.
     #[inline(always)]
-    fn add_range<const SPLINE: bool, const PERIODIC: bool>(
+    pub(super) fn add_range<const SPLINE: bool, const PERIODIC: bool>(
         &self,
         sum: &mut Sum,
         t: Target,
@@ -319,7 +326,7 @@ impl Octree {
 /// softening `eps_a`: Plummer nodes use ε² = ¼(ε_a² + 2 ε_a⟨ε⟩ + ⟨ε²⟩) (module docs of the tree),
 /// spline nodes are Newtonian (they lie outside the support).
 #[inline]
-fn node_term(
+pub(super) fn node_term(
     nd: &Node,
     d: [f64; 3],
     r2: f64,
