@@ -129,7 +129,9 @@ def previous_row(prefix):
     if r is None:
         return None
     kept = " (kept: no log given)"
-    return [r["target"], r["goal"], r["measured"], r["status"], r["from"] if r["from"].endswith(kept) else r["from"] + kept]
+    if r["from"].endswith(kept):
+        return [r["target"], r["goal"], r["measured"], r["status"], r["from"]]
+    return [r["target"], r["goal"], "as last logged: " + r["measured"], r["status"], r["from"] + kept]
 
 
 def main():
