@@ -69,10 +69,22 @@ pub fn spline_force_factor(r2: f64, eps: f64) -> f64 {
     let h3inv = hinv * hinv * hinv;
     let u = r * hinv;
     if u < 0.5 {
-        h3inv * (10.666666666667 + u * u * (32.0 * u - 38.4))
+        spline_force_inner(u, h3inv)
     } else {
-        h3inv * (21.333333333333 - 48.0 * u + 38.4 * u * u - 10.666666666667 * u * u * u - 0.066666666667 / (u * u * u))
+        spline_force_outer(u, h3inv)
     }
+}
+
+/// The spline force factor for u = r/h < ½, given 1/h³.
+#[inline(always)]
+pub fn spline_force_inner(u: f64, h3inv: f64) -> f64 {
+    h3inv * (10.666666666667 + u * u * (32.0 * u - 38.4))
+}
+
+/// The spline force factor for ½ ≤ u = r/h < 1, given 1/h³.
+#[inline(always)]
+pub fn spline_force_outer(u: f64, h3inv: f64) -> f64 {
+    h3inv * (21.333333333333 - 48.0 * u + 38.4 * u * u - 10.666666666667 * u * u * u - 0.066666666667 / (u * u * u))
 }
 
 /// GADGET-2 spline potential for softening ε (support h = 2.8 ε): `−1/r` for r ≥ h.
@@ -86,10 +98,22 @@ pub fn spline_potential(r2: f64, eps: f64) -> f64 {
     let hinv = 1.0 / h;
     let u = r * hinv;
     if u < 0.5 {
-        hinv * (-2.8 + u * u * (5.333333333333 + u * u * (6.4 * u - 9.6)))
+        spline_potential_inner(u, hinv)
     } else {
-        hinv * (-3.2 + 0.066666666667 / u + u * u * (10.666666666667 + u * (-16.0 + u * (9.6 - 2.133333333333 * u))))
+        spline_potential_outer(u, hinv)
     }
+}
+
+/// The spline potential for u = r/h < ½, given 1/h.
+#[inline(always)]
+pub fn spline_potential_inner(u: f64, hinv: f64) -> f64 {
+    hinv * (-2.8 + u * u * (5.333333333333 + u * u * (6.4 * u - 9.6)))
+}
+
+/// The spline potential for ½ ≤ u = r/h < 1, given 1/h.
+#[inline(always)]
+pub fn spline_potential_outer(u: f64, hinv: f64) -> f64 {
+    hinv * (-3.2 + 0.066666666667 / u + u * u * (10.666666666667 + u * (-16.0 + u * (9.6 - 2.133333333333 * u))))
 }
 
 impl SofteningKernel {

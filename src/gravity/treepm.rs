@@ -64,7 +64,7 @@ impl TreePm {
         let sr = ShortRange { box_size: params.box_size, rs, r_cut };
         // Walks grouped by 16: with the lists evaluated in SIMD lanes (tree/lanes.rs) the extra
         // interactions of a group's conservative list cost less than the walks they save
-        // (docs/performance/gravity.md: lcdm_gas 251 s at group 1, 196 s at group 16).
+        // (docs/performance/gravity.md: lcdm_gas 251.5 s per particle, 172.5 s in lanes at group 16).
         let tree = TreeGravity::new(TreeParams { short_range: Some(sr), group_size: TREEPM_GROUP_SIZE, ..params.tree });
         let pm = PmMesh::new(params.pm_grid, params.box_size, rs, params.tree.g);
         TreePm { params, tree, pm, solved: false, mesh_solves: 0 }

@@ -15,11 +15,12 @@
 //! entry in `walk.rs`: there the copy into lanes cost more than the lanes saved
 //! (docs/performance/gravity.md).
 
-use super::walk::{node_term, Sum, Target};
-use super::{wrap_sep, Node, Octree, ShortRange};
+use super::walk::{Sum, Target};
+use super::{Node, Octree, ShortRange};
 use crate::gravity::kernel::{
     erfc_gauss_lanes, in_erfc_table, multipole_accel_pot, short_range_factors_with,
-    short_range_radial_derivatives_with, SofteningKernel, SPLINE_H_OVER_EPS,
+    short_range_radial_derivatives_with, spline_force_inner, spline_force_outer, spline_potential_inner,
+    spline_potential_outer, SPLINE_H_OVER_EPS,
 };
 
 /// Entries per lane group.
@@ -51,14 +52,15 @@ impl Lanes {
     }
 
     /// Acceleration and potential (per unit G) of target `t`, itself skipped: nodes, then
-    /// particles, in AVX2 where the processor has it.
-    pub fn evaluate<const SPLINE: bool>(&self, t: Target, sr: ShortRange) -> Sum {
+    /// particles, in AVX2 where the processor has it. `tree` and `nodes` are those of
+    /// [`Lanes::fill`], for the flagged nodes.
+    pub fn evaluate<const SPLINE: bool>(&self, tree: &Octree, nodes: &[u32], t: Target, sr: ShortRange) -> Sum {
         #[cfg(target_arch = "x86_64")]
         if has_avx2() {
             // SAFETY: the processor supports AVX2 (checked at run time just above).
-            return unsafe { evaluate_avx2::<SPLINE>(t, self, sr) };
+            return unsafe { evaluate_avx2::<SPLINE>(t, self, sr, tree, nodes) };
         }
-        evaluate_body::<SPLINE>(t, self, sr)
+        evaluate_body::<SPLINE>(t, self, sr, tree, nodes)
     }
 }
 
@@ -190,15 +192,15 @@ fn sel(c: bool, a: f64, b: f64) -> f64 {
     }
 }
 
-/// Minimum image of one separation component, as [`wrap_sep`] without branches.
+/// Minimum image of one separation component, as `wrap_sep` of the tree without branches.
 #[inline(always)]
 fn wrap1(d: f64, l: f64) -> f64 {
     sel(d > 0.5 * l, d - l, sel(d < -0.5 * l, d + l, d))
 }
 
 /// GADGET-2's spline force factor and potential for pair softening `eps` without branches:
-/// the same expressions as [`crate::gravity::kernel::spline_force_factor`] and
-/// [`crate::gravity::kernel::spline_potential`], both pieces computed and one selected.
+/// [`crate::gravity::kernel::spline_force_factor`] and
+/// [`crate::gravity::kernel::spline_potential`] with every piece computed and one selected.
 #[inline(always)]
 fn spline_pair(r2: f64, eps: f64) -> (f64, f64) {
     let h = SPLINE_H_OVER_EPS * eps;
@@ -207,24 +209,15 @@ fn spline_pair(r2: f64, eps: f64) -> (f64, f64) {
     let hinv = 1.0 / h;
     let h3inv = hinv * hinv * hinv;
     let u = r * hinv;
-    let f_in = sel(
-        u < 0.5,
-        h3inv * (10.666666666667 + u * u * (32.0 * u - 38.4)),
-        h3inv
-            * (21.333333333333 - 48.0 * u + 38.4 * u * u - 10.666666666667 * u * u * u - 0.066666666667 / (u * u * u)),
-    );
-    let p_in = sel(
-        u < 0.5,
-        hinv * (-2.8 + u * u * (5.333333333333 + u * u * (6.4 * u - 9.6))),
-        hinv * (-3.2 + 0.066666666667 / u + u * u * (10.666666666667 + u * (-16.0 + u * (9.6 - 2.133333333333 * u)))),
-    );
+    let f_in = sel(u < 0.5, spline_force_inner(u, h3inv), spline_force_outer(u, h3inv));
+    let p_in = sel(u < 0.5, spline_potential_inner(u, hinv), spline_potential_outer(u, hinv));
     let outside = r2 >= h * h;
     let zero = outside && r2 <= 0.0;
     (sel(zero, 0.0, sel(outside, f_out, f_in)), sel(zero, 0.0, sel(outside, p_out, p_in)))
 }
 
 /// Plummer force factor and potential without branches (as
-/// [`SofteningKernel::force_and_potential`]).
+/// [`crate::gravity::kernel::SofteningKernel::force_and_potential`]).
 #[inline(always)]
 fn plummer_pair(r2: f64, eps: f64) -> (f64, f64) {
     let u = r2 + eps * eps;
@@ -250,7 +243,7 @@ fn separations(t: &Target, x: [&[f64; W]; 3], l: f64) -> ([[f64; W]; 3], [f64; W
 
 /// Sum of the node lanes for target `t` (per unit G); flagged entries via the scalar code.
 #[inline(always)]
-fn node_lanes<const SPLINE: bool>(t: Target, nl: &NodeLanes, sr: ShortRange) -> Sum {
+fn node_lanes<const SPLINE: bool>(t: Target, nl: &NodeLanes, sr: ShortRange, tree: &Octree, nodes: &[u32]) -> Sum {
     let (l, rs) = (sr.box_size, sr.rs);
     let mut acc = LaneSum::default();
     let mut late = Sum::default();
@@ -288,9 +281,9 @@ fn node_lanes<const SPLINE: bool>(t: Target, nl: &NodeLanes, sr: ShortRange) -> 
             acc.inter[k] += use_it as u64;
         }
         if odd.iter().any(|&o| o) {
-            let kernel = if SPLINE { SofteningKernel::Spline } else { SofteningKernel::Plummer };
+            // padding is never flagged (its reach is −1), so j0 + k is a node of the list
             for k in (0..W).filter(|&k| odd[k]) {
-                late_node(&mut late, t, nl, j0 + k, kernel, sr);
+                tree.add_node::<SPLINE, true>(&mut late, t, nodes[j0 + k], Some(sr));
             }
         }
     }
@@ -329,42 +322,21 @@ fn part_lanes<const SPLINE: bool>(t: Target, pl: &PartLanes, sr: ShortRange) -> 
     acc.total()
 }
 
-/// A node entry the lanes flagged, summed with the scalar code.
-#[cold]
-fn late_node(late: &mut Sum, t: Target, nl: &NodeLanes, j: usize, kernel: SofteningKernel, sr: ShortRange) {
-    let d: [f64; 3] = std::array::from_fn(|c| wrap_sep(t.x[c] - nl.x[c][j], sr.box_size));
-    let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-    let nd = Node {
-        com: std::array::from_fn(|c| nl.x[c][j]),
-        mass: nl.m[j],
-        iq: std::array::from_fn(|c| nl.q[c][j]),
-        eps_mean: nl.eps_mean[j],
-        eps2_mean: nl.eps2_mean[j],
-        ..Node::default()
-    };
-    let (da, dp) = node_term(&nd, d, r2, t.eps, kernel, Some(sr));
-    for c in 0..3 {
-        late.a[c] += da[c];
-    }
-    late.pot += dp;
-    late.inter += 1;
-}
-
 fn add(a: Sum, b: Sum) -> Sum {
     Sum { a: std::array::from_fn(|c| a.a[c] + b.a[c]), pot: a.pot + b.pot, inter: a.inter + b.inter }
 }
 
 /// The lane loops of one target, inlined into each instruction-set variant.
 #[inline(always)]
-fn evaluate_body<const SPLINE: bool>(t: Target, lanes: &Lanes, sr: ShortRange) -> Sum {
-    add(node_lanes::<SPLINE>(t, &lanes.nodes, sr), part_lanes::<SPLINE>(t, &lanes.parts, sr))
+fn evaluate_body<const SPLINE: bool>(t: Target, lanes: &Lanes, sr: ShortRange, tree: &Octree, nodes: &[u32]) -> Sum {
+    add(node_lanes::<SPLINE>(t, &lanes.nodes, sr, tree, nodes), part_lanes::<SPLINE>(t, &lanes.parts, sr))
 }
 
 /// [`evaluate_body`] compiled for AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn evaluate_avx2<const SPLINE: bool>(t: Target, lanes: &Lanes, sr: ShortRange) -> Sum {
-    evaluate_body::<SPLINE>(t, lanes, sr)
+fn evaluate_avx2<const SPLINE: bool>(t: Target, lanes: &Lanes, sr: ShortRange, tree: &Octree, nodes: &[u32]) -> Sum {
+    evaluate_body::<SPLINE>(t, lanes, sr, tree, nodes)
 }
 
 /// Whether this processor has AVX2 (detected once).
@@ -434,9 +406,9 @@ mod tests {
             assert_eq!(lanes.nodes.m.len() % W, 0);
             for spline in [false, true] {
                 let (plain, reference) = if spline {
-                    (evaluate_body::<true>(t, &lanes, sr), reference::<true>(&tree, t, sr))
+                    (evaluate_body::<true>(t, &lanes, sr, &tree, &nodes), reference::<true>(&tree, t, sr))
                 } else {
-                    (evaluate_body::<false>(t, &lanes, sr), reference::<false>(&tree, t, sr))
+                    (evaluate_body::<false>(t, &lanes, sr, &tree, &nodes), reference::<false>(&tree, t, sr))
                 };
                 assert_eq!(plain.inter, reference.inter, "spline {spline} spread {spread}");
                 assert!(reference.inter > 5, "the case must exercise the sums: {}", reference.inter);
@@ -445,7 +417,11 @@ mod tests {
                     assert!((plain.a[c] - reference.a[c]).abs() <= 1e-12 * scale, "{c}: {plain:?} vs {reference:?}");
                 }
                 assert!((plain.pot - reference.pot).abs() <= 1e-12 * scale);
-                let dispatched = if spline { lanes.evaluate::<true>(t, sr) } else { lanes.evaluate::<false>(t, sr) };
+                let dispatched = if spline {
+                    lanes.evaluate::<true>(&tree, &nodes, t, sr)
+                } else {
+                    lanes.evaluate::<false>(&tree, &nodes, t, sr)
+                };
                 let bits = |s: &Sum| (s.a.map(f64::to_bits), s.pot.to_bits(), s.inter);
                 assert_eq!(bits(&dispatched), bits(&plain), "the AVX2 variant does the same operations");
             }

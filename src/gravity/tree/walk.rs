@@ -239,8 +239,8 @@ impl Octree {
         match (kernel, sr) {
             (SofteningKernel::Plummer, None) => self.evaluate_in::<false, false>(t, lists, None),
             (SofteningKernel::Spline, None) => self.evaluate_in::<true, false>(t, lists, None),
-            (SofteningKernel::Plummer, Some(s)) => lists.lanes.evaluate::<false>(t, s),
-            (SofteningKernel::Spline, Some(s)) => lists.lanes.evaluate::<true>(t, s),
+            (SofteningKernel::Plummer, Some(s)) => lists.lanes.evaluate::<false>(self, &lists.nodes, t, s),
+            (SofteningKernel::Spline, Some(s)) => lists.lanes.evaluate::<true>(self, &lists.nodes, t, s),
         }
     }
 
@@ -326,7 +326,7 @@ impl Octree {
 /// softening `eps_a`: Plummer nodes use ε² = ¼(ε_a² + 2 ε_a⟨ε⟩ + ⟨ε²⟩) (module docs of the tree),
 /// spline nodes are Newtonian (they lie outside the support).
 #[inline]
-pub(super) fn node_term(
+fn node_term(
     nd: &Node,
     d: [f64; 3],
     r2: f64,
