@@ -39,6 +39,7 @@
 use super::kernel::{SofteningKernel, SPLINE_H_OVER_EPS};
 use super::GravitySolver;
 use crate::config::Opening;
+use crate::parallel::domain::{child_centre, octant, Cube};
 use crate::particles::Particles;
 use rayon::prelude::*;
 use std::collections::HashMap;
@@ -49,6 +50,8 @@ mod walk;
 mod lanes;
 
 mod state;
+
+pub mod dist;
 
 /// Hard limit of the tree depth (the root has depth 0).
 pub const MAX_DEPTH: usize = 128;
@@ -178,6 +181,14 @@ impl Node {
     }
 }
 
+/// Centre, half side and depth of a node's cube.
+#[derive(Debug, Clone, Copy)]
+struct Geometry {
+    center: [f64; 3],
+    half: f64,
+    depth: usize,
+}
+
 /// An octree over a particle set, particles stored in Morton order.
 #[derive(Debug, Clone, Default)]
 pub struct Octree {
@@ -190,30 +201,27 @@ pub struct Octree {
     depth: usize,
 }
 
-fn octant(x: &[f64; 3], c: &[f64; 3]) -> usize {
-    (x[0] > c[0]) as usize | ((x[1] > c[1]) as usize) << 1 | ((x[2] > c[2]) as usize) << 2
-}
-
 impl Octree {
     /// Build the tree of all particles of `p` with at most `leaf_size` particles per leaf.
     pub fn build(p: &Particles, leaf_size: usize) -> Octree {
+        let (lo, hi) = Cube::bounds(&p.pos);
+        Self::build_in(p, Cube::of_bounds(&lo, &hi), leaf_size, &|_, _| false)
+    }
+
+    /// [`Octree::build`] in the root cube `cube`, with every node for which `split(depth,
+    /// centre)` holds split even when it holds few particles (the distributed tree's nodes that
+    /// other ranks share, see `dist.rs`).
+    fn build_in(p: &Particles, cube: Cube, leaf_size: usize, split: &impl Fn(usize, &[f64; 3]) -> bool) -> Octree {
         let n = p.len();
         let mut t = Octree { nodes: Vec::with_capacity(2 * n / leaf_size.max(1) + 8), ..Default::default() };
         if n == 0 {
             return t;
         }
-        let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
-        for x in &p.pos {
-            for c in 0..3 {
-                lo[c] = lo[c].min(x[c]);
-                hi[c] = hi[c].max(x[c]);
-            }
-        }
-        let center = [0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), 0.5 * (lo[2] + hi[2])];
-        let half = 0.5 * (0..3).map(|c| hi[c] - lo[c]).fold(0.0, f64::max) * (1.0 + 1e-12);
+        let Cube { center, half } = cube;
         let mut order: Vec<usize> = (0..n).collect();
         let mut scratch = vec![0usize; n];
-        t.build_node(p, &mut order, &mut scratch, 0, center, half, 0, leaf_size.max(1));
+        let geo = Geometry { center, half, depth: 0 };
+        t.build_node(p, &mut order, &mut scratch, 0, geo, leaf_size.max(1), split);
         t.pos = order.iter().map(|&i| p.pos[i]).collect();
         t.mass = order.iter().map(|&i| p.mass[i]).collect();
         t.eps = order.iter().map(|&i| p.softening[i]).collect();
@@ -253,18 +261,19 @@ impl Octree {
         idx: &mut [usize],
         scratch: &mut [usize],
         first: usize,
-        center: [f64; 3],
-        half: f64,
-        depth: usize,
+        geo: Geometry,
         leaf_size: usize,
+        split: &impl Fn(usize, &[f64; 3]) -> bool,
     ) {
+        let Geometry { center, half, depth } = geo;
         self.depth = self.depth.max(depth);
         let me = self.nodes.len();
         self.nodes.push(Node { center, half, first: first as u32, count: idx.len() as u32, ..Default::default() });
         let q = 0.5 * half;
         // Children indistinguishable from the parent in f64: coincident particles.
         let unresolvable = (0..3).any(|c| center[c] + q == center[c] || center[c] - q == center[c]) || q == 0.0;
-        if idx.len() <= leaf_size || depth >= MAX_DEPTH || unresolvable {
+        let few = idx.len() <= leaf_size && !split(depth, &center);
+        if few || depth >= MAX_DEPTH || unresolvable {
             self.nodes[me].leaf = true;
             self.nodes[me].next = self.nodes.len() as u32;
             return;
@@ -289,13 +298,9 @@ impl Octree {
             if counts[o] == 0 {
                 continue;
             }
-            let cc = [
-                center[0] + if o & 1 != 0 { q } else { -q },
-                center[1] + if o & 2 != 0 { q } else { -q },
-                center[2] + if o & 4 != 0 { q } else { -q },
-            ];
+            let child = Geometry { center: child_centre(&center, o, q), half: q, depth: depth + 1 };
             let (a, b) = (start[o], start[o] + counts[o]);
-            self.build_node(p, &mut idx[a..b], &mut scratch[a..b], first + a, cc, q, depth + 1, leaf_size);
+            self.build_node(p, &mut idx[a..b], &mut scratch[a..b], first + a, child, leaf_size, split);
         }
         self.nodes[me].next = self.nodes.len() as u32;
     }
@@ -402,8 +407,14 @@ impl Octree {
     /// `group_size` particles (a leaf if it holds more), which partition the particle order.
     fn group_ends(&self, group_size: usize) -> Vec<u32> {
         let mut ends = Vec::new();
-        let mut n = 0;
-        while n < self.nodes.len() {
+        self.group_ends_in(0, self.nodes.len(), group_size, &mut ends);
+        ends
+    }
+
+    /// [`Octree::group_ends`] of the nodes `start..end` (whole subtrees), appended to `ends`.
+    fn group_ends_in(&self, start: usize, end: usize, group_size: usize, ends: &mut Vec<u32>) {
+        let mut n = start;
+        while n < end {
             let nd = &self.nodes[n];
             if nd.leaf || nd.count as usize <= group_size {
                 ends.push(nd.first + nd.count);
@@ -412,7 +423,6 @@ impl Octree {
                 n += 1;
             }
         }
-        ends
     }
 
     /// Number of nodes.

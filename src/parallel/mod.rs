@@ -18,6 +18,9 @@
 #[cfg(feature = "mpi")]
 pub mod mpi;
 
+pub mod domain;
+pub mod local;
+
 use rayon::prelude::*;
 use std::sync::OnceLock;
 
@@ -31,6 +34,16 @@ pub trait Comm: Send + Sync {
     fn all_gather(&self, local: &[f64]) -> Vec<f64>;
     /// Whether `flag` is set on any rank (on every rank).
     fn any(&self, flag: bool) -> bool;
+    /// Personalised exchange: `send[r]` goes to rank r; returns what every rank sent to this
+    /// one, indexed by sender (`MPI_Alltoallv`). `send.len()` must equal [`Comm::size`].
+    fn all_to_all(&self, send: &[Vec<f64>]) -> Vec<Vec<f64>>;
+    /// Element-wise reduction of `x` over the ranks, left in `x` on every rank. The order in
+    /// which the ranks' words are combined is fixed (rank order), so a sum is the same on every
+    /// rank and in every run.
+    fn all_reduce(&self, x: &mut [f64], op: Reduce) {
+        let all = self.all_gather(x);
+        reduce_rows(&all, x, op);
+    }
     /// End this process with `code`; with several ranks, all of them (a rank that fails must
     /// not leave the others waiting in an exchange).
     fn abort(&self, code: i32) -> ! {
@@ -54,6 +67,45 @@ impl Comm for Serial {
     }
     fn any(&self, flag: bool) -> bool {
         flag
+    }
+    fn all_to_all(&self, send: &[Vec<f64>]) -> Vec<Vec<f64>> {
+        assert_eq!(send.len(), 1, "one rank: one destination");
+        send.to_vec()
+    }
+}
+
+/// Element-wise reductions of [`Comm::all_reduce`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Reduce {
+    /// Sum, added in rank order.
+    Sum,
+    /// Smallest value.
+    Min,
+    /// Largest value.
+    Max,
+}
+
+impl Reduce {
+    fn apply(self, a: f64, b: f64) -> f64 {
+        match self {
+            Reduce::Sum => a + b,
+            Reduce::Min => a.min(b),
+            Reduce::Max => a.max(b),
+        }
+    }
+}
+
+/// Combine the ranks' rows of `all` (each `x.len()` words, in rank order) into `x`.
+fn reduce_rows(all: &[f64], x: &mut [f64], op: Reduce) {
+    let n = x.len();
+    if n == 0 {
+        return;
+    }
+    x.copy_from_slice(&all[..n]);
+    for row in all.chunks_exact(n).skip(1) {
+        for (a, &b) in x.iter_mut().zip(row) {
+            *a = op.apply(*a, b);
+        }
     }
 }
 

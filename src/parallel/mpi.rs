@@ -3,7 +3,7 @@
 
 use super::Comm;
 use mpi::collective::SystemOperation;
-use mpi::datatype::PartitionMut;
+use mpi::datatype::{Partition, PartitionMut};
 use mpi::topology::SimpleCommunicator;
 use mpi::traits::*;
 use mpi::Count;
@@ -46,14 +46,7 @@ impl Comm for MpiWorld {
         let n = Count::try_from(local.len()).expect("a rank's share exceeds 2^31 words");
         let mut counts = vec![0 as Count; self.size];
         w.all_gather_into(&n, &mut counts[..]);
-        let displs: Vec<Count> = counts
-            .iter()
-            .scan(0 as Count, |acc, &c| {
-                let d = *acc;
-                *acc = acc.checked_add(c).expect("the exchange exceeds 2^31 words");
-                Some(d)
-            })
-            .collect();
+        let displs = displacements(&counts);
         let total: usize = counts.iter().map(|&c| c as usize).sum();
         let mut buf = vec![0.0; total];
         {
@@ -61,6 +54,25 @@ impl Comm for MpiWorld {
             w.all_gather_varcount_into(local, &mut part);
         }
         buf
+    }
+
+    fn all_to_all(&self, send: &[Vec<f64>]) -> Vec<Vec<f64>> {
+        assert_eq!(send.len(), self.size, "one buffer per destination rank");
+        let w = comm();
+        let counts: Vec<Count> =
+            send.iter().map(|b| Count::try_from(b.len()).expect("a message exceeds 2^31 words")).collect();
+        let mut recv_counts = vec![0 as Count; self.size];
+        w.all_to_all_into(&counts[..], &mut recv_counts[..]);
+        let flat: Vec<f64> = send.concat();
+        let (sd, rd) = (displacements(&counts), displacements(&recv_counts));
+        let total: usize = recv_counts.iter().map(|&c| c as usize).sum();
+        let mut buf = vec![0.0; total];
+        {
+            let part = Partition::new(&flat[..], &counts[..], &sd[..]);
+            let mut rpart = PartitionMut::new(&mut buf[..], &recv_counts[..], &rd[..]);
+            w.all_to_all_varcount_into(&part, &mut rpart);
+        }
+        rd.iter().zip(&recv_counts).map(|(&d, &c)| buf[d as usize..(d + c) as usize].to_vec()).collect()
     }
 
     fn any(&self, flag: bool) -> bool {
@@ -72,4 +84,16 @@ impl Comm for MpiWorld {
     fn abort(&self, code: i32) -> ! {
         comm().abort(code)
     }
+}
+
+/// Start of each rank's words in a buffer of `counts` words per rank.
+fn displacements(counts: &[Count]) -> Vec<Count> {
+    counts
+        .iter()
+        .scan(0 as Count, |acc, &c| {
+            let d = *acc;
+            *acc = acc.checked_add(c).expect("the exchange exceeds 2^31 words");
+            Some(d)
+        })
+        .collect()
 }

@@ -57,6 +57,23 @@ pub(super) struct GroupBox {
 }
 
 impl GroupBox {
+    /// Centre, half sides and softening share, e.g. to send the box to another rank.
+    pub fn parts(&self) -> ([f64; 3], [f64; 3], f64) {
+        (self.c, self.h, self.rsoft)
+    }
+
+    /// The box from [`GroupBox::parts`].
+    pub fn from_parts(c: [f64; 3], h: [f64; 3], rsoft: f64) -> GroupBox {
+        GroupBox { c, h, rsoft }
+    }
+
+    /// This box enlarged by the relative margin `m` of its size and softening (a box that
+    /// holds every box its members could form, against rounding in the bounds).
+    pub fn enlarged(&self, m: f64) -> GroupBox {
+        let s = self.h.iter().fold(self.rsoft, |a, &b| a.max(b)).max(f64::MIN_POSITIVE);
+        GroupBox { c: self.c, h: self.h.map(|h| h + m * s), rsoft: self.rsoft * (1.0 + m) + m * s }
+    }
+
     /// The box of `targets` (`None` if empty).
     pub fn of(targets: impl Iterator<Item = Target>, sr: Option<ShortRange>) -> Option<GroupBox> {
         let (mut lo, mut hi, mut emax) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3], 0.0f64);
@@ -129,6 +146,15 @@ pub(super) trait Sink {
     fn node(&mut self, tree: &Octree, n: u32);
     /// The particles of tree ranks `first..end` are summed one by one.
     fn range(&mut self, tree: &Octree, first: u32, end: u32);
+    /// Leaf `n` is opened: its particles are summed one by one.
+    #[inline(always)]
+    fn leaf(&mut self, tree: &Octree, n: u32) {
+        let nd = &tree.nodes[n as usize];
+        self.range(tree, nd.first, nd.first + nd.count);
+    }
+    /// Internal node `n` is opened: the walk goes on to its children.
+    #[inline(always)]
+    fn open(&mut self, _tree: &Octree, _n: u32) {}
 }
 
 impl Sink for Lists {
@@ -202,7 +228,7 @@ impl Octree {
     }
 
     /// The tree walk for group box `b`: accepted nodes and opened leaves go to `sink`.
-    fn walk(&self, b: &GroupBox, crit: Crit, sr: Option<ShortRange>, sink: &mut impl Sink) {
+    pub(super) fn walk(&self, b: &GroupBox, crit: Crit, sr: Option<ShortRange>, sink: &mut impl Sink) {
         let nn = self.nodes.len();
         let mut n = 0;
         while n < nn {
@@ -223,9 +249,10 @@ impl Octree {
                 sink.node(self, n as u32);
                 n = nd.next as usize;
             } else if nd.leaf {
-                sink.range(self, nd.first, nd.first + nd.count);
+                sink.leaf(self, n as u32);
                 n = nd.next as usize;
             } else {
+                sink.open(self, n as u32);
                 n += 1;
             }
         }

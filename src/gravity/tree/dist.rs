@@ -1,0 +1,741 @@
+//! The octree across ranks (MPI stage 2): each rank holds only its own particles, yet every
+//! force is **bit-identical to the one-rank tree's**.
+//!
+//! The one-rank tree T is reproduced piece by piece:
+//! - The particles are cut along T's Morton order by a [`Domain`] whose cuts never split a node of
+//!   at most `max(leaf_size, group_size)` particles. Every leaf and every walk group of T then
+//!   lies on one rank, and the nodes that span several ranks (*top nodes*) are internal in T.
+//! - Each rank builds its particles' part of T in T's root cube ([`Octree::build_in`]), splitting
+//!   every top node. The largest nodes wholly its own (*top leaves*) have T's particles, order and
+//!   moments, provided the rank's particles are stored in the one-rank order (the global index).
+//! - The top leaves of all ranks travel to all (the *skeleton*). Every rank derives the top nodes
+//!   from them and computes their moments from their children, exactly as T's build does.
+//! - For the walk, every rank sends every other one its **locally essential tree**: the nodes of
+//!   its own subtrees that a walk from the other rank's targets could reach. It finds them by
+//!   walking its tree with the other rank's request boxes (the bounding box of its active targets
+//!   in each of its top leaves, slightly enlarged). The group walk's tests are monotone in the
+//!   box: a node a box accepts is accepted by every group and lone target inside it, and a node
+//!   beyond the TreePM cut-off for a box is beyond it for all of them. So the pruned tree holds
+//!   every node T's walks would visit for those targets, with T's data, in T's order.
+//! - Accepted nodes travel closed (moments only); opened leaves travel with their particles. A
+//!   closed node that a walk would open is a broken guarantee, not a silent error: its first
+//!   particle is [`CLOSED`], and a walk that opens it panics on the index.
+//! - Relative criterion: targets without |a_old| (the first call) need a geometric pass first,
+//!   whose result sets the |a_old| the relative pass then uses, so their essential trees are
+//!   exchanged twice (geometric, then relative).
+//!
+//! What this module does not do yet: it is called per force computation with a fresh build (no
+//! refresh between rebuilds), and it is not yet wired into the integrator (stage 2's next step).
+
+use super::walk::{GroupBox, Sink};
+use super::{group_pass, Crit, Node, Octree, Slot, TreeParams};
+use crate::config::Opening;
+use crate::parallel::domain::{cell_of, child_centre, Domain, KEY_LEVELS};
+use crate::parallel::{Comm, Pack};
+use crate::particles::Particles;
+use rayon::prelude::*;
+
+/// First-particle index of a node that travelled closed: opening it is a bug (module docs).
+pub const CLOSED: u32 = u32::MAX;
+
+/// Relative margin by which request boxes are enlarged and |a_old| lowered against rounding.
+const MARGIN: f64 = 1e-9;
+
+/// Forces of one distributed call: per active particle (in the order of `active`) the
+/// acceleration and potential, and the interactions summed.
+#[derive(Debug, Clone, Default)]
+pub struct Forces {
+    /// Accelerations.
+    pub acc: Vec<[f64; 3]>,
+    /// Potentials.
+    pub pot: Vec<f64>,
+    /// Interactions of all active particles.
+    pub interactions: u64,
+    /// Particles this rank imported from others (its largest essential tree of the call).
+    pub imported: usize,
+}
+
+/// Depth of every node of `t` (root 0), from the pre-order `next` links.
+fn depths(t: &Octree) -> Vec<u32> {
+    let mut d = vec![0u32; t.nodes.len()];
+    let mut stack: Vec<u32> = Vec::new();
+    for (n, nd) in t.nodes.iter().enumerate() {
+        while stack.last().is_some_and(|&e| n as u32 >= e) {
+            stack.pop();
+        }
+        d[n] = stack.len() as u32;
+        if !nd.leaf {
+            stack.push(nd.next);
+        }
+    }
+    d
+}
+
+/// A node as it travels: cell key and depth, the node's data, and for an opened leaf its
+/// particles (position, mass, softening).
+#[derive(Debug, Clone, Default)]
+struct Rec {
+    key: u64,
+    depth: u32,
+    /// First record of an own top leaf's run.
+    head: bool,
+    open: bool,
+    node: Node,
+    parts: Vec<([f64; 3], f64, f64)>,
+}
+
+fn pack_key(k: u64, out: &mut Vec<f64>) {
+    ((k >> 32) as u32).pack(out);
+    (k as u32).pack(out);
+}
+
+fn unpack_key(w: &mut &[f64]) -> u64 {
+    (u32::unpack(w) as u64) << 32 | u32::unpack(w) as u64
+}
+
+impl Pack for Node {
+    fn pack(&self, out: &mut Vec<f64>) {
+        self.center.pack(out);
+        out.extend([self.half, self.len]);
+        self.com.pack(out);
+        out.push(self.mass);
+        out.extend_from_slice(&self.iq);
+        out.extend([self.rmax, self.eps_max, self.eps_mean, self.eps2_mean]);
+        self.lo.pack(out);
+        self.hi.pack(out);
+        self.count.pack(out);
+        self.leaf.pack(out);
+    }
+    fn unpack(w: &mut &[f64]) -> Self {
+        let mut nd =
+            Node { center: <[f64; 3]>::unpack(w), half: f64::unpack(w), len: f64::unpack(w), ..Node::default() };
+        nd.com = <[f64; 3]>::unpack(w);
+        nd.mass = f64::unpack(w);
+        nd.iq = std::array::from_fn(|_| f64::unpack(w));
+        (nd.rmax, nd.eps_max, nd.eps_mean, nd.eps2_mean) =
+            (f64::unpack(w), f64::unpack(w), f64::unpack(w), f64::unpack(w));
+        (nd.lo, nd.hi) = (<[f64; 3]>::unpack(w), <[f64; 3]>::unpack(w));
+        (nd.count, nd.leaf) = (u32::unpack(w), bool::unpack(w));
+        nd.finish();
+        nd
+    }
+}
+
+impl Pack for Rec {
+    fn pack(&self, out: &mut Vec<f64>) {
+        pack_key(self.key, out);
+        self.depth.pack(out);
+        self.head.pack(out);
+        self.open.pack(out);
+        self.node.pack(out);
+        self.parts.len().pack(out);
+        for (x, m, e) in &self.parts {
+            x.pack(out);
+            out.extend([*m, *e]);
+        }
+    }
+    fn unpack(w: &mut &[f64]) -> Self {
+        let (key, depth, head, open) = (unpack_key(w), u32::unpack(w), bool::unpack(w), bool::unpack(w));
+        let node = Node::unpack(w);
+        let n = usize::unpack(w);
+        let parts = (0..n).map(|_| (<[f64; 3]>::unpack(w), f64::unpack(w), f64::unpack(w))).collect();
+        Rec { key, depth, head, open, node, parts }
+    }
+}
+
+/// What one rank asks of the others: per top leaf with active targets, the box of those targets,
+/// whether some lack |a_old| and the smallest known |a_old|.
+#[derive(Debug, Clone, Copy)]
+struct Request {
+    b: GroupBox,
+    missing: bool,
+    a_min: f64,
+}
+
+impl Pack for Request {
+    fn pack(&self, out: &mut Vec<f64>) {
+        let (c, h, rsoft) = self.b.parts();
+        c.pack(out);
+        h.pack(out);
+        out.extend([rsoft, self.a_min]);
+        self.missing.pack(out);
+    }
+    fn unpack(w: &mut &[f64]) -> Self {
+        let (c, h, rsoft, a_min) = (<[f64; 3]>::unpack(w), <[f64; 3]>::unpack(w), f64::unpack(w), f64::unpack(w));
+        Request { b: GroupBox::from_parts(c, h, rsoft), missing: bool::unpack(w), a_min }
+    }
+}
+
+/// Every rank's `items`, on every rank, indexed by rank.
+fn gather_all<T: Pack>(comm: &dyn Comm, items: &[T]) -> Vec<Vec<T>> {
+    let mut w = Vec::new();
+    items.len().pack(&mut w);
+    items.iter().for_each(|x| x.pack(&mut w));
+    let all = comm.all_gather(&w);
+    let mut r = &all[..];
+    (0..comm.size())
+        .map(|_| {
+            let n = usize::unpack(&mut r);
+            (0..n).map(|_| T::unpack(&mut r)).collect()
+        })
+        .collect()
+}
+
+/// Marks of a locally-essential-tree walk: 1 = the node is used whole, 2 = it is opened.
+struct Marks(Vec<u8>);
+
+impl Sink for Marks {
+    fn node(&mut self, _: &Octree, n: u32) {
+        self.0[n as usize] = self.0[n as usize].max(1);
+    }
+    fn range(&mut self, _: &Octree, _: u32, _: u32) {}
+    fn leaf(&mut self, _: &Octree, n: u32) {
+        self.0[n as usize] = 2;
+    }
+    fn open(&mut self, _: &Octree, n: u32) {
+        self.0[n as usize] = 2;
+    }
+}
+
+/// One rank's view of the distributed tree: its own part of T, the skeleton of all top leaves,
+/// and the hybrid tree assembled from them (and from the others' essential trees).
+struct View<'a> {
+    comm: &'a dyn Comm,
+    domain: &'a Domain,
+    /// This rank's part of T (top nodes split, partial).
+    local: Octree,
+    local_depth: Vec<u32>,
+    /// Local node index of each own top leaf (in the order of `skeleton[rank]`).
+    local_leaves: Vec<usize>,
+    /// Per rank, its top leaves.
+    skeleton: Vec<Vec<Rec>>,
+    /// The hybrid tree: T's pre-order restricted to what this rank has.
+    tree: Octree,
+    /// Depth of each hybrid node, and per own top leaf its hybrid node index.
+    depth: Vec<u32>,
+    own_leaves: Vec<usize>,
+}
+
+impl<'a> View<'a> {
+    /// Build this rank's part of T and exchange the top leaves (collective).
+    fn new(comm: &'a dyn Comm, domain: &'a Domain, p: &Particles, leaf_size: usize) -> Self {
+        let (me, cube) = (comm.rank(), domain.cube);
+        let shared = |depth: usize, c: &[f64; 3]| depth < KEY_LEVELS && !domain.holds_cell(me, cube.key(c), depth);
+        let local = Octree::build_in(p, cube, leaf_size, &shared);
+        let local_depth = depths(&local);
+        let (mut leaves, mut local_leaves) = (Vec::new(), Vec::new());
+        let mut n = 0;
+        while n < local.nodes.len() {
+            let (nd, d) = (&local.nodes[n], local_depth[n] as usize);
+            if shared(d, &nd.center) {
+                n += 1;
+                continue;
+            }
+            let key = cell_of(cube.key(&nd.center), d.min(KEY_LEVELS)).0;
+            leaves.push(Rec { key, depth: d as u32, head: true, open: false, node: nd.clone(), parts: Vec::new() });
+            local_leaves.push(n);
+            n = nd.next as usize;
+        }
+        let skeleton = gather_all(comm, &leaves);
+        let mut v = View {
+            comm,
+            domain,
+            local,
+            local_depth,
+            local_leaves,
+            skeleton,
+            tree: Octree::default(),
+            depth: Vec::new(),
+            own_leaves: Vec::new(),
+        };
+        v.assemble(&[], false);
+        v
+    }
+
+    /// Centre and half side of the depth-`depth` cell of key `k` (the build's arithmetic).
+    fn cell(&self, k: u64, depth: usize) -> ([f64; 3], f64) {
+        let (mut c, mut half) = (self.domain.cube.center, self.domain.cube.half);
+        for l in 0..depth {
+            let o = (k >> (3 * (KEY_LEVELS - 1 - l))) & 7;
+            let q = 0.5 * half;
+            c = child_centre(&c, o as usize, q);
+            half = q;
+        }
+        (c, half)
+    }
+
+    /// Assemble the hybrid tree from the top nodes, the own subtrees and, for remote top
+    /// leaves, the essential trees `lets` (per sender, runs of records each starting with a top
+    /// leaf). Remote top leaves without one are closed (`sealed`) or, for the essential-tree
+    /// walks, childless internal nodes that a walk may open harmlessly.
+    fn assemble(&mut self, lets: &[Vec<Rec>], sealed: bool) {
+        let me = self.comm.rank();
+        // (key, depth, what): 0 = top node, 1 + r = top leaf of rank r at index i.
+        let mut items: Vec<(u64, u32, usize, usize)> = Vec::new();
+        for (r, leaves) in self.skeleton.iter().enumerate() {
+            for (i, l) in leaves.iter().enumerate() {
+                items.push((l.key, l.depth, 1 + r, i));
+                for d in 0..l.depth.min(KEY_LEVELS as u32) {
+                    items.push((cell_of(l.key, d as usize).0, d, 0, 0));
+                }
+            }
+        }
+        items.sort_unstable();
+        items.dedup_by(|a, b| a.2 == 0 && b.2 == 0 && a.0 == b.0 && a.1 == b.1);
+        let mut imported: std::collections::HashMap<(u64, u32), &[Rec]> = std::collections::HashMap::new();
+        for recs in lets {
+            let mut s = 0;
+            while s < recs.len() {
+                assert!(recs[s].head, "an essential tree's run starts with its top leaf");
+                let e = s + 1 + recs[s + 1..].iter().position(|r| r.head).unwrap_or(recs.len() - s - 1);
+                imported.insert((recs[s].key, recs[s].depth), &recs[s..e]);
+                s = e;
+            }
+        }
+        let mut h = Hybrid::default();
+        for &(key, depth, what, i) in &items {
+            if what == 0 {
+                let (center, half) = self.cell(key, depth as usize);
+                h.push(Node { center, half, ..Node::default() }, depth, Part::Top, None);
+            } else if what - 1 == me {
+                h.own_leaves.push(h.nodes.len());
+                h.splice_local(&self.local, &self.local_depth, self.local_leaves[i]);
+            } else if let Some(recs) = imported.get(&(key, depth)) {
+                for r in recs.iter() {
+                    h.push_rec(r, sealed);
+                }
+            } else {
+                let mut nd = self.skeleton[what - 1][i].node.clone();
+                if sealed {
+                    (nd.leaf, nd.first) = (true, CLOSED);
+                } else {
+                    nd.leaf = false;
+                }
+                h.push(nd, depth, Part::Remote, None);
+            }
+        }
+        (self.tree, self.depth, self.own_leaves) = h.finish(&self.local);
+    }
+
+    /// The own top leaves' request boxes for the targets `slots` (sorted by hybrid rank).
+    fn requests(&self, slots: &[Slot], prm: &TreeParams) -> Vec<Request> {
+        let relative = prm.opening == Opening::Relative;
+        let mut out = Vec::new();
+        for &n in &self.own_leaves {
+            let nd = &self.tree.nodes[n];
+            let (a, b) = (nd.first, nd.first + nd.count);
+            let s = &slots[slots.partition_point(|s| s.rank < a)..slots.partition_point(|s| s.rank < b)];
+            let Some(b) = GroupBox::of(s.iter().map(Slot::target), prm.short_range) else { continue };
+            let missing = relative && s.iter().any(|s| s.a_old <= 0.0);
+            let a_min = s.iter().map(|s| s.a_old).filter(|&a| a > 0.0).fold(f64::INFINITY, f64::min);
+            out.push(Request { b: b.enlarged(MARGIN), missing, a_min });
+        }
+        out
+    }
+
+    /// The essential tree of this rank's subtrees for `reqs` of another rank under the
+    /// geometric (`geometric`) or the relative criterion: the opened own top leaves' runs.
+    fn essential(&self, reqs: &[Request], geometric: bool, prm: &TreeParams) -> Vec<Rec> {
+        let mut marks = Marks(vec![0; self.tree.nodes.len()]);
+        for q in reqs {
+            let crit = if geometric {
+                if prm.opening == Opening::Relative && !q.missing {
+                    continue;
+                }
+                Crit::Geometric { theta2: prm.theta * prm.theta }
+            } else if q.a_min.is_finite() {
+                Crit::Relative { k: prm.err_tol_force_acc * q.a_min * (1.0 - MARGIN) / prm.g }
+            } else {
+                continue;
+            };
+            self.tree.walk(&q.b, crit, prm.short_range, &mut marks);
+        }
+        let mut out = Vec::new();
+        for (j, &l) in self.own_leaves.iter().enumerate() {
+            if marks.0[l] < 2 {
+                continue;
+            }
+            let keys = |k: usize| if k == 0 { self.skeleton[self.comm.rank()][j].key } else { 0 };
+            let mut n = l;
+            while n < self.tree.nodes[l].next as usize {
+                let nd = &self.tree.nodes[n];
+                if marks.0[n] == 0 {
+                    n = nd.next as usize;
+                    continue;
+                }
+                let open = marks.0[n] == 2;
+                let parts = if open && nd.leaf {
+                    let r = nd.first as usize..(nd.first + nd.count) as usize;
+                    r.map(|j| (self.tree.pos[j], self.tree.mass[j], self.tree.eps[j])).collect()
+                } else {
+                    Vec::new()
+                };
+                out.push(Rec { key: keys(n - l), depth: self.depth[n], head: n == l, open, node: nd.clone(), parts });
+                n = if open { n + 1 } else { nd.next as usize };
+            }
+        }
+        out
+    }
+
+    /// Trade essential trees for everyone's `reqs` and re-assemble the sealed hybrid tree.
+    fn import(&mut self, reqs: &[Vec<Request>], geometric: bool, prm: &TreeParams) -> usize {
+        let me = self.comm.rank();
+        let send: Vec<Vec<f64>> = (0..self.comm.size())
+            .into_par_iter()
+            .map(|r| {
+                let mut w = Vec::new();
+                if r != me {
+                    self.essential(&reqs[r], geometric, prm).iter().for_each(|x| x.pack(&mut w));
+                }
+                w
+            })
+            .collect();
+        let got = self.comm.all_to_all(&send);
+        let lets: Vec<Vec<Rec>> = got
+            .iter()
+            .map(|words| {
+                let mut w = &words[..];
+                let mut v = Vec::new();
+                while !w.is_empty() {
+                    v.push(Rec::unpack(&mut w));
+                }
+                v
+            })
+            .collect();
+        let imported = lets.iter().flatten().map(|r| r.parts.len()).sum();
+        self.assemble(&lets, true);
+        imported
+    }
+
+    /// Walk groups of the own subtrees (end hybrid ranks, ascending).
+    fn group_ends(&self, group_size: usize) -> Vec<u32> {
+        let mut ends = Vec::new();
+        for &l in &self.own_leaves {
+            self.tree.group_ends_in(l, self.tree.nodes[l].next as usize, group_size, &mut ends);
+        }
+        ends
+    }
+}
+
+/// Where a hybrid node comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Part {
+    /// A top node: moments from its children, computed here.
+    Top,
+    /// An own subtree's node, from the local tree.
+    Own,
+    /// Another rank's node (skeleton or essential tree).
+    Remote,
+}
+
+/// The hybrid tree under construction.
+#[derive(Default)]
+struct Hybrid {
+    nodes: Vec<Node>,
+    depth: Vec<u32>,
+    part: Vec<Part>,
+    own_leaves: Vec<usize>,
+    pos: Vec<[f64; 3]>,
+    mass: Vec<f64>,
+    eps: Vec<f64>,
+    /// Hybrid rank of each own particle's local tree rank (`local_first`, `hybrid_first`, count).
+    own_ranges: Vec<(u32, u32, u32)>,
+}
+
+impl Hybrid {
+    fn push(&mut self, nd: Node, depth: u32, part: Part, parts: Option<&[([f64; 3], f64, f64)]>) {
+        let mut nd = nd;
+        if let Some(parts) = parts {
+            nd.first = self.pos.len() as u32;
+            for (x, m, e) in parts {
+                self.pos.push(*x);
+                self.mass.push(*m);
+                self.eps.push(*e);
+            }
+        }
+        self.nodes.push(nd);
+        self.depth.push(depth);
+        self.part.push(part);
+    }
+
+    /// An imported record: opened leaves with their particles, closed nodes sealed (or as
+    /// childless internal nodes while unsealed).
+    fn push_rec(&mut self, r: &Rec, sealed: bool) {
+        let mut nd = r.node.clone();
+        if r.open && nd.leaf {
+            self.push(nd, r.depth, Part::Remote, Some(&r.parts));
+        } else {
+            if !r.open {
+                (nd.leaf, nd.first) = if sealed { (true, CLOSED) } else { (false, 0) };
+            }
+            self.push(nd, r.depth, Part::Remote, None);
+        }
+    }
+
+    /// Copy the own subtree of the local tree's node `start` (a top leaf), with its particles.
+    fn splice_local(&mut self, local: &Octree, local_depth: &[u32], start: usize) {
+        let (f, c) = (local.nodes[start].first, local.nodes[start].count);
+        let base = self.pos.len() as u32;
+        self.own_ranges.push((f, base, c));
+        let r = f as usize..(f + c) as usize;
+        self.pos.extend_from_slice(&local.pos[r.clone()]);
+        self.mass.extend_from_slice(&local.mass[r.clone()]);
+        self.eps.extend_from_slice(&local.eps[r]);
+        for n in start..local.nodes[start].next as usize {
+            let mut nd = local.nodes[n].clone();
+            nd.first = nd.first - f + base;
+            self.push(nd, local_depth[n], Part::Own, None);
+        }
+    }
+
+    /// Links (`next`), top-node moments and particle ranks of the finished node list.
+    fn finish(mut self, local: &Octree) -> (Octree, Vec<u32>, Vec<usize>) {
+        let len = self.nodes.len();
+        let mut stack: Vec<usize> = Vec::new();
+        for n in 0..len {
+            while stack.last().is_some_and(|&s| self.depth[s] >= self.depth[n]) {
+                self.nodes[stack.pop().unwrap_or(0)].next = n as u32;
+            }
+            stack.push(n);
+        }
+        for s in stack {
+            self.nodes[s].next = len as u32;
+        }
+        let mut t = Octree { nodes: self.nodes, pos: self.pos, mass: self.mass, eps: self.eps, ..Octree::default() };
+        // Top nodes: moments from their children, as T's build computes them.
+        for n in (0..len).rev().filter(|&n| self.part[n] == Part::Top) {
+            let (children, nc) = t.children(n);
+            t.nodes[n].count = children[..nc].iter().map(|&c| t.nodes[c as usize].count).sum();
+            t.internal_moments(n, true);
+            let nd = &mut t.nodes[n];
+            nd.len = super::box_side(&(nd.lo, nd.hi)).max(2.0 * nd.half);
+            nd.finish();
+        }
+        t.rank = vec![0; local.len()];
+        t.order = vec![usize::MAX; t.pos.len()];
+        for &(f, base, c) in &self.own_ranges {
+            for k in 0..c {
+                let i = local.order[(f + k) as usize];
+                t.rank[i] = base + k;
+                t.order[(base + k) as usize] = i;
+            }
+        }
+        t.depth = self.depth.iter().copied().max().unwrap_or(0) as usize;
+        (t, self.depth, self.own_leaves)
+    }
+}
+
+/// Forces on this rank's `active` particles of `p` (its own particles, stored in the one-rank
+/// order) from every rank's particles, by the distributed tree (module docs): bit-identical to
+/// one [`TreeGravity`](super::TreeGravity) call with a fresh build on all particles. `a_old[i]`
+/// is particle i's |a| of the previous call (0: unknown) for the relative criterion. Collective.
+pub fn forces(
+    comm: &dyn Comm,
+    domain: &Domain,
+    p: &Particles,
+    active: &[usize],
+    a_old: &[f64],
+    prm: &TreeParams,
+) -> Forces {
+    let mut v = View::new(comm, domain, p, prm.leaf_size);
+    let relative = prm.opening == Opening::Relative;
+    let mut slots: Vec<Slot> = active
+        .iter()
+        .enumerate()
+        .map(|(k, &i)| {
+            let a_old = if relative { a_old[i] } else { 0.0 };
+            Slot { k, target_eps: p.softening[i], x: p.pos[i], a_old, ..Slot::default() }
+        })
+        .collect();
+    place(&v, &mut slots, active, prm.group_size);
+    slots.sort_unstable_by_key(|s| s.rank);
+    let geo = Crit::Geometric { theta2: prm.theta * prm.theta };
+    let mut imported = 0;
+    if !relative || comm.any(slots.iter().any(|s| s.a_old <= 0.0)) {
+        let reqs = gather_all(comm, &v.requests(&slots, prm));
+        imported = imported.max(v.import(&reqs, true, prm));
+        place(&v, &mut slots, active, prm.group_size);
+        let tree = &v.tree;
+        slots.par_chunk_by_mut(|a, b| a.group == b.group).for_each(|g| {
+            group_pass(tree, g, |s| !relative || s.a_old <= 0.0, geo, prm);
+            for s in g.iter_mut().filter(|s| relative && s.a_old <= 0.0) {
+                s.a_old = prm.g * (s.a[0] * s.a[0] + s.a[1] * s.a[1] + s.a[2] * s.a[2]).sqrt();
+            }
+        });
+    }
+    if relative {
+        let reqs = gather_all(comm, &v.requests(&slots, prm));
+        imported = imported.max(v.import(&reqs, false, prm));
+        place(&v, &mut slots, active, prm.group_size);
+        let tree = &v.tree;
+        slots.par_chunk_by_mut(|a, b| a.group == b.group).for_each(|g| {
+            let a_min = g.iter().map(|s| s.a_old).filter(|&a| a > 0.0).fold(f64::INFINITY, f64::min);
+            let crit = Crit::Relative { k: prm.err_tol_force_acc * a_min / prm.g };
+            group_pass(tree, g, |s| s.a_old > 0.0, crit, prm);
+        });
+    }
+    let mut out = Forces { acc: vec![[0.0; 3]; active.len()], pot: vec![0.0; active.len()], interactions: 0, imported };
+    for s in &slots {
+        out.acc[s.k] = [prm.g * s.a[0], prm.g * s.a[1], prm.g * s.a[2]];
+        out.pot[s.k] = prm.g * s.f;
+        out.interactions += s.n;
+    }
+    out
+}
+
+/// Set each slot's hybrid rank and walk group in the current hybrid tree of `v` (an assembly
+/// moves the own particles' ranks, never their order).
+fn place(v: &View, slots: &mut [Slot], active: &[usize], group_size: usize) {
+    let ends = v.group_ends(group_size);
+    for s in slots.iter_mut() {
+        s.rank = v.tree.rank[active[s.k]];
+        s.group = if group_size <= 1 { s.rank } else { ends.partition_point(|&e| e <= s.rank) as u32 };
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::{ShortRange, TreeGravity};
+    use super::*;
+    use crate::gravity::kernel::SofteningKernel;
+    use crate::gravity::samples::{clustered_box, plummer_sphere};
+    use crate::gravity::GravitySolver;
+    use crate::parallel::domain::{migrate, Cube};
+    use crate::parallel::local::run_local;
+    use crate::particles::Kind;
+
+    /// Rank `comm.rank()`'s particles of `all` under a domain balanced by count, in the
+    /// one-rank order, with their global indices: scattered round-robin first, then migrated
+    /// to their owners, as a run would.
+    fn my_share(comm: &dyn Comm, all: &Particles, min_split: usize) -> (Domain, Particles, Vec<usize>) {
+        let mine: Vec<usize> = (comm.rank()..all.len()).step_by(comm.size()).collect();
+        let pos: Vec<[f64; 3]> = mine.iter().map(|&i| all.pos[i]).collect();
+        let cube = Cube::global(comm, &pos).expect("particles");
+        let mut keyed: Vec<(u64, usize)> = mine.iter().map(|&i| (cube.key(&all.pos[i]), i)).collect();
+        keyed.sort_unstable();
+        let keys: Vec<u64> = keyed.iter().map(|k| k.0).collect();
+        let domain = Domain::balanced(comm, cube, &keys, &vec![1.0; keys.len()], min_split);
+        let mut idx = migrate(comm, keyed.iter().map(|k| k.1).collect(), |&i| domain.owner(cube.key(&all.pos[i])));
+        idx.sort_unstable();
+        let mut p = Particles::new(3);
+        for &i in &idx {
+            p.push(Kind::DarkMatter, all.id[i], all.mass[i], all.pos[i], all.vel[i]);
+            *p.softening.last_mut().expect("pushed") = all.softening[i];
+        }
+        (domain, p, idx)
+    }
+
+    /// Two calls (first without |a_old|, then with the first's) on 1–4 ranks, against the
+    /// one-rank solver rebuilding at each call: every force, potential and interaction count
+    /// bit-identical, every particle on one rank.
+    fn check(all: &Particles, prm: TreeParams) {
+        let mut one = TreeGravity::new(TreeParams { rebuild_fraction: 0.0, ..prm });
+        let every: Vec<usize> = (0..all.len()).collect();
+        let mut want = Vec::new();
+        for _ in 0..2 {
+            let (mut acc, mut pot) = (vec![[0.0; 3]; all.len()], vec![0.0; all.len()]);
+            one.compute(all, &every, &mut acc, &mut pot);
+            want.push((acc, pot, one.interactions()));
+        }
+        for ranks in 1..=4 {
+            let out = run_local(ranks, |comm| {
+                let (domain, p, idx) = my_share(comm, all, prm.leaf_size.max(prm.group_size));
+                let active: Vec<usize> = (0..p.len()).collect();
+                let first = forces(comm, &domain, &p, &active, &vec![0.0; p.len()], &prm);
+                let a_old: Vec<f64> =
+                    first.acc.iter().map(|a| (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt()).collect();
+                let second = forces(comm, &domain, &p, &active, &a_old, &prm);
+                (idx, [first, second])
+            });
+            let mut seen = vec![0; all.len()];
+            for (call, (acc, pot, inter)) in want.iter().enumerate() {
+                let mut n = 0;
+                let mut imported = 0;
+                for (idx, f) in &out {
+                    let f = &f[call];
+                    for (k, &i) in idx.iter().enumerate() {
+                        assert_eq!(
+                            f.acc[k].map(f64::to_bits),
+                            acc[i].map(f64::to_bits),
+                            "{ranks} ranks, call {call}, particle {i}"
+                        );
+                        assert_eq!(f.pot[k].to_bits(), pot[i].to_bits(), "{ranks} ranks, call {call}, particle {i}");
+                        seen[i] += 1;
+                    }
+                    n += f.interactions;
+                    imported += f.imported;
+                }
+                assert_eq!(n, *inter, "{ranks} ranks, call {call}: interactions");
+                // The essential trees are pruned: each rank imports fewer than all remote particles.
+                if ranks > 1 {
+                    assert!(imported < (ranks - 1) * all.len(), "{ranks} ranks: {imported} imported");
+                }
+            }
+            assert!(seen.iter().all(|&s| s == 2), "{ranks} ranks: every particle on exactly one rank");
+        }
+    }
+
+    #[test]
+    fn distributed_tree_forces_are_bit_identical_to_one_rank_isolated() {
+        let p = plummer_sphere(3000, 1.0, 0.02, 11);
+        for (kernel, group_size) in [(SofteningKernel::Plummer, 8), (SofteningKernel::Spline, 1)] {
+            check(&p, TreeParams { kernel, group_size, ..TreeParams::new(1.0) });
+        }
+        check(&p, TreeParams { opening: Opening::Geometric, ..TreeParams::new(1.0) });
+    }
+
+    #[test]
+    fn distributed_tree_forces_are_bit_identical_to_one_rank_periodic() {
+        let p = clustered_box(4000, 5);
+        let sr = ShortRange { box_size: 1.0, rs: 0.02, r_cut: 0.09 };
+        let prm = TreeParams {
+            kernel: SofteningKernel::Spline,
+            group_size: 16,
+            short_range: Some(sr),
+            ..TreeParams::new(1.0)
+        };
+        let mut p = p;
+        p.softening.iter_mut().for_each(|e| *e = 0.002);
+        check(&p, prm);
+    }
+
+    /// The size of the essential trees (`cargo test --release --lib essential_tree_sizes --
+    /// --ignored --nocapture`): particles each rank imports, as a fraction of all, for 10⁵
+    /// particles on 2, 4 and 8 thread ranks (docs/performance/mpi.md, stage 2).
+    #[test]
+    #[ignore]
+    fn essential_tree_sizes() {
+        let n = 100_000;
+        let plummer = plummer_sphere(n, 1.0, 0.01, 1);
+        let mut boxed = clustered_box(n, 2);
+        boxed.softening.iter_mut().for_each(|e| *e = 0.2 / 64.0);
+        let rs = 1.25 / 64.0;
+        let treepm = TreeParams {
+            kernel: SofteningKernel::Spline,
+            group_size: 16,
+            short_range: Some(ShortRange { box_size: 1.0, rs, r_cut: 4.5 * rs }),
+            ..TreeParams::new(1.0)
+        };
+        for (name, p, prm) in
+            [("plummer 1e5, isolated", &plummer, TreeParams::new(1.0)), ("clustered box 1e5, TreePM", &boxed, treepm)]
+        {
+            for ranks in [2, 4, 8] {
+                let out = run_local(ranks, |comm| {
+                    let (domain, local, _) = my_share(comm, p, prm.leaf_size.max(prm.group_size));
+                    let active: Vec<usize> = (0..local.len()).collect();
+                    let first = forces(comm, &domain, &local, &active, &vec![0.0; local.len()], &prm);
+                    let a_old: Vec<f64> =
+                        first.acc.iter().map(|a| (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt()).collect();
+                    (local.len(), forces(comm, &domain, &local, &active, &a_old, &prm).imported)
+                });
+                let own: Vec<String> = out.iter().map(|o| format!("{:.3}", o.0 as f64 / p.len() as f64)).collect();
+                let imp: Vec<String> = out.iter().map(|o| format!("{:.3}", o.1 as f64 / p.len() as f64)).collect();
+                println!(
+                    "{name}, {ranks} ranks: own share {} | imported (second call) {}",
+                    own.join(" "),
+                    imp.join(" ")
+                );
+            }
+        }
+    }
+}
