@@ -128,6 +128,18 @@ enum Cmd {
         /// Snapshot or IC file.
         file: PathBuf,
     },
+    /// Check that the distributed code agrees with one rank on this rank count (run it under
+    /// `mpirun -np N` to check an MPI installation): the distributed gravity tree, every rank
+    /// holding only its share of a Plummer sphere, must give forces bit-identical to the
+    /// one-rank tree.
+    Selfcheck {
+        /// Particles in the Plummer sphere.
+        #[arg(long, default_value_t = 20000)]
+        n: usize,
+        /// Seed of the sphere.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+    },
     /// Print the commented default parameter file, or validate one.
     Params {
         /// Print the parameter file of the built-in demo (what `frozenflux run` with no file runs).
@@ -301,6 +313,14 @@ fn dispatch(cmd: Cmd, quiet: bool) -> Result<()> {
         Cmd::Params { check: Some(file), .. } => {
             Config::load(Some(&file), &[])?;
             println!("{}: OK", file.display());
+            Ok(())
+        }
+        Cmd::Selfcheck { n, seed } => {
+            let report = frozenflux::gravity::tree::dist::selfcheck(frozenflux::parallel::world(), n, seed)
+                .map_err(|e| anyhow::anyhow!("selfcheck failed: {e}"))?;
+            if frozenflux::parallel::is_root() {
+                println!("{report}");
+            }
             Ok(())
         }
         Cmd::Problem { help: true, name, .. } => problem_help(name.as_deref()),

@@ -114,3 +114,19 @@ fn periodic_treepm_box_on_two_ranks_is_bit_identical_to_one() {
     let n = assert_same_files(&dir.path().join("one"), &dir.path().join("two"), &[]);
     assert!(n >= 3, "snapshots and energies compared ({n} files)");
 }
+
+/// The distributed gravity tree (MPI stage 2, `gravity::tree::dist`) on two real MPI ranks, each
+/// holding only its share: forces bit-identical to the one-rank tree (`frozenflux selfcheck`).
+#[cfg(feature = "mpi")]
+#[test]
+fn the_distributed_tree_on_two_ranks_gives_the_one_rank_forces() {
+    let exe = env!("CARGO_BIN_EXE_frozenflux");
+    let res = Command::new("mpirun")
+        .args(["--allow-run-as-root", "--oversubscribe", "-np", "2", exe, "selfcheck", "--n", "6000"])
+        .env("OMPI_MCA_mpi_yield_when_idle", "1")
+        .output()
+        .expect("mpirun runs");
+    let text = String::from_utf8_lossy(&res.stdout);
+    assert!(res.status.success(), "{text}\n{}", String::from_utf8_lossy(&res.stderr));
+    assert!(text.contains("on 2 ranks: forces and potentials bit-identical"), "{text}");
+}

@@ -30,7 +30,7 @@
 use super::walk::{GroupBox, Sink};
 use super::{group_pass, Crit, Node, Octree, Slot, TreeParams};
 use crate::config::Opening;
-use crate::parallel::domain::{cell_of, child_centre, Domain, KEY_LEVELS};
+use crate::parallel::domain::{cell_of, child_centre, migrate, Cube, Domain, KEY_LEVELS};
 use crate::parallel::{Comm, Pack};
 use crate::particles::Particles;
 use rayon::prelude::*;
@@ -583,6 +583,72 @@ pub fn forces(
     out
 }
 
+/// This rank's share of the replicated set `all` (the same on every rank) under a domain
+/// balanced by particle count, cut at nodes of more than `min_split` particles: the particles
+/// dealt round-robin first, then migrated to their owners as a run would, and stored in the
+/// one-rank order. Returns the domain, the share (collisionless: kind, id, mass, position,
+/// velocity, softening) and each particle's index in `all`. Collective.
+pub fn scatter(comm: &dyn Comm, all: &Particles, min_split: usize) -> (Domain, Particles, Vec<usize>) {
+    let mine: Vec<usize> = (comm.rank()..all.len()).step_by(comm.size()).collect();
+    let pos: Vec<[f64; 3]> = mine.iter().map(|&i| all.pos[i]).collect();
+    let Some(cube) = Cube::global(comm, &pos) else {
+        return (
+            Domain { cube: Cube { center: [0.0; 3], half: 0.0 }, cuts: vec![0; comm.size() + 1] },
+            Particles::new(3),
+            Vec::new(),
+        );
+    };
+    let mut keyed: Vec<(u64, usize)> = mine.iter().map(|&i| (cube.key(&all.pos[i]), i)).collect();
+    keyed.sort_unstable();
+    let keys: Vec<u64> = keyed.iter().map(|k| k.0).collect();
+    let domain = Domain::balanced(comm, cube, &keys, &vec![1.0; keys.len()], min_split);
+    let mut idx = migrate(comm, keyed.iter().map(|k| k.1).collect(), |&i| domain.owner(cube.key(&all.pos[i])));
+    idx.sort_unstable();
+    let mut p = Particles::new(3);
+    for &i in &idx {
+        p.push(all.kind[i], all.id[i], all.mass[i], all.pos[i], all.vel[i]);
+        *p.softening.last_mut().expect("pushed") = all.softening[i];
+    }
+    (domain, p, idx)
+}
+
+/// Check the distributed tree on this world against the one-rank tree: a Plummer sphere of `n`
+/// particles (seed `seed`), two calls of the relative criterion, every rank holding only its
+/// share. Every rank also computes the one-rank forces on the whole set for the comparison.
+/// Returns a report, or which forces differed. Collective (`frozenflux selfcheck`).
+pub fn selfcheck(comm: &dyn Comm, n: usize, seed: u64) -> Result<String, String> {
+    use super::super::GravitySolver;
+    let all = crate::gravity::samples::plummer_sphere(n, 1.0, 0.01, seed);
+    let prm = TreeParams::new(1.0);
+    let mut one = super::TreeGravity::new(TreeParams { rebuild_fraction: 0.0, ..prm });
+    let (domain, p, idx) = scatter(comm, &all, prm.leaf_size.max(prm.group_size));
+    let (every, active): (Vec<usize>, Vec<usize>) = ((0..all.len()).collect(), (0..p.len()).collect());
+    let (mut acc, mut pot) = (vec![[0.0; 3]; n], vec![0.0; n]);
+    let (mut a_old, mut bad, mut imported) = (vec![0.0; p.len()], [0.0; 2], [0.0]);
+    for call in 0..2 {
+        one.compute(&all, &every, &mut acc, &mut pot);
+        let f = forces(comm, &domain, &p, &active, &a_old, &prm);
+        for (k, &i) in idx.iter().enumerate() {
+            let same = f.acc[k].map(f64::to_bits) == acc[i].map(f64::to_bits) && f.pot[k].to_bits() == pot[i].to_bits();
+            bad[call] += (!same) as u8 as f64;
+            a_old[k] = (f.acc[k][0] * f.acc[k][0] + f.acc[k][1] * f.acc[k][1] + f.acc[k][2] * f.acc[k][2]).sqrt();
+        }
+        imported[0] = f64::max(imported[0], f.imported as f64);
+    }
+    comm.all_reduce(&mut bad, crate::parallel::Reduce::Sum);
+    comm.all_reduce(&mut imported, crate::parallel::Reduce::Max);
+    let what = format!("distributed gravity tree, Plummer sphere of {n} particles on {} ranks", comm.size());
+    if bad == [0.0; 2] {
+        Ok(format!(
+            "{what}: forces and potentials bit-identical to the one-rank tree in both calls \
+             (first without |a_old|, then the relative criterion); largest essential tree {} particles",
+            imported[0]
+        ))
+    } else {
+        Err(format!("{what}: {} and {} particles differ from the one-rank tree in calls 1 and 2", bad[0], bad[1]))
+    }
+}
+
 /// Set each slot's hybrid rank and walk group in the current hybrid tree of `v` (an assembly
 /// moves the own particles' ranks, never their order).
 fn place(v: &View, slots: &mut [Slot], active: &[usize], group_size: usize) {
@@ -600,30 +666,7 @@ mod tests {
     use crate::gravity::kernel::SofteningKernel;
     use crate::gravity::samples::{clustered_box, plummer_sphere};
     use crate::gravity::GravitySolver;
-    use crate::parallel::domain::{migrate, Cube};
     use crate::parallel::local::run_local;
-    use crate::particles::Kind;
-
-    /// Rank `comm.rank()`'s particles of `all` under a domain balanced by count, in the
-    /// one-rank order, with their global indices: scattered round-robin first, then migrated
-    /// to their owners, as a run would.
-    fn my_share(comm: &dyn Comm, all: &Particles, min_split: usize) -> (Domain, Particles, Vec<usize>) {
-        let mine: Vec<usize> = (comm.rank()..all.len()).step_by(comm.size()).collect();
-        let pos: Vec<[f64; 3]> = mine.iter().map(|&i| all.pos[i]).collect();
-        let cube = Cube::global(comm, &pos).expect("particles");
-        let mut keyed: Vec<(u64, usize)> = mine.iter().map(|&i| (cube.key(&all.pos[i]), i)).collect();
-        keyed.sort_unstable();
-        let keys: Vec<u64> = keyed.iter().map(|k| k.0).collect();
-        let domain = Domain::balanced(comm, cube, &keys, &vec![1.0; keys.len()], min_split);
-        let mut idx = migrate(comm, keyed.iter().map(|k| k.1).collect(), |&i| domain.owner(cube.key(&all.pos[i])));
-        idx.sort_unstable();
-        let mut p = Particles::new(3);
-        for &i in &idx {
-            p.push(Kind::DarkMatter, all.id[i], all.mass[i], all.pos[i], all.vel[i]);
-            *p.softening.last_mut().expect("pushed") = all.softening[i];
-        }
-        (domain, p, idx)
-    }
 
     /// Two calls (first without |a_old|, then with the first's) on 1–4 ranks, against the
     /// one-rank solver rebuilding at each call: every force, potential and interaction count
@@ -639,7 +682,7 @@ mod tests {
         }
         for ranks in 1..=4 {
             let out = run_local(ranks, |comm| {
-                let (domain, p, idx) = my_share(comm, all, prm.leaf_size.max(prm.group_size));
+                let (domain, p, idx) = scatter(comm, all, prm.leaf_size.max(prm.group_size));
                 let active: Vec<usize> = (0..p.len()).collect();
                 let first = forces(comm, &domain, &p, &active, &vec![0.0; p.len()], &prm);
                 let a_old: Vec<f64> =
@@ -721,7 +764,7 @@ mod tests {
         {
             for ranks in [2, 4, 8] {
                 let out = run_local(ranks, |comm| {
-                    let (domain, local, _) = my_share(comm, p, prm.leaf_size.max(prm.group_size));
+                    let (domain, local, _) = scatter(comm, p, prm.leaf_size.max(prm.group_size));
                     let active: Vec<usize> = (0..local.len()).collect();
                     let first = forces(comm, &domain, &local, &active, &vec![0.0; local.len()], &prm);
                     let a_old: Vec<f64> =
