@@ -202,6 +202,31 @@ impl Domain {
     }
 }
 
+/// Cut the particles of every rank anew and move them to their owners (collective): the root
+/// cube of all positions, a [`Domain`] balanced by `cost` and cut only at cells of more than
+/// `min_split` particles, then each item sent to the rank owning its key and the received items
+/// sorted by `order` (the one-rank index, so that each rank stores its particles in the one-rank
+/// order). Returns None (items unchanged) when no rank holds a particle.
+pub fn redistribute<T: Pack>(
+    comm: &dyn Comm,
+    items: Vec<T>,
+    pos: impl Fn(&T) -> [f64; 3],
+    cost: impl Fn(&T) -> f64,
+    order: impl Fn(&T) -> u64,
+    min_split: usize,
+) -> Result<(Domain, Vec<T>), Vec<T>> {
+    let x: Vec<[f64; 3]> = items.iter().map(&pos).collect();
+    let Some(cube) = Cube::global(comm, &x) else { return Err(items) };
+    let mut keyed: Vec<(u64, f64)> = x.iter().zip(&items).map(|(x, it)| (cube.key(x), cost(it))).collect();
+    keyed.sort_by_key(|a| a.0);
+    let keys: Vec<u64> = keyed.iter().map(|k| k.0).collect();
+    let costs: Vec<f64> = keyed.iter().map(|k| k.1).collect();
+    let domain = Domain::balanced(comm, cube, &keys, &costs, min_split);
+    let mut got = migrate(comm, items, |it| domain.owner(cube.key(&pos(it))));
+    got.sort_by_key(&order);
+    Ok((domain, got))
+}
+
 /// Send each item to rank `dest(item)` (collective): returns the items this rank received,
 /// ordered by sender rank, then in the sender's order.
 pub fn migrate<T: Pack>(comm: &dyn Comm, items: Vec<T>, dest: impl Fn(&T) -> usize) -> Vec<T> {

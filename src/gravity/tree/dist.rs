@@ -30,7 +30,7 @@
 use super::walk::{GroupBox, Sink};
 use super::{group_pass, Crit, Node, Octree, Slot, TreeParams};
 use crate::config::Opening;
-use crate::parallel::domain::{cell_of, child_centre, migrate, Cube, Domain, KEY_LEVELS};
+use crate::parallel::domain::{cell_of, child_centre, redistribute, Cube, Domain, KEY_LEVELS};
 use crate::parallel::{Comm, Pack};
 use crate::particles::Particles;
 use rayon::prelude::*;
@@ -199,9 +199,11 @@ impl Sink for Marks {
 
 /// One rank's view of the distributed tree: its own part of T, the skeleton of all top leaves,
 /// and the hybrid tree assembled from them (and from the others' essential trees).
-struct View<'a> {
-    comm: &'a dyn Comm,
-    domain: &'a Domain,
+struct View {
+    rank: usize,
+    domain: Domain,
+    /// Whether the moments bound radii by the cells (right after a build) or not (refresh).
+    in_cubes: bool,
     /// This rank's part of T (top nodes split, partial).
     local: Octree,
     local_depth: Vec<u32>,
@@ -216,9 +218,9 @@ struct View<'a> {
     own_leaves: Vec<usize>,
 }
 
-impl<'a> View<'a> {
+impl View {
     /// Build this rank's part of T and exchange the top leaves (collective).
-    fn new(comm: &'a dyn Comm, domain: &'a Domain, p: &Particles, leaf_size: usize) -> Self {
+    fn new(comm: &dyn Comm, domain: &Domain, p: &Particles, leaf_size: usize) -> Self {
         let (me, cube) = (comm.rank(), domain.cube);
         let shared = |depth: usize, c: &[f64; 3]| depth < KEY_LEVELS && !domain.holds_cell(me, cube.key(c), depth);
         let local = Octree::build_in(p, cube, leaf_size, &shared);
@@ -238,8 +240,9 @@ impl<'a> View<'a> {
         }
         let skeleton = gather_all(comm, &leaves);
         let mut v = View {
-            comm,
-            domain,
+            rank: me,
+            domain: domain.clone(),
+            in_cubes: true,
             local,
             local_depth,
             local_leaves,
@@ -250,6 +253,21 @@ impl<'a> View<'a> {
         };
         v.assemble(&[], false);
         v
+    }
+
+    /// Keep the structure, take the drifted positions of the same particles `p` and recompute
+    /// the moments as T's refresh does (radii no longer bounded by the cells); the top leaves
+    /// travel again (collective).
+    fn refresh(&mut self, comm: &dyn Comm, p: &Particles) {
+        self.local.refresh(p);
+        let mine: Vec<Rec> = self.skeleton[self.rank]
+            .iter()
+            .zip(&self.local_leaves)
+            .map(|(r, &n)| Rec { node: self.local.nodes[n].clone(), ..r.clone() })
+            .collect();
+        self.skeleton = gather_all(comm, &mine);
+        self.in_cubes = false;
+        self.assemble(&[], false);
     }
 
     /// Centre and half side of the depth-`depth` cell of key `k` (the build's arithmetic).
@@ -269,7 +287,7 @@ impl<'a> View<'a> {
     /// leaf). Remote top leaves without one are closed (`sealed`) or, for the essential-tree
     /// walks, childless internal nodes that a walk may open harmlessly.
     fn assemble(&mut self, lets: &[Vec<Rec>], sealed: bool) {
-        let me = self.comm.rank();
+        let me = self.rank;
         // (key, depth, what): 0 = top node, 1 + r = top leaf of rank r at index i.
         let mut items: Vec<(u64, u32, usize, usize)> = Vec::new();
         for (r, leaves) in self.skeleton.iter().enumerate() {
@@ -314,7 +332,7 @@ impl<'a> View<'a> {
                 h.push(nd, depth, Part::Remote, None);
             }
         }
-        (self.tree, self.depth, self.own_leaves) = h.finish(&self.local);
+        (self.tree, self.depth, self.own_leaves) = h.finish(&self.local, self.in_cubes);
     }
 
     /// The own top leaves' request boxes for the targets `slots` (sorted by hybrid rank).
@@ -355,7 +373,7 @@ impl<'a> View<'a> {
             if marks.0[l] < 2 {
                 continue;
             }
-            let keys = |k: usize| if k == 0 { self.skeleton[self.comm.rank()][j].key } else { 0 };
+            let keys = |k: usize| if k == 0 { self.skeleton[self.rank][j].key } else { 0 };
             let mut n = l;
             while n < self.tree.nodes[l].next as usize {
                 let nd = &self.tree.nodes[n];
@@ -378,9 +396,9 @@ impl<'a> View<'a> {
     }
 
     /// Trade essential trees for everyone's `reqs` and re-assemble the sealed hybrid tree.
-    fn import(&mut self, reqs: &[Vec<Request>], geometric: bool, prm: &TreeParams) -> usize {
-        let me = self.comm.rank();
-        let send: Vec<Vec<f64>> = (0..self.comm.size())
+    fn import(&mut self, comm: &dyn Comm, reqs: &[Vec<Request>], geometric: bool, prm: &TreeParams) -> usize {
+        let me = self.rank;
+        let send: Vec<Vec<f64>> = (0..comm.size())
             .into_par_iter()
             .map(|r| {
                 let mut w = Vec::new();
@@ -390,7 +408,7 @@ impl<'a> View<'a> {
                 w
             })
             .collect();
-        let got = self.comm.all_to_all(&send);
+        let got = comm.all_to_all(&send);
         let lets: Vec<Vec<Rec>> = got
             .iter()
             .map(|words| {
@@ -489,7 +507,7 @@ impl Hybrid {
     }
 
     /// Links (`next`), top-node moments and particle ranks of the finished node list.
-    fn finish(mut self, local: &Octree) -> (Octree, Vec<u32>, Vec<usize>) {
+    fn finish(mut self, local: &Octree, in_cubes: bool) -> (Octree, Vec<u32>, Vec<usize>) {
         let len = self.nodes.len();
         let mut stack: Vec<usize> = Vec::new();
         for n in 0..len {
@@ -506,7 +524,7 @@ impl Hybrid {
         for n in (0..len).rev().filter(|&n| self.part[n] == Part::Top) {
             let (children, nc) = t.children(n);
             t.nodes[n].count = children[..nc].iter().map(|&c| t.nodes[c as usize].count).sum();
-            t.internal_moments(n, true);
+            t.internal_moments(n, in_cubes);
             let nd = &mut t.nodes[n];
             nd.len = super::box_side(&(nd.lo, nd.hi)).max(2.0 * nd.half);
             nd.finish();
@@ -537,50 +555,111 @@ pub fn forces(
     a_old: &[f64],
     prm: &TreeParams,
 ) -> Forces {
-    let mut v = View::new(comm, domain, p, prm.leaf_size);
-    let relative = prm.opening == Opening::Relative;
-    let mut slots: Vec<Slot> = active
-        .iter()
-        .enumerate()
-        .map(|(k, &i)| {
-            let a_old = if relative { a_old[i] } else { 0.0 };
-            Slot { k, target_eps: p.softening[i], x: p.pos[i], a_old, ..Slot::default() }
-        })
-        .collect();
-    place(&v, &mut slots, active, prm.group_size);
-    slots.sort_unstable_by_key(|s| s.rank);
-    let geo = Crit::Geometric { theta2: prm.theta * prm.theta };
-    let mut imported = 0;
-    if !relative || comm.any(slots.iter().any(|s| s.a_old <= 0.0)) {
-        let reqs = gather_all(comm, &v.requests(&slots, prm));
-        imported = imported.max(v.import(&reqs, true, prm));
-        place(&v, &mut slots, active, prm.group_size);
-        let tree = &v.tree;
-        slots.par_chunk_by_mut(|a, b| a.group == b.group).for_each(|g| {
-            group_pass(tree, g, |s| !relative || s.a_old <= 0.0, geo, prm);
-            for s in g.iter_mut().filter(|s| relative && s.a_old <= 0.0) {
-                s.a_old = prm.g * (s.a[0] * s.a[0] + s.a[1] * s.a[1] + s.a[2] * s.a[2]).sqrt();
+    View::new(comm, domain, p, prm.leaf_size).forces(comm, p, active, a_old, prm)
+}
+
+impl View {
+    /// The walks of one call on the built or refreshed view (module docs).
+    fn forces(&mut self, comm: &dyn Comm, p: &Particles, active: &[usize], a_old: &[f64], prm: &TreeParams) -> Forces {
+        let v = self;
+        let relative = prm.opening == Opening::Relative;
+        let mut slots: Vec<Slot> = active
+            .iter()
+            .enumerate()
+            .map(|(k, &i)| {
+                let a_old = if relative { a_old[i] } else { 0.0 };
+                Slot { k, target_eps: p.softening[i], x: p.pos[i], a_old, ..Slot::default() }
+            })
+            .collect();
+        place(v, &mut slots, active, prm.group_size);
+        slots.sort_unstable_by_key(|s| s.rank);
+        let geo = Crit::Geometric { theta2: prm.theta * prm.theta };
+        let mut imported = 0;
+        if !relative || comm.any(slots.iter().any(|s| s.a_old <= 0.0)) {
+            let reqs = gather_all(comm, &v.requests(&slots, prm));
+            imported = imported.max(v.import(comm, &reqs, true, prm));
+            place(v, &mut slots, active, prm.group_size);
+            let tree = &v.tree;
+            slots.par_chunk_by_mut(|a, b| a.group == b.group).for_each(|g| {
+                group_pass(tree, g, |s| !relative || s.a_old <= 0.0, geo, prm);
+                for s in g.iter_mut().filter(|s| relative && s.a_old <= 0.0) {
+                    s.a_old = prm.g * (s.a[0] * s.a[0] + s.a[1] * s.a[1] + s.a[2] * s.a[2]).sqrt();
+                }
+            });
+        }
+        if relative {
+            let reqs = gather_all(comm, &v.requests(&slots, prm));
+            imported = imported.max(v.import(comm, &reqs, false, prm));
+            place(v, &mut slots, active, prm.group_size);
+            let tree = &v.tree;
+            slots.par_chunk_by_mut(|a, b| a.group == b.group).for_each(|g| {
+                let a_min = g.iter().map(|s| s.a_old).filter(|&a| a > 0.0).fold(f64::INFINITY, f64::min);
+                let crit = Crit::Relative { k: prm.err_tol_force_acc * a_min / prm.g };
+                group_pass(tree, g, |s| s.a_old > 0.0, crit, prm);
+            });
+        }
+        let mut out =
+            Forces { acc: vec![[0.0; 3]; active.len()], pot: vec![0.0; active.len()], interactions: 0, imported };
+        for s in &slots {
+            out.acc[s.k] = [prm.g * s.a[0], prm.g * s.a[1], prm.g * s.a[2]];
+            out.pot[s.k] = prm.g * s.f;
+            out.interactions += s.n;
+        }
+        out
+    }
+}
+
+/// The distributed tree as a solver kept between calls: it rebuilds when T would (the force
+/// evaluations of all ranks since the last build reach `rebuild_fraction` of all particles) and
+/// otherwise refreshes, as [`TreeGravity`](super::TreeGravity) does, so a run gives the one-rank
+/// run's forces. Before a rebuild the caller may re-cut the domain and move the particles
+/// ([`DistTreeGravity::rebuild_due`]); between rebuilds each rank keeps the same particles.
+#[derive(Default)]
+pub struct DistTreeGravity {
+    view: Option<View>,
+    evals_since_build: f64,
+}
+
+impl DistTreeGravity {
+    /// A solver that has not built yet.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Whether the next call rebuilds (`n_total`: all ranks' particles). Every rank gets the same
+    /// answer.
+    pub fn rebuild_due(&self, prm: &TreeParams, n_total: usize) -> bool {
+        self.view.is_none() || self.evals_since_build >= prm.rebuild_fraction * n_total as f64
+    }
+
+    /// Forces on the `active` particles of this rank's `p` (cut by `domain`, in the one-rank
+    /// order). Collective.
+    pub fn compute(
+        &mut self,
+        comm: &dyn Comm,
+        domain: &Domain,
+        p: &Particles,
+        active: &[usize],
+        a_old: &[f64],
+        prm: &TreeParams,
+    ) -> Forces {
+        let mut n = [p.len() as f64, active.len() as f64];
+        comm.all_reduce(&mut n, crate::parallel::Reduce::Sum);
+        let due = self.rebuild_due(prm, n[0] as usize);
+        let view = match self.view.take() {
+            Some(mut v) if !due && v.domain == *domain => {
+                v.refresh(comm, p);
+                v
             }
-        });
+            _ => {
+                self.evals_since_build = 0.0;
+                View::new(comm, domain, p, prm.leaf_size)
+            }
+        };
+        self.evals_since_build += n[1];
+        let view = self.view.insert(view);
+        view.forces(comm, p, active, a_old, prm)
     }
-    if relative {
-        let reqs = gather_all(comm, &v.requests(&slots, prm));
-        imported = imported.max(v.import(&reqs, false, prm));
-        place(&v, &mut slots, active, prm.group_size);
-        let tree = &v.tree;
-        slots.par_chunk_by_mut(|a, b| a.group == b.group).for_each(|g| {
-            let a_min = g.iter().map(|s| s.a_old).filter(|&a| a > 0.0).fold(f64::INFINITY, f64::min);
-            let crit = Crit::Relative { k: prm.err_tol_force_acc * a_min / prm.g };
-            group_pass(tree, g, |s| s.a_old > 0.0, crit, prm);
-        });
-    }
-    let mut out = Forces { acc: vec![[0.0; 3]; active.len()], pot: vec![0.0; active.len()], interactions: 0, imported };
-    for s in &slots {
-        out.acc[s.k] = [prm.g * s.a[0], prm.g * s.a[1], prm.g * s.a[2]];
-        out.pot[s.k] = prm.g * s.f;
-        out.interactions += s.n;
-    }
-    out
 }
 
 /// This rank's share of the replicated set `all` (the same on every rank) under a domain
@@ -590,20 +669,10 @@ pub fn forces(
 /// velocity, softening) and each particle's index in `all`. Collective.
 pub fn scatter(comm: &dyn Comm, all: &Particles, min_split: usize) -> (Domain, Particles, Vec<usize>) {
     let mine: Vec<usize> = (comm.rank()..all.len()).step_by(comm.size()).collect();
-    let pos: Vec<[f64; 3]> = mine.iter().map(|&i| all.pos[i]).collect();
-    let Some(cube) = Cube::global(comm, &pos) else {
-        return (
-            Domain { cube: Cube { center: [0.0; 3], half: 0.0 }, cuts: vec![0; comm.size() + 1] },
-            Particles::new(3),
-            Vec::new(),
-        );
+    let (domain, idx) = match redistribute(comm, mine, |&i| all.pos[i], |_| 1.0, |&i| i as u64, min_split) {
+        Ok(d) => d,
+        Err(_) => (Domain { cube: Cube { center: [0.0; 3], half: 0.0 }, cuts: vec![0; comm.size() + 1] }, Vec::new()),
     };
-    let mut keyed: Vec<(u64, usize)> = mine.iter().map(|&i| (cube.key(&all.pos[i]), i)).collect();
-    keyed.sort_unstable();
-    let keys: Vec<u64> = keyed.iter().map(|k| k.0).collect();
-    let domain = Domain::balanced(comm, cube, &keys, &vec![1.0; keys.len()], min_split);
-    let mut idx = migrate(comm, keyed.iter().map(|k| k.1).collect(), |&i| domain.owner(cube.key(&all.pos[i])));
-    idx.sort_unstable();
     let mut p = Particles::new(3);
     for &i in &idx {
         p.push(all.kind[i], all.id[i], all.mass[i], all.pos[i], all.vel[i]);
@@ -715,6 +784,75 @@ mod tests {
                 }
             }
             assert!(seen.iter().all(|&s| s == 2), "{ranks} ranks: every particle on exactly one rank");
+        }
+    }
+
+    /// A sequence of calls with drifts between them and changing active sets (so that the
+    /// solver refreshes between rebuilds), re-cut and re-dealt at each rebuild, on 1–3 thread
+    /// ranks: bit-identical to [`TreeGravity`] on all particles.
+    #[test]
+    fn the_kept_distributed_tree_refreshes_and_rebuilds_as_the_one_rank_tree() {
+        let mut all = plummer_sphere(3000, 1.0, 0.02, 4);
+        let prm = TreeParams::new(1.0);
+        let actives: Vec<Vec<usize>> = (0..7)
+            .map(|c| if c % 3 == 0 { (0..all.len()).collect() } else { (c..all.len()).step_by(40).collect() })
+            .collect();
+        let drift = |p: &mut [[f64; 3]], ids: &[u64], c: usize| {
+            for (x, &id) in p.iter_mut().zip(ids) {
+                x[0] += 1e-3 * ((id as f64) * 0.37 + c as f64).sin();
+                x[1] += 1e-3 * ((id as f64) * 0.11 - c as f64).cos();
+            }
+        };
+        let mut one = TreeGravity::new(prm);
+        let mut want = Vec::new();
+        for (c, act) in actives.iter().enumerate() {
+            let (mut acc, mut pot) = (vec![[0.0; 3]; act.len()], vec![0.0; act.len()]);
+            one.compute(&all, act, &mut acc, &mut pot);
+            want.push((acc, pot));
+            let ids = all.id.clone();
+            drift(&mut all.pos, &ids, c);
+        }
+        let start = plummer_sphere(3000, 1.0, 0.02, 4);
+        for ranks in 1..=3 {
+            let out = run_local(ranks, |comm| {
+                let mut solver = DistTreeGravity::new();
+                let (mut domain, mut p, mut idx) = scatter(comm, &start, 16);
+                let mut a_old = vec![0.0; start.len()];
+                let mut got = Vec::new();
+                for (c, act) in actives.iter().enumerate() {
+                    if c > 0 && solver.rebuild_due(&prm, start.len()) {
+                        // re-deal from the drifted global state (a run moves its own particles)
+                        let mut now = start.clone();
+                        for cc in 0..c {
+                            let ids = now.id.clone();
+                            drift(&mut now.pos, &ids, cc);
+                        }
+                        (domain, p, idx) = scatter(comm, &now, 16);
+                    }
+                    let local: Vec<usize> = (0..p.len()).filter(|&k| act.binary_search(&idx[k]).is_ok()).collect();
+                    let olds: Vec<f64> = idx.iter().map(|&i| a_old[i]).collect();
+                    let f = solver.compute(comm, &domain, &p, &local, &olds, &prm);
+                    for (j, &k) in local.iter().enumerate() {
+                        a_old[idx[k]] = (f.acc[j][0].powi(2) + f.acc[j][1].powi(2) + f.acc[j][2].powi(2)).sqrt();
+                        got.push((c, idx[k], f.acc[j], f.pot[j]));
+                    }
+                    let ids = p.id.clone();
+                    drift(&mut p.pos, &ids, c);
+                }
+                got
+            });
+            let mut n = 0;
+            for (c, i, a, f) in out.into_iter().flatten() {
+                let j = actives[c].binary_search(&i).expect("an active particle");
+                assert_eq!(
+                    a.map(f64::to_bits),
+                    want[c].0[j].map(f64::to_bits),
+                    "{ranks} ranks, call {c}, particle {i}"
+                );
+                assert_eq!(f.to_bits(), want[c].1[j].to_bits(), "{ranks} ranks, call {c}, particle {i}");
+                n += 1;
+            }
+            assert_eq!(n, actives.iter().map(Vec::len).sum::<usize>());
         }
     }
 
