@@ -75,6 +75,19 @@ fn evrard_on_two_ranks_is_bit_identical_to_one() {
     assert!(n >= 2, "final.csv and energies.csv compared");
 }
 
+/// Stage 2: on two ranks each holds only its domain's particles (the distributed tree, re-cut
+/// and migrated at every rebuild); the files are still those of one rank.
+#[cfg(feature = "mpi")]
+#[test]
+fn plummer_cut_into_two_domains_is_bit_identical_to_one_rank() {
+    let dir = tempfile::tempdir().unwrap();
+    let args = ["problem", "plummer", "--n", "2000", "--t-end", "0.5"];
+    run_ranks(1, &args, &dir.path().join("one"));
+    run_ranks(2, &args, &dir.path().join("two"));
+    let n = assert_same_files(&dir.path().join("one"), &dir.path().join("two"), &["summary.json"]);
+    assert!(n >= 3, "final.csv, energies.csv and lagrangian.csv compared");
+}
+
 #[cfg(feature = "mpi")]
 #[test]
 fn magnetised_zoom_on_two_ranks_is_bit_identical_to_one() {

@@ -10,6 +10,7 @@ pub mod gresho;
 pub mod kelvin_helmholtz;
 pub mod mhd_grid2d;
 pub mod mhd_reference;
+pub mod nbody;
 pub mod orszag_tang;
 pub mod output;
 pub mod plummer;

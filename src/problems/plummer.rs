@@ -10,10 +10,11 @@
 //! Writes `energies.csv`, `lagrangian.csv` (t, r10, r25, r50, r75, r90), `lagrangian.png`,
 //! `final.csv` and `summary.json`.
 
+use super::nbody::Bodies;
 use super::output::{write_energies, write_final_csv, EnergyRow, Summary};
-use crate::config::Config;
+use crate::config::{Config, Solver};
 use crate::gravity::samples::plummer_sphere;
-use crate::gravity::{assign_softening, potential_energy, solver_from_config};
+use crate::gravity::{assign_softening, potential_energy, solver_from_config, TreeParams};
 use crate::io::atomic_write;
 use crate::particles::Particles;
 use anyhow::Context;
@@ -71,35 +72,41 @@ pub fn run(args: &super::ProblemArgs) -> anyhow::Result<Summary> {
     anyhow::ensure!(n >= 2, "plummer needs at least 2 particles (--n)");
     let mut p = plummer_sphere(n, 1.0, 0.0, cfg.run.seed);
     assign_softening(&mut p, &cfg.gravity);
-    let mut solver = solver_from_config(&cfg.gravity, 1.0).context("plummer needs gravity (gravity.solver)")?;
-    log::info!("plummer: N = {n}, {}", solver.name());
+    let solver = solver_from_config(&cfg.gravity, 1.0).context("plummer needs gravity (gravity.solver)")?;
+    let name = solver.name();
+    let tree = (cfg.gravity.solver == Solver::Tree).then(|| TreeParams::from_config(&cfg.gravity, 1.0));
+    let comm = crate::parallel::world();
+    let mut bodies = Bodies::new(comm, p, solver, tree);
+    log::info!("plummer: N = {n}, {name}{}", if bodies.is_cut() { ", domains cut among the ranks" } else { "" });
     let dt = cfg.timestep.max_dt;
     let steps = (cfg.run.t_end / dt).ceil() as usize;
     let dt = cfg.run.t_end / steps as f64;
     let out_every = ((0.1 / dt).round() as usize).max(1);
 
-    let active: Vec<usize> = (0..n).collect();
-    let (mut acc, mut pot) = (vec![[0.0; 3]; n], vec![0.0; n]);
-    solver.compute(&p, &active, &mut acc, &mut pot);
+    let (mut acc, mut pot, mut interactions) = bodies.forces(comm);
     let mut energies = Vec::new();
     let mut lagr = Vec::new();
-    let mut interactions = solver.interactions();
-    let record = |t: f64, p: &Particles, pot: &[f64], e: &mut Vec<EnergyRow>, l: &mut Vec<(f64, [f64; 5])>| {
-        e.push(EnergyRow { t, kinetic: kinetic_energy(p), potential: potential_energy(p, pot), ..Default::default() });
+    let record = |t: f64, p: &Particles, e: &mut Vec<EnergyRow>, l: &mut Vec<(f64, [f64; 5])>| {
+        e.push(EnergyRow {
+            t,
+            kinetic: kinetic_energy(p),
+            potential: potential_energy(p, &p.pot),
+            ..Default::default()
+        });
         l.push((t, lagrangian_radii(p)));
     };
-    record(0.0, &p, &pot, &mut energies, &mut lagr);
+    record(0.0, &bodies.gathered(comm, &acc, &pot), &mut energies, &mut lagr);
     for step in 1..=steps {
-        kick_drift(&mut p, &acc, dt);
-        solver.compute(&p, &active, &mut acc, &mut pot);
-        interactions += solver.interactions();
-        kick(&mut p, &acc, 0.5 * dt);
+        kick_drift(&mut bodies.p, &acc, dt);
+        let inter;
+        (acc, pot, inter) = bodies.forces(comm);
+        interactions += inter;
+        kick(&mut bodies.p, &acc, 0.5 * dt);
         if step % out_every == 0 || step == steps {
-            record(step as f64 * dt, &p, &pot, &mut energies, &mut lagr);
+            record(step as f64 * dt, &bodies.gathered(comm, &acc, &pot), &mut energies, &mut lagr);
         }
     }
-    p.acc = acc;
-    p.pot = pot;
+    let p = bodies.gathered(comm, &acc, &pot);
 
     std::fs::create_dir_all(&args.out)?;
     write_energies(&args.out, &energies)?;
@@ -125,7 +132,7 @@ pub fn run(args: &super::ProblemArgs) -> anyhow::Result<Summary> {
     summary
         .extra
         .insert("interactions_per_particle_per_step".into(), (interactions as f64 / (n * (steps + 1)) as f64).into());
-    summary.extra.insert("solver".into(), solver.name().into());
+    summary.extra.insert("solver".into(), name.into());
     Ok(summary.finish(cfg.run.t_end, steps as u64, t0, &args.out)?)
 }
 

@@ -24,8 +24,9 @@
 //!   whose result sets the |a_old| the relative pass then uses, so their essential trees are
 //!   exchanged twice (geometric, then relative).
 //!
-//! What this module does not do yet: it is called per force computation with a fresh build (no
-//! refresh between rebuilds), and it is not yet wired into the integrator (stage 2's next step).
+//! [`DistTreeGravity`] keeps the tree between rebuilds and refreshes it exactly as `TreeGravity`
+//! does; `problems::nbody` drives it for the collisionless problems (`problem plummer` on several
+//! ranks). Not yet: the run's integrator (gas, SPH across domains, the TreePM mesh).
 
 use super::walk::{GroupBox, Sink};
 use super::{group_pass, Crit, Node, Octree, Slot, TreeParams};
@@ -53,6 +54,9 @@ pub struct Forces {
     pub interactions: u64,
     /// Particles this rank imported from others (its largest essential tree of the call).
     pub imported: usize,
+    /// Interactions of each active particle's walk (in the order of `active`): the cost that
+    /// balances the next domain cut.
+    pub cost: Vec<u64>,
 }
 
 /// Depth of every node of `t` (root 0), from the pre-order `next` links.
@@ -598,11 +602,12 @@ impl View {
                 group_pass(tree, g, |s| s.a_old > 0.0, crit, prm);
             });
         }
-        let mut out =
-            Forces { acc: vec![[0.0; 3]; active.len()], pot: vec![0.0; active.len()], interactions: 0, imported };
+        let m = active.len();
+        let mut out = Forces { acc: vec![[0.0; 3]; m], pot: vec![0.0; m], interactions: 0, imported, cost: vec![0; m] };
         for s in &slots {
             out.acc[s.k] = [prm.g * s.a[0], prm.g * s.a[1], prm.g * s.a[2]];
             out.pot[s.k] = prm.g * s.f;
+            out.cost[s.k] = s.n;
             out.interactions += s.n;
         }
         out
