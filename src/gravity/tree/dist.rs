@@ -13,7 +13,8 @@
 //! - For the walk, every rank sends every other one its **locally essential tree**: the nodes of
 //!   its own subtrees that a walk from the other rank's targets could reach. It finds them by
 //!   walking its tree with the other rank's request boxes (the bounding box of its active targets
-//!   in each of its top leaves, slightly enlarged). The group walk's tests are monotone in the
+//!   in each node of at most `REQUEST_SIZE` particles below its top leaves, slightly enlarged;
+//!   every walk group lies inside one such node). The group walk's tests are monotone in the
 //!   box: a node a box accepts is accepted by every group and lone target inside it, and a node
 //!   beyond the TreePM cut-off for a box is beyond it for all of them. So the pruned tree holds
 //!   every node T's walks would visit for those targets, with T's data, in T's order.
@@ -41,6 +42,11 @@ pub const CLOSED: u32 = u32::MAX;
 
 /// Relative margin by which request boxes are enlarged and |a_old| lowered against rounding.
 const MARGIN: f64 = 1e-9;
+
+/// Targets per request box at most (more where a walk group or a leaf is larger): each box is
+/// a node of the tree holding whole walk groups, so that the box's tests bound the groups'
+/// (module docs). Smaller boxes import less and cost more request walks.
+const REQUEST_SIZE: usize = 256;
 
 /// Forces of one distributed call: per active particle (in the order of `active`) the
 /// acceleration and potential, and the interactions summed.
@@ -339,18 +345,27 @@ impl View {
         (self.tree, self.depth, self.own_leaves) = h.finish(&self.local, self.in_cubes);
     }
 
-    /// The own top leaves' request boxes for the targets `slots` (sorted by hybrid rank).
+    /// The request boxes for the targets `slots` (sorted by hybrid rank): one per node of the
+    /// own top leaves' subtrees that holds at most [`REQUEST_SIZE`] particles (or is a leaf, or
+    /// a walk group), the largest such. Each walk group lies inside one of them.
     fn requests(&self, slots: &[Slot], prm: &TreeParams) -> Vec<Request> {
         let relative = prm.opening == Opening::Relative;
+        let size = REQUEST_SIZE.max(prm.group_size);
         let mut out = Vec::new();
-        for &n in &self.own_leaves {
-            let nd = &self.tree.nodes[n];
-            let (a, b) = (nd.first, nd.first + nd.count);
-            let s = &slots[slots.partition_point(|s| s.rank < a)..slots.partition_point(|s| s.rank < b)];
-            let Some(b) = GroupBox::of(s.iter().map(Slot::target), prm.short_range) else { continue };
-            let missing = relative && s.iter().any(|s| s.a_old <= 0.0);
-            let a_min = s.iter().map(|s| s.a_old).filter(|&a| a > 0.0).fold(f64::INFINITY, f64::min);
-            out.push(Request { b: b.enlarged(MARGIN), missing, a_min });
+        let mut ends = Vec::new();
+        for &l in &self.own_leaves {
+            ends.clear();
+            self.tree.group_ends_in(l, self.tree.nodes[l].next as usize, size, &mut ends);
+            let mut from = slots.partition_point(|s| s.rank < self.tree.nodes[l].first);
+            for &end in &ends {
+                let to = from + slots[from..].partition_point(|s| s.rank < end);
+                let s = &slots[from..to];
+                from = to;
+                let Some(b) = GroupBox::of(s.iter().map(Slot::target), prm.short_range) else { continue };
+                let missing = relative && s.iter().any(|s| s.a_old <= 0.0);
+                let a_min = s.iter().map(|s| s.a_old).filter(|&a| a > 0.0).fold(f64::INFINITY, f64::min);
+                out.push(Request { b: b.enlarged(MARGIN), missing, a_min });
+            }
         }
         out
     }
