@@ -320,7 +320,11 @@ impl View {
                 s = e;
             }
         }
-        let mut h = Hybrid::default();
+        // reserve what the hybrid tree can hold at most: pushing into growing vectors would
+        // double their capacity, and the hybrid tree is the largest allocation of a call
+        let recs = lets.iter().map(Vec::len).sum::<usize>();
+        let parts = lets.iter().flatten().map(|r| r.parts.len()).sum::<usize>();
+        let mut h = Hybrid::with_capacity(items.len() + self.local.nodes.len() + recs, self.local.pos.len() + parts);
         for &(key, depth, what, i) in &items {
             if what == 0 {
                 let (center, half) = self.cell(key, depth as usize);
@@ -480,6 +484,19 @@ struct Hybrid {
 }
 
 impl Hybrid {
+    /// An empty tree with room for `nodes` nodes and `parts` particles.
+    fn with_capacity(nodes: usize, parts: usize) -> Self {
+        Hybrid {
+            nodes: Vec::with_capacity(nodes),
+            depth: Vec::with_capacity(nodes),
+            part: Vec::with_capacity(nodes),
+            pos: Vec::with_capacity(parts),
+            mass: Vec::with_capacity(parts),
+            eps: Vec::with_capacity(parts),
+            ..Hybrid::default()
+        }
+    }
+
     fn push(&mut self, nd: Node, depth: u32, part: Part, parts: Option<&[([f64; 3], f64, f64)]>) {
         let mut nd = nd;
         if let Some(parts) = parts {
