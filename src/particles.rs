@@ -163,6 +163,19 @@ impl Particles {
         start..end
     }
 
+    /// Room for `n` more particles in the columns every kind has (the gas columns grow as gas
+    /// is pushed), so that pushing a known number does not over-allocate.
+    pub fn reserve(&mut self, n: usize) {
+        self.kind.reserve(n);
+        self.id.reserve(n);
+        self.mass.reserve(n);
+        self.pos.reserve(n);
+        self.vel.reserve(n);
+        self.acc.reserve(n);
+        self.pot.reserve(n);
+        self.softening.reserve(n);
+    }
+
     /// Append one particle; gas must be pushed before any other kind (order is checked).
     pub fn push(&mut self, kind: Kind, id: u64, mass: f64, pos: [f64; 3], vel: [f64; 3]) {
         debug_assert!(self.kind.last().is_none_or(|k| *k <= kind), "push out of kind order");

@@ -14,6 +14,7 @@ use crate::gravity::{GravitySolver, TreeParams};
 use crate::parallel::domain::{redistribute, Domain};
 use crate::parallel::{Comm, Pack};
 use crate::particles::{Kind, Particles};
+use std::borrow::Cow;
 
 /// How the forces are found.
 enum Gravity {
@@ -132,6 +133,7 @@ impl Bodies {
             Err(none) => none,
         };
         let mut p = Particles::new(self.p.dim);
+        p.reserve(mine.len());
         for b in &mine {
             p.push(Kind::DarkMatter, b.id, b.mass, b.pos, b.vel);
             *p.softening.last_mut().expect("pushed") = b.eps;
@@ -192,14 +194,15 @@ impl Bodies {
     }
 
     /// Every particle of all ranks in the one-rank order, with `acc` and `pot` (this rank's, in
-    /// the order of `p`) set, on every rank. Collective.
-    pub fn gathered(&self, comm: &dyn Comm, acc: &[[f64; 3]], pot: &[f64]) -> Particles {
+    /// the order of `p`) set, on every rank: `p` itself when whole, a gathered copy when cut.
+    /// Collective.
+    pub fn gathered(&mut self, comm: &dyn Comm, acc: &[[f64; 3]], pot: &[f64]) -> Cow<'_, Particles> {
         let Gravity::Cut(c) = &self.gravity else {
-            let mut p = self.p.clone();
-            (p.acc, p.pot) = (acc.to_vec(), pot.to_vec());
-            return p;
+            self.p.acc.copy_from_slice(acc);
+            self.p.pot.copy_from_slice(pot);
+            return Cow::Borrowed(&self.p);
         };
-        let mut w = Vec::new();
+        let mut w = Vec::with_capacity(14 * self.p.len());
         for k in 0..self.p.len() {
             c.idx[k].pack(&mut w);
             self.p.id[k].pack(&mut w);
@@ -212,13 +215,14 @@ impl Bodies {
         let mut rows: Vec<&[f64]> = words.chunks_exact(14).collect();
         rows.sort_by_key(|r| r[0] as usize);
         let mut p = Particles::new(self.p.dim);
+        p.reserve(rows.len());
         for r in rows {
             p.push(Kind::DarkMatter, r[1] as u64, r[2], [r[5], r[6], r[7]], [r[8], r[9], r[10]]);
             *p.softening.last_mut().expect("pushed") = r[3];
             *p.pot.last_mut().expect("pushed") = r[4];
             *p.acc.last_mut().expect("pushed") = [r[11], r[12], r[13]];
         }
-        p
+        Cow::Owned(p)
     }
 }
 
