@@ -42,6 +42,8 @@ pub struct Bodies {
     pub p: Particles,
     gravity: Gravity,
     n_total: usize,
+    /// Every index of `p`: the targets of each force computation.
+    every: Vec<usize>,
 }
 
 /// A particle as it moves between ranks.
@@ -79,7 +81,8 @@ impl Bodies {
     pub fn new(comm: &dyn Comm, all: Particles, solver: Box<dyn GravitySolver>, tree: Option<TreeParams>) -> Self {
         let n_total = all.len();
         let (Some(prm), true) = (tree, comm.size() > 1) else {
-            return Bodies { p: all, gravity: Gravity::Whole(solver), n_total };
+            let every = (0..n_total).collect();
+            return Bodies { p: all, gravity: Gravity::Whole(solver), n_total, every };
         };
         assert!(all.kind.iter().all(|&k| k != Kind::Gas), "cut bodies are collisionless");
         let mine: Vec<usize> = (comm.rank()..n_total).step_by(comm.size()).collect();
@@ -105,14 +108,9 @@ impl Bodies {
             a_old: Vec::new(),
             cost: Vec::new(),
         }));
-        let mut b = Bodies { p: Particles::new(all.dim), gravity, n_total };
+        let mut b = Bodies { p: Particles::new(all.dim), gravity, n_total, every: Vec::new() };
         b.install(comm, bodies);
         b
-    }
-
-    /// Total number of particles on all ranks.
-    pub fn n_total(&self) -> usize {
-        self.n_total
     }
 
     /// Whether the particles are cut among the ranks (else all are here).
@@ -141,6 +139,7 @@ impl Bodies {
         *idx = mine.iter().map(|b| b.idx).collect();
         *a_old = mine.iter().map(|b| b.a_old).collect();
         *cost = mine.iter().map(|b| b.cost).collect();
+        self.every = (0..p.len()).collect();
         self.p = p;
     }
 
@@ -163,32 +162,34 @@ impl Bodies {
             .collect()
     }
 
-    /// Accelerations and potentials of every particle of this rank (in the order of `p`, which
-    /// a re-cut before the walk may change) and the interactions of all ranks. Collective.
-    pub fn forces(&mut self, comm: &dyn Comm) -> (Vec<[f64; 3]>, Vec<f64>, u64) {
+    /// Accelerations and potentials of every particle of this rank into `acc` and `pot` (in the
+    /// order of `p`, which a re-cut before the walk may change); returns the interactions of all
+    /// ranks. Collective.
+    pub fn forces(&mut self, comm: &dyn Comm, acc: &mut Vec<[f64; 3]>, pot: &mut Vec<f64>) -> u64 {
         if let Gravity::Cut(c) = &self.gravity {
-            if c.solver.rebuild_due(&c.prm, self.n_total) && comm.size() > 1 {
+            if c.solver.rebuild_due(&c.prm, self.n_total) {
                 let bodies = self.take_bodies();
                 self.install(comm, bodies);
             }
         }
-        let active: Vec<usize> = (0..self.p.len()).collect();
         match &mut self.gravity {
             Gravity::Whole(s) => {
-                let (mut acc, mut pot) = (vec![[0.0; 3]; active.len()], vec![0.0; active.len()]);
-                s.compute(&self.p, &active, &mut acc, &mut pot);
-                (acc, pot, s.interactions())
+                acc.resize(self.p.len(), [0.0; 3]);
+                pot.resize(self.p.len(), 0.0);
+                s.compute(&self.p, &self.every, acc, pot);
+                s.interactions()
             }
             Gravity::Cut(c) => {
                 let Cut { solver, prm, domain, a_old, cost, .. } = &mut **c;
-                let f = solver.compute(comm, domain, &self.p, &active, a_old, prm);
+                let f = solver.compute(comm, domain, &self.p, &self.every, a_old, prm);
                 for (k, a) in f.acc.iter().enumerate() {
                     a_old[k] = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
                 }
                 cost.iter_mut().zip(&f.cost).for_each(|(c, &n)| *c = n as f64);
                 let mut inter = [f.interactions as f64];
                 comm.all_reduce(&mut inter, crate::parallel::Reduce::Sum);
-                (f.acc, f.pot, inter[0] as u64)
+                (*acc, *pot) = (f.acc, f.pot);
+                inter[0] as u64
             }
         }
     }
@@ -236,7 +237,8 @@ mod tests {
     /// Leapfrog `steps` steps of `dt` and return every particle's position, velocity and
     /// potential in the one-rank order.
     fn leapfrog(comm: &dyn Comm, b: &mut Bodies, steps: usize, dt: f64) -> Vec<[u64; 7]> {
-        let (mut acc, mut pot, _) = b.forces(comm);
+        let (mut acc, mut pot) = (Vec::new(), Vec::new());
+        b.forces(comm, &mut acc, &mut pot);
         for _ in 0..steps {
             for (k, a) in acc.iter().enumerate() {
                 for c in 0..3 {
@@ -244,7 +246,7 @@ mod tests {
                     b.p.pos[k][c] += dt * b.p.vel[k][c];
                 }
             }
-            (acc, pot, _) = b.forces(comm);
+            b.forces(comm, &mut acc, &mut pot);
             for (k, a) in acc.iter().enumerate() {
                 for c in 0..3 {
                     b.p.vel[k][c] += 0.5 * dt * a[c];

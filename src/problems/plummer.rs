@@ -83,7 +83,8 @@ pub fn run(args: &super::ProblemArgs) -> anyhow::Result<Summary> {
     let dt = cfg.run.t_end / steps as f64;
     let out_every = ((0.1 / dt).round() as usize).max(1);
 
-    let (mut acc, mut pot, mut interactions) = bodies.forces(comm);
+    let (mut acc, mut pot) = (Vec::new(), Vec::new());
+    let mut interactions = bodies.forces(comm, &mut acc, &mut pot);
     let mut energies = Vec::new();
     let mut lagr = Vec::new();
     let record = |t: f64, p: &Particles, e: &mut Vec<EnergyRow>, l: &mut Vec<(f64, [f64; 5])>| {
@@ -98,9 +99,7 @@ pub fn run(args: &super::ProblemArgs) -> anyhow::Result<Summary> {
     record(0.0, &bodies.gathered(comm, &acc, &pot), &mut energies, &mut lagr);
     for step in 1..=steps {
         kick_drift(&mut bodies.p, &acc, dt);
-        let inter;
-        (acc, pot, inter) = bodies.forces(comm);
-        interactions += inter;
+        interactions += bodies.forces(comm, &mut acc, &mut pot);
         kick(&mut bodies.p, &acc, 0.5 * dt);
         if step % out_every == 0 || step == steps {
             record(step as f64 * dt, &bodies.gathered(comm, &acc, &pot), &mut energies, &mut lagr);
