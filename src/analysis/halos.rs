@@ -1,8 +1,6 @@
 //! Halo finding: friends-of-friends groups, shrinking-sphere centres and spherical-overdensity
 //! R200/M200 around the most massive groups (paper section 4; M200 = (800π/3) R200³ ρ_crit(z)).
 
-use std::collections::HashMap;
-
 /// Union–find with path halving; the representative of a set is its smallest index.
 struct Dsu(Vec<usize>);
 
@@ -43,99 +41,129 @@ fn dist2(d: [f64; 3]) -> f64 {
 
 /// Groups as lists of particle indices, each list ascending, groups ordered by size (largest
 /// first; ties by smallest member), singletons below `min_members` dropped.
-fn collect_groups(mut dsu: Dsu, n: usize, min_members: usize) -> Vec<Vec<usize>> {
-    let mut by_root: HashMap<usize, Vec<usize>> = HashMap::new();
+///
+/// The union–find keeps every parent at an index no larger than its child's (a set's root is its
+/// smallest member), so one ascending pass turns the parent array into each particle's root, and
+/// the groups are filled in ascending order without a map.
+fn collect_groups(dsu: Dsu, n: usize, min_members: usize) -> Vec<Vec<usize>> {
+    let mut root = dsu.0;
     for i in 0..n {
-        let r = dsu.find(i);
-        by_root.entry(r).or_default().push(i);
+        root[i] = root[root[i]];
     }
-    let mut groups: Vec<Vec<usize>> = by_root.into_values().filter(|g| g.len() >= min_members).collect();
+    let mut size = vec![0u32; n];
+    for &r in &root {
+        size[r] += 1;
+    }
+    let mut slot = vec![u32::MAX; n];
+    let mut groups: Vec<Vec<usize>> = Vec::new();
+    for (i, &r) in root.iter().enumerate() {
+        if (size[r] as usize) < min_members {
+            continue;
+        }
+        if slot[r] == u32::MAX {
+            slot[r] = groups.len() as u32;
+            groups.push(Vec::with_capacity(size[r] as usize));
+        }
+        groups[slot[r] as usize].push(i);
+    }
     groups.sort_by(|a, b| b.len().cmp(&a.len()).then(a[0].cmp(&b[0])));
     groups
 }
 
+/// The cell grid of a friends-of-friends search: cells of side ≥ `link`, an integer number of
+/// them per side in a periodic box (at least 3, so that the 27 neighbours of a cell are distinct).
+struct CellGrid {
+    ncell: [usize; 3],
+    cell: [f64; 3],
+    origin: [f64; 3],
+    periodic: bool,
+}
+
+impl CellGrid {
+    fn new(pos: &[[f64; 3]], link: f64, box_size: Option<f64>) -> Self {
+        if let Some(l) = box_size.filter(|l| (l / link).floor() >= 3.0) {
+            let nc = ((l / link).floor() as usize).min(512);
+            return CellGrid { ncell: [nc; 3], cell: [l / nc as f64; 3], origin: [0.0; 3], periodic: true };
+        }
+        let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+        for p in pos {
+            for c in 0..3 {
+                lo[c] = lo[c].min(p[c]);
+                hi[c] = hi[c].max(p[c]);
+            }
+        }
+        let ncell: [usize; 3] = std::array::from_fn(|c| (((hi[c] - lo[c]) / link).floor() as usize + 1).min(512));
+        let cell = std::array::from_fn(|c| ((hi[c] - lo[c]) / ncell[c] as f64).max(link));
+        CellGrid { ncell, cell, origin: lo, periodic: false }
+    }
+
+    /// Integer cell coordinates of `p` (wrapped when periodic, clamped to the grid otherwise).
+    fn cell_of(&self, p: &[f64; 3]) -> [i64; 3] {
+        std::array::from_fn(|k| {
+            let x = ((p[k] - self.origin[k]) / self.cell[k]).floor() as i64;
+            if self.periodic {
+                x.rem_euclid(self.ncell[k] as i64)
+            } else {
+                x.clamp(0, self.ncell[k] as i64 - 1)
+            }
+        })
+    }
+
+    /// Key of the cell at `c` displaced by `d`, or `None` outside a non-periodic grid.
+    fn key(&self, c: [i64; 3], d: [i64; 3]) -> Option<u64> {
+        let mut key = 0u64;
+        for k in 0..3 {
+            let n = self.ncell[k] as i64;
+            let mut x = c[k] + d[k];
+            if self.periodic {
+                x = x.rem_euclid(n);
+            } else if !(0..n).contains(&x) {
+                return None;
+            }
+            key = key * n as u64 + x as u64;
+        }
+        Some(key)
+    }
+}
+
 /// Friends-of-friends groups with linking length `link` (absolute length): particles closer than
-/// `link` are friends. Cell-list search, O(N). Periodic when `box_size` is given.
+/// `link` are friends. Cell-list search, O(N log N): the particles are sorted by cell key, and
+/// each occupied cell is tested against the runs of its 27 neighbours (binary searches in the
+/// sorted keys), so the search needs two words per particle and no per-cell allocation.
+/// Periodic when `box_size` is given.
 pub fn fof(pos: &[[f64; 3]], link: f64, box_size: Option<f64>, min_members: usize) -> Vec<Vec<usize>> {
     let n = pos.len();
     let mut dsu = Dsu::new(n);
     if n == 0 || link <= 0.0 {
         return collect_groups(dsu, n, min_members);
     }
-    let mut lo = [f64::INFINITY; 3];
-    let mut hi = [f64::NEG_INFINITY; 3];
-    for p in pos {
-        for c in 0..3 {
-            lo[c] = lo[c].min(p[c]);
-            hi[c] = hi[c].max(p[c]);
-        }
-    }
-    // cell grid: periodic boxes use an integer number of cells ≥ link per side
-    let (ncell, cell, origin, periodic) = match box_size {
-        Some(l) if (l / link).floor() >= 3.0 => {
-            let nc = ((l / link).floor() as usize).min(512);
-            ([nc; 3], [l / nc as f64; 3], [0.0; 3], true)
-        }
-        _ => {
-            let mut nc = [1usize; 3];
-            for c in 0..3 {
-                nc[c] = (((hi[c] - lo[c]) / link).floor() as usize + 1).min(512);
-            }
-            let cs = [
-                ((hi[0] - lo[0]) / nc[0] as f64).max(link),
-                ((hi[1] - lo[1]) / nc[1] as f64).max(link),
-                ((hi[2] - lo[2]) / nc[2] as f64).max(link),
-            ];
-            (nc, cs, lo, false)
-        }
+    let grid = CellGrid::new(pos, link, box_size);
+    let mut sorted: Vec<(u64, u32)> =
+        pos.iter().enumerate().map(|(i, p)| (grid.key(grid.cell_of(p), [0; 3]).unwrap_or(0), i as u32)).collect();
+    sorted.sort_unstable();
+    let run_of = |key: u64| {
+        let a = sorted.partition_point(|e| e.0 < key);
+        let b = a + sorted[a..].partition_point(|e| e.0 == key);
+        &sorted[a..b]
     };
-    let cell_of = |p: &[f64; 3]| -> [i64; 3] {
-        let mut c = [0i64; 3];
-        for k in 0..3 {
-            let mut x = ((p[k] - origin[k]) / cell[k]).floor() as i64;
-            if periodic {
-                x = x.rem_euclid(ncell[k] as i64);
-            } else {
-                x = x.clamp(0, ncell[k] as i64 - 1);
-            }
-            c[k] = x;
-        }
-        c
-    };
-    let key = |c: [i64; 3]| (c[0] as usize * ncell[1] + c[1] as usize) * ncell[2] + c[2] as usize;
-    let mut cells: HashMap<usize, Vec<usize>> = HashMap::new();
-    for (i, p) in pos.iter().enumerate() {
-        cells.entry(key(cell_of(p))).or_default().push(i);
-    }
-    let link2 = link * link;
-    let bs = if periodic { box_size } else { None };
-    for (i, p) in pos.iter().enumerate() {
-        let c = cell_of(p);
-        for dx in -1..=1i64 {
-            for dy in -1..=1i64 {
-                for dz in -1..=1i64 {
-                    let mut nb = [c[0] + dx, c[1] + dy, c[2] + dz];
-                    let mut ok = true;
-                    for k in 0..3 {
-                        if periodic {
-                            nb[k] = nb[k].rem_euclid(ncell[k] as i64);
-                        } else if nb[k] < 0 || nb[k] >= ncell[k] as i64 {
-                            ok = false;
-                        }
-                    }
-                    if !ok {
-                        continue;
-                    }
-                    if let Some(list) = cells.get(&key(nb)) {
-                        for &j in list {
-                            if j > i && dist2(sep(p, &pos[j], bs)) < link2 {
-                                dsu.union(i, j);
-                            }
-                        }
+    let (link2, bs) = (link * link, box_size.filter(|_| grid.periodic));
+    let mut start = 0;
+    while start < n {
+        let own = run_of(sorted[start].0);
+        let c = grid.cell_of(&pos[own[0].1 as usize]);
+        for d in (0..27).map(|k| [k / 9 - 1, k / 3 % 3 - 1, k % 3 - 1]) {
+            let Some(key) = grid.key(c, d) else { continue };
+            let other = run_of(key);
+            for &(_, i) in own {
+                for &(_, j) in other {
+                    let (i, j) = (i as usize, j as usize);
+                    if j > i && dist2(sep(&pos[i], &pos[j], bs)) < link2 {
+                        dsu.union(i, j);
                     }
                 }
             }
         }
+        start += own.len();
     }
     collect_groups(dsu, n, min_members)
 }
@@ -354,4 +382,25 @@ pub fn halos_csv(halos: &[Halo], length_kpc: f64, mass_msun: f64) -> String {
 /// Abell radius 1.5 h⁻¹ Mpc in physical kpc.
 pub fn abell_radius_kpc(hubble: f64) -> f64 {
     1500.0 / hubble
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn groups_are_listed_by_size_then_first_member_each_ascending() {
+        // On a line, link 1.5: {1, 4, 6} chained (x = 0, 1, 2), {0, 3} (x = 10, 11), {2, 5}
+        // (x = 20, 21), 7 alone (x = 30).
+        let x = [10.0, 0.0, 20.0, 11.0, 1.0, 21.0, 2.0, 30.0];
+        let pos: Vec<[f64; 3]> = x.iter().map(|&x| [x, 0.0, 0.0]).collect();
+        let want = vec![vec![1, 4, 6], vec![0, 3], vec![2, 5]];
+        assert_eq!(fof(&pos, 1.5, None, 2), want);
+        assert_eq!(fof_brute_force(&pos, 1.5, None, 2), want);
+        assert_eq!(fof(&pos, 1.5, None, 3), vec![vec![1, 4, 6]]);
+        // Periodic, side 31: x = 30 is 1 from x = 0 through the boundary and joins the chain.
+        let want_periodic = vec![vec![1, 4, 6, 7], vec![0, 3], vec![2, 5]];
+        let wrapped: Vec<[f64; 3]> = pos.iter().map(|p| [p[0], 5.0, 5.0]).collect();
+        assert_eq!(fof(&wrapped, 1.5, Some(31.0), 2), want_periodic);
+    }
 }

@@ -14,6 +14,11 @@
 //! The 3D FFT is a real-to-complex transform along z (realfft) followed by complex transforms
 //! along y and x (rustfft); every line is transformed by one thread, the assignment is
 //! sequential, so results are bit-identical for any number of threads.
+//!
+//! The mesh is single precision (`f32`), as GADGET-2's: the mesh force is a smooth long-range
+//! field whose own error is the CIC interpolation's (~10⁻³ at kΔ = 0.2, see the tests), far above
+//! f32's 6 × 10⁻⁸, and the mesh is the largest array of a periodic run. The Green's function is
+//! computed in f64 and stored rounded; interpolation reads the mesh into f64.
 
 use rayon::prelude::*;
 use realfft::num_complex::Complex;
@@ -30,14 +35,14 @@ pub struct PmMesh {
     /// the fundamental mode; (n/2+1)³ values): it depends on the wave vector only through k² and
     /// the three sinc factors, all even, so the negative frequencies share these values (a quarter
     /// of the memory of a full n × n × (n/2+1) table; the same numbers).
-    green: Vec<f64>,
-    r2c: Arc<dyn RealToComplex<f64>>,
-    c2r: Arc<dyn ComplexToReal<f64>>,
-    fwd: Arc<dyn Fft<f64>>,
-    inv: Arc<dyn Fft<f64>>,
+    green: Vec<f32>,
+    r2c: Arc<dyn RealToComplex<f32>>,
+    c2r: Arc<dyn ComplexToReal<f32>>,
+    fwd: Arc<dyn Fft<f32>>,
+    inv: Arc<dyn Fft<f32>>,
     /// The long-range potential of the last solve, in the padded layout of the solve's buffer:
     /// line (i, j) holds its n values at `(i n + j) (n + 2)` (see [`PmMesh::solve`]).
-    phi: Vec<f64>,
+    phi: Vec<f32>,
 }
 
 impl std::fmt::Debug for PmMesh {
@@ -82,12 +87,12 @@ impl PmMesh {
                     let w = sinc(a) * sinc(b) * sinc(c);
                     let w4 = w * w * w * w;
                     green[(ix * nz + iy) * nz + iz] =
-                        -4.0 * std::f64::consts::PI * g * (-k2 * rs * rs).exp() / k2 / w4 * norm;
+                        (-4.0 * std::f64::consts::PI * g * (-k2 * rs * rs).exp() / k2 / w4 * norm) as f32;
                 }
             }
         }
-        let mut rp = RealFftPlanner::<f64>::new();
-        let mut cp = FftPlanner::<f64>::new();
+        let mut rp = RealFftPlanner::<f32>::new();
+        let mut cp = FftPlanner::<f32>::new();
         PmMesh {
             n,
             box_size,
@@ -110,17 +115,18 @@ impl PmMesh {
     /// before one).
     pub fn potential(&self) -> Vec<f64> {
         let (n, np) = (self.n, self.n + 2);
-        self.phi.chunks(np).flat_map(|line| &line[..n]).copied().collect()
+        self.phi.chunks(np).flat_map(|line| &line[..n]).map(|&v| f64::from(v)).collect()
     }
 
-    /// Replace the mesh potential by one saved with [`PmMesh::potential`] (exact restarts).
+    /// Replace the mesh potential by one saved with [`PmMesh::potential`] (exact restarts: the
+    /// saved values are f32 values widened, so narrowing them back is exact).
     pub fn set_potential(&mut self, phi: &[f64]) -> Result<(), String> {
         let n3 = self.n * self.n * self.n;
         if !phi.is_empty() && phi.len() != n3 {
             return Err(format!("PM potential has {} values, the {}³ mesh needs {n3}", phi.len(), self.n));
         }
         let n = self.n;
-        self.phi = phi.chunks(n).flat_map(|line| line.iter().copied().chain([0.0, 0.0])).collect();
+        self.phi = phi.chunks(n).flat_map(|line| line.iter().map(|&v| v as f32).chain([0.0, 0.0])).collect();
         Ok(())
     }
 
@@ -141,7 +147,7 @@ impl PmMesh {
         let mut buf = std::mem::take(&mut self.phi);
         self.assign(pos, mass, &mut buf);
         self.forward_z(&mut buf);
-        let spec: &mut [Complex<f64>] = bytemuck::cast_slice_mut(&mut buf);
+        let spec: &mut [Complex<f32>] = bytemuck::cast_slice_mut(&mut buf);
         self.complex_passes(spec, false);
         self.apply_green(spec);
         self.complex_passes(spec, true);
@@ -151,7 +157,7 @@ impl PmMesh {
 
     /// Cloud-in-cell density of the masses into the first n reals of each padded line of `buf`
     /// (resized to n² (n + 2) and zeroed first).
-    fn assign(&self, pos: &[[f64; 3]], mass: &[f64], buf: &mut Vec<f64>) {
+    fn assign(&self, pos: &[[f64; 3]], mass: &[f64], buf: &mut Vec<f32>) {
         let (n, np) = (self.n, self.n + 2);
         let inv_dx = n as f64 / self.box_size;
         let vol = (self.box_size / n as f64).powi(3);
@@ -165,7 +171,7 @@ impl PmMesh {
             for (a, wa) in [(i, 1.0 - fx), ((i + 1) % n, fx)] {
                 for (b, wb) in [(j, 1.0 - fy), ((j + 1) % n, fy)] {
                     for (c, wc) in [(k, 1.0 - fz), ((k + 1) % n, fz)] {
-                        buf[(a * n + b) * np + c] += w * wa * wb * wc;
+                        buf[(a * n + b) * np + c] += (w * wa * wb * wc) as f32;
                     }
                 }
             }
@@ -173,7 +179,7 @@ impl PmMesh {
     }
 
     /// r2c along z, line by line in place: n reals in, n/2 + 1 complex modes out.
-    fn forward_z(&self, buf: &mut [f64]) {
+    fn forward_z(&self, buf: &mut [f32]) {
         let (n, r2c) = (self.n, &self.r2c);
         buf.par_chunks_mut(n + 2).for_each_init(
             || (vec![0.0; n], r2c.make_output_vec(), r2c.make_scratch_vec()),
@@ -186,7 +192,7 @@ impl PmMesh {
     }
 
     /// Multiply the spectrum by the Green's function (the table row of each line's |k_x|, |k_y|).
-    fn apply_green(&self, spec: &mut [Complex<f64>]) {
+    fn apply_green(&self, spec: &mut [Complex<f32>]) {
         let (n, nz, green) = (self.n, self.n / 2 + 1, &self.green);
         let fold = |i: usize| i.min(n - i);
         spec.par_chunks_mut(nz).enumerate().for_each(|(line, s)| {
@@ -197,7 +203,7 @@ impl PmMesh {
     }
 
     /// c2r along z, line by line in place: n/2 + 1 modes in, n reals out (the padding zeroed).
-    fn inverse_z(&self, buf: &mut [f64]) {
+    fn inverse_z(&self, buf: &mut [f32]) {
         let (n, nz, c2r) = (self.n, self.n / 2 + 1, &self.c2r);
         buf.par_chunks_mut(n + 2).for_each_init(
             || (c2r.make_input_vec(), vec![0.0; n], c2r.make_scratch_vec()),
@@ -215,7 +221,7 @@ impl PmMesh {
 
     /// Complex FFTs along y (within each x-plane) then x (row by row), or the inverse
     /// in reverse order.
-    fn complex_passes(&self, spec: &mut [Complex<f64>], inverse: bool) {
+    fn complex_passes(&self, spec: &mut [Complex<f32>], inverse: bool) {
         if inverse {
             self.x_pass(spec, inverse);
             self.y_pass(spec, inverse);
@@ -225,7 +231,7 @@ impl PmMesh {
         }
     }
 
-    fn y_pass(&self, spec: &mut [Complex<f64>], inverse: bool) {
+    fn y_pass(&self, spec: &mut [Complex<f32>], inverse: bool) {
         let n = self.n;
         let nz = n / 2 + 1;
         let fft = if inverse { &self.inv } else { &self.fwd };
@@ -244,7 +250,7 @@ impl PmMesh {
         });
     }
 
-    fn x_pass(&self, spec: &mut [Complex<f64>], inverse: bool) {
+    fn x_pass(&self, spec: &mut [Complex<f32>], inverse: bool) {
         let n = self.n;
         let nz = n / 2 + 1;
         let plane = n * nz;
@@ -279,7 +285,7 @@ impl PmMesh {
         let (j, fy) = cell(x[1], inv_dx, n);
         let (k, fz) = cell(x[2], inv_dx, n);
         let phi = &self.phi;
-        let at = |a: usize, b: usize, c: usize| phi[(a * n + b) * (n + 2) + c];
+        let at = |a: usize, b: usize, c: usize| f64::from(phi[(a * n + b) * (n + 2) + c]);
         let p = |i: usize, d: i64| ((i as i64 + d).rem_euclid(n as i64)) as usize;
         let (mut acc, mut pot) = ([0.0; 3], 0.0);
         for (a, wa) in [(i, 1.0 - fx), (p(i, 1), fx)] {
