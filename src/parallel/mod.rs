@@ -229,7 +229,7 @@ pub fn start() -> Result<Session, String> {
     }
 }
 
-/// Values that travel between ranks as f64 words (exact: integers below 2⁵³, bytes, flags).
+/// Values that travel between ranks as f64 words, exactly (see the integer impls below).
 pub trait Pack: Sized {
     /// Append this value's words.
     fn pack(&self, out: &mut Vec<f64>);
@@ -266,12 +266,12 @@ impl Pack for bool {
     }
 }
 
-macro_rules! pack_integer {
+/// Integers of at most 32 bits travel converted to an f64 word (exact).
+macro_rules! pack_small_integer {
     ($($t:ty),*) => {$(
         impl Pack for $t {
             fn pack(&self, out: &mut Vec<f64>) {
-                debug_assert!((*self as u64) < (1u64 << 53), "integer too large to travel as an f64 word");
-                out.push(*self as f64);
+                out.push(f64::from(*self));
             }
             fn unpack(w: &mut &[f64]) -> Self {
                 take(w) as $t
@@ -279,7 +279,25 @@ macro_rules! pack_integer {
         }
     )*};
 }
-pack_integer!(u8, u32, u64, usize);
+pack_small_integer!(u8, u32);
+
+/// 64-bit integers (particle IDs, counts) travel as their bit pattern in an f64 word, so every
+/// value arrives exactly: an ID from another code's file may exceed 2⁵³, where a converted word
+/// would round. Packed words are only ever copied between ranks, never added or compared as
+/// numbers, which keeps the bits.
+macro_rules! pack_wide_integer {
+    ($($t:ty),*) => {$(
+        impl Pack for $t {
+            fn pack(&self, out: &mut Vec<f64>) {
+                out.push(f64::from_bits(*self as u64));
+            }
+            fn unpack(w: &mut &[f64]) -> Self {
+                take(w).to_bits() as $t
+            }
+        }
+    )*};
+}
+pack_wide_integer!(u64, usize);
 
 impl Pack for [f64; 4] {
     fn pack(&self, out: &mut Vec<f64>) {
@@ -397,6 +415,23 @@ pub fn map_shared_init<T: Sync, S, R: Pack + Default + Send>(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn integers_arrive_exactly_beyond_two_to_the_53() {
+        let ids: Vec<u64> = vec![0, 1, (1 << 53) + 1, u64::MAX - 2, u64::MAX];
+        let (small, flag, count): (u32, u8, usize) = (u32::MAX, 255, usize::MAX - 7);
+        let mut w = Vec::new();
+        ids.pack(&mut w);
+        small.pack(&mut w);
+        flag.pack(&mut w);
+        count.pack(&mut w);
+        // through a copy of the words, as a rank receives them
+        let words = Serial.all_gather(&w);
+        let mut r = &words[..];
+        assert_eq!(Vec::<u64>::unpack(&mut r), ids);
+        assert_eq!((u32::unpack(&mut r), u8::unpack(&mut r), usize::unpack(&mut r)), (small, flag, count));
+        assert!(r.is_empty());
+    }
 
     #[test]
     fn shares_cover_every_item_once_and_cut_only_where_allowed() {

@@ -214,11 +214,13 @@ impl Bodies {
         }
         let words = comm.all_gather(&w);
         let mut rows: Vec<&[f64]> = words.chunks_exact(14).collect();
-        rows.sort_by_key(|r| r[0] as usize);
+        // the index and the ID travel as bit patterns (`Pack` for 64-bit integers)
+        let int = |x: f64| x.to_bits();
+        rows.sort_by_key(|r| int(r[0]));
         let mut p = Particles::new(self.p.dim);
         p.reserve(rows.len());
         for r in rows {
-            p.push(Kind::DarkMatter, r[1] as u64, r[2], [r[5], r[6], r[7]], [r[8], r[9], r[10]]);
+            p.push(Kind::DarkMatter, int(r[1]), r[2], [r[5], r[6], r[7]], [r[8], r[9], r[10]]);
             *p.softening.last_mut().expect("pushed") = r[3];
             *p.pot.last_mut().expect("pushed") = r[4];
             *p.acc.last_mut().expect("pushed") = [r[11], r[12], r[13]];
