@@ -131,7 +131,8 @@ enum Cmd {
     /// Check that the distributed code agrees with one rank on this rank count (run it under
     /// `mpirun -np N` to check an MPI installation): the distributed gravity tree, every rank
     /// holding only its share of a Plummer sphere, must give forces bit-identical to the
-    /// one-rank tree.
+    /// one-rank tree, and the PM mesh in slabs (a 32³ mesh of a clustered periodic box) the
+    /// one-rank mesh's long-range forces.
     Selfcheck {
         /// Particles in the Plummer sphere.
         #[arg(long, default_value_t = 20000)]
@@ -316,10 +317,13 @@ fn dispatch(cmd: Cmd, quiet: bool) -> Result<()> {
             Ok(())
         }
         Cmd::Selfcheck { n, seed } => {
-            let report = frozenflux::gravity::tree::dist::selfcheck(frozenflux::parallel::world(), n, seed)
+            let world = frozenflux::parallel::world();
+            let tree = frozenflux::gravity::tree::dist::selfcheck(world, n, seed)
+                .map_err(|e| anyhow::anyhow!("selfcheck failed: {e}"))?;
+            let pm = frozenflux::gravity::pm::slab::selfcheck(world, n, 32, seed)
                 .map_err(|e| anyhow::anyhow!("selfcheck failed: {e}"))?;
             if frozenflux::parallel::is_root() {
-                println!("{report}");
+                println!("{tree}\n{pm}");
             }
             Ok(())
         }

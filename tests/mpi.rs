@@ -142,4 +142,5 @@ fn the_distributed_tree_on_two_ranks_gives_the_one_rank_forces() {
     let text = String::from_utf8_lossy(&res.stdout);
     assert!(res.status.success(), "{text}\n{}", String::from_utf8_lossy(&res.stderr));
     assert!(text.contains("on 2 ranks: forces and potentials bit-identical"), "{text}");
+    assert!(text.contains("on 2 ranks: long-range forces and potentials bit-identical"), "{text}");
 }

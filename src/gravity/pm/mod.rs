@@ -26,6 +26,9 @@ use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
 use rustfft::{Fft, FftPlanner};
 use std::sync::Arc;
 
+pub mod slab;
+pub use slab::SlabPm;
+
 /// A periodic PM solver for the long-range part of the TreePM split.
 pub struct PmMesh {
     n: usize,
@@ -52,7 +55,7 @@ impl std::fmt::Debug for PmMesh {
 }
 
 #[inline]
-fn cell(x: f64, inv_dx: f64, n: usize) -> (usize, f64) {
+pub(super) fn cell(x: f64, inv_dx: f64, n: usize) -> (usize, f64) {
     let u = x * inv_dx;
     let i = u.floor();
     let f = u - i;
@@ -158,17 +161,34 @@ impl PmMesh {
     /// Cloud-in-cell density of the masses into the first n reals of each padded line of `buf`
     /// (resized to n² (n + 2) and zeroed first).
     fn assign(&self, pos: &[[f64; 3]], mass: &[f64], buf: &mut Vec<f32>) {
+        buf.clear();
+        buf.resize(self.n * self.n * (self.n + 2), 0.0);
+        self.assign_planes(pos.iter().zip(mass).map(|(x, &m)| (*x, m)), 0..self.n, buf);
+    }
+
+    /// Cloud-in-cell assignment of `(position, mass)` pairs, in their order, into the x-planes
+    /// `planes` held by `buf` (padded lines, plane `planes.start` first); contributions to other
+    /// planes are skipped. Every cell receives its contributions in the order of the pairs, so
+    /// a slab of the mesh filled from the pairs that touch it equals the whole mesh's planes.
+    pub(super) fn assign_planes(
+        &self,
+        pairs: impl Iterator<Item = ([f64; 3], f64)>,
+        planes: std::ops::Range<usize>,
+        buf: &mut [f32],
+    ) {
         let (n, np) = (self.n, self.n + 2);
         let inv_dx = n as f64 / self.box_size;
         let vol = (self.box_size / n as f64).powi(3);
-        buf.clear();
-        buf.resize(n * n * np, 0.0);
-        for (x, &m) in pos.iter().zip(mass) {
+        for (x, m) in pairs {
             let (i, fx) = cell(x[0], inv_dx, n);
             let (j, fy) = cell(x[1], inv_dx, n);
             let (k, fz) = cell(x[2], inv_dx, n);
             let w = m / vol;
             for (a, wa) in [(i, 1.0 - fx), ((i + 1) % n, fx)] {
+                if !planes.contains(&a) {
+                    continue;
+                }
+                let a = a - planes.start;
                 for (b, wb) in [(j, 1.0 - fy), ((j + 1) % n, fy)] {
                     for (c, wc) in [(k, 1.0 - fz), ((k + 1) % n, fz)] {
                         buf[(a * n + b) * np + c] += (w * wa * wb * wc) as f32;
@@ -179,7 +199,7 @@ impl PmMesh {
     }
 
     /// r2c along z, line by line in place: n reals in, n/2 + 1 complex modes out.
-    fn forward_z(&self, buf: &mut [f32]) {
+    pub(super) fn forward_z(&self, buf: &mut [f32]) {
         let (n, r2c) = (self.n, &self.r2c);
         buf.par_chunks_mut(n + 2).for_each_init(
             || (vec![0.0; n], r2c.make_output_vec(), r2c.make_scratch_vec()),
@@ -193,17 +213,22 @@ impl PmMesh {
 
     /// Multiply the spectrum by the Green's function (the table row of each line's |k_x|, |k_y|).
     fn apply_green(&self, spec: &mut [Complex<f32>]) {
-        let (n, nz, green) = (self.n, self.n / 2 + 1, &self.green);
-        let fold = |i: usize| i.min(n - i);
+        let (n, nz) = (self.n, self.n / 2 + 1);
         spec.par_chunks_mut(nz).enumerate().for_each(|(line, s)| {
-            let (ix, iy) = (line / n, line % n);
-            let row = &green[(fold(ix) * nz + fold(iy)) * nz..][..nz];
+            let row = self.green_row(line / n, line % n);
             s.iter_mut().zip(row).for_each(|(s, g)| *s *= *g);
         });
     }
 
+    /// The Green's function of the modes (k_x, k_y, 0..=n/2) for mesh indices `ix`, `iy`.
+    pub(super) fn green_row(&self, ix: usize, iy: usize) -> &[f32] {
+        let (n, nz) = (self.n, self.n / 2 + 1);
+        let fold = |i: usize| i.min(n - i);
+        &self.green[(fold(ix) * nz + fold(iy)) * nz..][..nz]
+    }
+
     /// c2r along z, line by line in place: n/2 + 1 modes in, n reals out (the padding zeroed).
-    fn inverse_z(&self, buf: &mut [f32]) {
+    pub(super) fn inverse_z(&self, buf: &mut [f32]) {
         let (n, nz, c2r) = (self.n, self.n / 2 + 1, &self.c2r);
         buf.par_chunks_mut(n + 2).for_each_init(
             || (c2r.make_input_vec(), vec![0.0; n], c2r.make_scratch_vec()),
@@ -231,7 +256,8 @@ impl PmMesh {
         }
     }
 
-    fn y_pass(&self, spec: &mut [Complex<f32>], inverse: bool) {
+    /// Complex FFTs along y of every x-plane of `spec` (any number of whole planes).
+    pub(super) fn y_pass(&self, spec: &mut [Complex<f32>], inverse: bool) {
         let n = self.n;
         let nz = n / 2 + 1;
         let fft = if inverse { &self.inv } else { &self.fwd };
@@ -276,16 +302,28 @@ impl PmMesh {
         }
     }
 
+    /// The complex FFT along x of one column (n values, in place).
+    pub(super) fn x_line(&self, col: &mut [Complex<f32>], scratch: &mut Vec<Complex<f32>>, inverse: bool) {
+        let fft = if inverse { &self.inv } else { &self.fwd };
+        scratch.resize(fft.get_inplace_scratch_len(), Complex::new(0.0, 0.0));
+        fft.process_with_scratch(col, scratch);
+    }
+
     /// Long-range acceleration and potential at `x` from the last [`solve`](Self::solve).
     pub fn interpolate(&self, x: [f64; 3]) -> ([f64; 3], f64) {
+        let (n, phi) = (self.n, &self.phi);
+        self.interpolate_with(x, |a, b, c| f64::from(phi[(a * n + b) * (n + 2) + c]))
+    }
+
+    /// [`PmMesh::interpolate`] reading the potential at mesh point (a, b, c) through `at`
+    /// (the slab version reads its own planes and their ghosts).
+    pub(super) fn interpolate_with(&self, x: [f64; 3], at: impl Fn(usize, usize, usize) -> f64) -> ([f64; 3], f64) {
         let n = self.n;
         let dx = self.box_size / n as f64;
         let inv_dx = 1.0 / dx;
         let (i, fx) = cell(x[0], inv_dx, n);
         let (j, fy) = cell(x[1], inv_dx, n);
         let (k, fz) = cell(x[2], inv_dx, n);
-        let phi = &self.phi;
-        let at = |a: usize, b: usize, c: usize| f64::from(phi[(a * n + b) * (n + 2) + c]);
         let p = |i: usize, d: i64| ((i as i64 + d).rem_euclid(n as i64)) as usize;
         let (mut acc, mut pot) = ([0.0; 3], 0.0);
         for (a, wa) in [(i, 1.0 - fx), (p(i, 1), fx)] {
