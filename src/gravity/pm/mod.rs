@@ -280,7 +280,6 @@ impl PmMesh {
         let n = self.n;
         let nz = n / 2 + 1;
         let plane = n * nz;
-        let fft = if inverse { &self.inv } else { &self.fwd };
         // One y-row at a time: gather its nz columns along x (n × nz values), transform them in
         // parallel, scatter back; needs only a row-sized buffer instead of a transposed mesh.
         let mut buf = vec![Complex::new(0.0, 0.0); n * nz];
@@ -290,10 +289,7 @@ impl PmMesh {
                     buf[iz * n + ix] = spec[ix * plane + iy * nz + iz];
                 }
             }
-            buf.par_chunks_mut(n).for_each_init(
-                || vec![Complex::new(0.0, 0.0); fft.get_inplace_scratch_len()],
-                |scr, col| fft.process_with_scratch(col, scr),
-            );
+            buf.par_chunks_mut(n).for_each_init(Vec::new, |scr, col| self.x_line(col, scr, inverse));
             for iz in 0..nz {
                 for ix in 0..n {
                     spec[ix * plane + iy * nz + iz] = buf[iz * n + ix];
@@ -302,7 +298,8 @@ impl PmMesh {
         }
     }
 
-    /// The complex FFT along x of one column (n values, in place).
+    /// The complex FFT along x of one column (n values, in place); the one-rank mesh and the
+    /// slabs' columns both go through it.
     pub(super) fn x_line(&self, col: &mut [Complex<f32>], scratch: &mut Vec<Complex<f32>>, inverse: bool) {
         let fft = if inverse { &self.inv } else { &self.fwd };
         scratch.resize(fft.get_inplace_scratch_len(), Complex::new(0.0, 0.0));

@@ -153,7 +153,7 @@ impl SlabPm {
         drop(buf);
         let got = comm.all_to_all(&send);
         drop(send);
-        let (y0, ny) = (self.ys[me], self.ys[me + 1] - self.ys[me]);
+        let ny = self.ys[me + 1] - self.ys[me];
         let mut cols = vec![Complex::new(0.0, 0.0); ny * nz * n];
         for (r, words) in got.iter().enumerate() {
             // from rank r: its planes xs[r].., each with our rows y0.., each with nz modes
@@ -162,7 +162,6 @@ impl SlabPm {
                 cols[rest * n + ix] = w2c(w);
             }
         }
-        debug_assert!(y0 + ny <= n);
         cols
     }
 
