@@ -111,8 +111,9 @@ fn treepm_matches_ewald_on_uniform_and_clustered_boxes() {
     }
 }
 
-/// Separations of the pair-force measurement, in units of r_s.
-const PAIR_SEPARATIONS: [f64; 10] = [0.1, 0.3, 0.6, 1.0, 1.5, 2.0, 3.0, 4.5, 6.0, 8.0];
+/// Separations of the pair-force measurement, in units of r_s: 4.4 and 4.6 on either side of
+/// the cut-off at 4.5 (a pair exactly at it falls on either side by rounding).
+const PAIR_SEPARATIONS: [f64; 11] = [0.1, 0.3, 0.6, 1.0, 1.5, 2.0, 3.0, 4.4, 4.6, 6.0, 8.0];
 
 /// Mean and largest relative error of the TreePM force (32³ mesh, r_s = 1.25 cells, geometric
 /// opening) of a unit mass on a light test particle at `x` r_s along a generic direction, against

@@ -13,6 +13,7 @@
 //! A pair at zero separation with zero softening (coincident point masses) has no defined force;
 //! both functions return 0 for it, which is the symmetric limit and keeps momentum conserved.
 
+pub use super::real::Real;
 use serde::{Deserialize, Serialize};
 
 /// Shape of the softened pair force.
@@ -77,14 +78,17 @@ pub fn spline_force_factor(r2: f64, eps: f64) -> f64 {
 
 /// The spline force factor for u = r/h < ½, given 1/h³.
 #[inline(always)]
-pub fn spline_force_inner(u: f64, h3inv: f64) -> f64 {
-    h3inv * (10.666666666667 + u * u * (32.0 * u - 38.4))
+pub fn spline_force_inner<T: Real>(u: T, h3inv: T) -> T {
+    h3inv * (T::c(10.666666666667) + u * u * (T::c(32.0) * u - T::c(38.4)))
 }
 
 /// The spline force factor for ½ ≤ u = r/h < 1, given 1/h³.
 #[inline(always)]
-pub fn spline_force_outer(u: f64, h3inv: f64) -> f64 {
-    h3inv * (21.333333333333 - 48.0 * u + 38.4 * u * u - 10.666666666667 * u * u * u - 0.066666666667 / (u * u * u))
+pub fn spline_force_outer<T: Real>(u: T, h3inv: T) -> T {
+    h3inv
+        * (T::c(21.333333333333) - T::c(48.0) * u + T::c(38.4) * u * u
+            - T::c(10.666666666667) * u * u * u
+            - T::c(0.066666666667) / (u * u * u))
 }
 
 /// GADGET-2 spline potential for softening ε (support h = 2.8 ε): `−1/r` for r ≥ h.
@@ -106,14 +110,16 @@ pub fn spline_potential(r2: f64, eps: f64) -> f64 {
 
 /// The spline potential for u = r/h < ½, given 1/h.
 #[inline(always)]
-pub fn spline_potential_inner(u: f64, hinv: f64) -> f64 {
-    hinv * (-2.8 + u * u * (5.333333333333 + u * u * (6.4 * u - 9.6)))
+pub fn spline_potential_inner<T: Real>(u: T, hinv: T) -> T {
+    hinv * (T::c(-2.8) + u * u * (T::c(5.333333333333) + u * u * (T::c(6.4) * u - T::c(9.6))))
 }
 
 /// The spline potential for ½ ≤ u = r/h < 1, given 1/h.
 #[inline(always)]
-pub fn spline_potential_outer(u: f64, hinv: f64) -> f64 {
-    hinv * (-3.2 + 0.066666666667 / u + u * u * (10.666666666667 + u * (-16.0 + u * (9.6 - 2.133333333333 * u))))
+pub fn spline_potential_outer<T: Real>(u: T, hinv: T) -> T {
+    hinv * (T::c(-3.2)
+        + T::c(0.066666666667) / u
+        + u * u * (T::c(10.666666666667) + u * (T::c(-16.0) + u * (T::c(9.6) - T::c(2.133333333333) * u))))
 }
 
 impl SofteningKernel {
@@ -177,14 +183,14 @@ pub fn softened_radial_derivatives(r2: f64, eps: f64) -> (f64, f64, f64, f64) {
 /// [`softened_radial_derivatives`] for a given ε² (the tree forms ε² of a node directly, which
 /// saves a square root per node interaction).
 #[inline]
-pub fn softened_radial_derivatives_sq(r2: f64, eps2: f64) -> (f64, f64, f64, f64) {
+pub fn softened_radial_derivatives_sq<T: Real>(r2: T, eps2: T) -> (T, T, T, T) {
     let u = r2 + eps2;
-    let inv = 1.0 / u.sqrt();
+    let inv = T::c(1.0) / u.sqrt();
     let inv2 = inv * inv;
     let g0 = inv;
     let g1 = -g0 * inv2;
-    let g2 = -3.0 * g1 * inv2;
-    let g3 = -5.0 * g2 * inv2;
+    let g2 = T::c(-3.0) * g1 * inv2;
+    let g3 = T::c(-5.0) * g2 * inv2;
     (g0, g1, g2, g3)
 }
 
@@ -194,7 +200,7 @@ pub fn softened_radial_derivatives_sq(r2: f64, eps2: f64) -> (f64, f64, f64, f64
 ///
 /// Φ = −[m g0 + ½(g2 d·I·d + g1 tr I)],  a = (m g1 + ½ g3 d·I·d + ½ g2 tr I) d + g2 I·d.
 #[inline]
-pub fn multipole_accel_pot(d: [f64; 3], m: f64, iq: &[f64; 6], g: (f64, f64, f64, f64)) -> ([f64; 3], f64) {
+pub fn multipole_accel_pot<T: Real>(d: [T; 3], m: T, iq: &[T; 6], g: (T, T, T, T)) -> ([T; 3], T) {
     let (g0, g1, g2, g3) = g;
     let id = [
         iq[0] * d[0] + iq[3] * d[1] + iq[4] * d[2],
@@ -203,9 +209,10 @@ pub fn multipole_accel_pot(d: [f64; 3], m: f64, iq: &[f64; 6], g: (f64, f64, f64
     ];
     let did = d[0] * id[0] + d[1] * id[1] + d[2] * id[2];
     let tr = iq[0] + iq[1] + iq[2];
-    let s = m * g1 + 0.5 * g3 * did + 0.5 * g2 * tr;
+    let half = T::c(0.5);
+    let s = m * g1 + half * g3 * did + half * g2 * tr;
     let a = [s * d[0] + g2 * id[0], s * d[1] + g2 * id[1], s * d[2] + g2 * id[2]];
-    let pot = -(m * g0 + 0.5 * (g2 * did + g1 * tr));
+    let pot = -(m * g0 + half * (g2 * did + g1 * tr));
     (a, pot)
 }
 
@@ -234,9 +241,9 @@ pub fn short_range_factors(r: f64, rs: f64) -> (f64, f64) {
 
 /// [`short_range_factors`] at x = r/2rs given `(erfc x, exp(−x²))`.
 #[inline(always)]
-pub fn short_range_factors_with(x: f64, eg: (f64, f64)) -> (f64, f64) {
+pub fn short_range_factors_with<T: Real>(x: T, eg: (T, T)) -> (T, T) {
     let (e, g) = eg;
-    (e + x * std::f64::consts::FRAC_2_SQRT_PI * g, e)
+    (e + x * T::c(std::f64::consts::FRAC_2_SQRT_PI) * g, e)
 }
 
 /// Spacing of the [`erfc_gauss`] table in u.
@@ -256,6 +263,31 @@ static ERFC_TABLE: std::sync::LazyLock<Box<[[f64; 2]; ERFC_NODES]>> = std::sync:
     }))
 });
 
+/// [`ERFC_TABLE`] rounded to single precision, for the `f32` lanes.
+static ERFC_TABLE_F32: std::sync::LazyLock<Box<[[f32; 2]; ERFC_NODES]>> =
+    std::sync::LazyLock::new(|| Box::new(ERFC_TABLE.map(|[e, g]| [e as f32, g as f32])));
+
+/// A [`Real`] with its own copy of the erfc table (one per precision, so that a look-up needs no
+/// conversion).
+pub trait ErfcTable: Real {
+    /// `(erfc u_i, exp(−u_i²))` at the table's nodes.
+    fn erfc_table() -> &'static [[Self; 2]; ERFC_NODES];
+}
+
+impl ErfcTable for f64 {
+    #[inline(always)]
+    fn erfc_table() -> &'static [[f64; 2]; ERFC_NODES] {
+        &ERFC_TABLE
+    }
+}
+
+impl ErfcTable for f32 {
+    #[inline(always)]
+    fn erfc_table() -> &'static [[f32; 2]; ERFC_NODES] {
+        &ERFC_TABLE_F32
+    }
+}
+
 /// `(erfc u, exp(−u²))` for u ≥ 0, the two functions of the TreePM short-range split, from a
 /// table: cubic Hermite interpolation between nodes Δu = 1/256 apart, with the exact
 /// derivatives erfc′ = −(2/√π) e^{−u²} and (e^{−u²})′ = −2u e^{−u²}, so the error is
@@ -274,35 +306,35 @@ pub fn erfc_gauss(u: f64) -> (f64, f64) {
 
 /// Whether [`erfc_gauss_table`] serves `u` (0 ≤ u < 6 after clamping negatives; false for NaN).
 #[inline(always)]
-pub fn in_erfc_table(u: f64) -> bool {
-    u / ERFC_DU < ERFC_UMAX / ERFC_DU
+pub fn in_erfc_table<T: Real>(u: T) -> bool {
+    u / T::c(ERFC_DU) < T::c(ERFC_UMAX / ERFC_DU)
 }
 
 /// The table part of [`erfc_gauss`], without branches or calls: exact for the u it serves
 /// ([`in_erfc_table`]), a finite value at the clamped end of the table otherwise (the caller must
 /// then take [`erfc_gauss`]).
 #[inline(always)]
-pub fn erfc_gauss_table(u: f64) -> (f64, f64) {
+pub fn erfc_gauss_table<T: ErfcTable>(u: T) -> (T, T) {
     let (s, i) = erfc_node(u);
-    let tab: &[[f64; 2]; ERFC_NODES] = &ERFC_TABLE;
+    let tab = T::erfc_table();
     erfc_hermite(s, i, tab[i], tab[i + 1])
 }
 
 /// [`erfc_gauss_table`] for `N` arguments at once, in phases (positions in the table, the
 /// look-ups, the interpolation) so that the tree's lane loops vectorise all but the look-ups.
 #[inline(always)]
-pub fn erfc_gauss_lanes<const N: usize>(u: [f64; N]) -> ([f64; N], [f64; N]) {
+pub fn erfc_gauss_lanes<T: ErfcTable, const N: usize>(u: [T; N]) -> ([T; N], [T; N]) {
     // plain loops over arrays: `array::from_fn` is not always inlined
-    let tab: &[[f64; 2]; ERFC_NODES] = &ERFC_TABLE;
-    let (mut s, mut i) = ([0.0; N], [0usize; N]);
+    let tab = T::erfc_table();
+    let (mut s, mut i) = ([T::default(); N], [0usize; N]);
     for k in 0..N {
         (s[k], i[k]) = erfc_node(u[k]);
     }
-    let (mut lo, mut hi) = ([[0.0; 2]; N], [[0.0; 2]; N]);
+    let (mut lo, mut hi) = ([[T::default(); 2]; N], [[T::default(); 2]; N]);
     for k in 0..N {
         (lo[k], hi[k]) = (tab[i[k]], tab[i[k] + 1]);
     }
-    let (mut e, mut g) = ([0.0; N], [0.0; N]);
+    let (mut e, mut g) = ([T::default(); N], [T::default(); N]);
     for k in 0..N {
         (e[k], g[k]) = erfc_hermite(s[k], i[k], lo[k], hi[k]);
     }
@@ -311,26 +343,27 @@ pub fn erfc_gauss_lanes<const N: usize>(u: [f64; N]) -> ([f64; N], [f64; N]) {
 
 /// Position s = u/Δu in the table, clamped to it, and the node i ≤ s of its interval.
 #[inline(always)]
-fn erfc_node(u: f64) -> (f64, usize) {
-    let s = (u / ERFC_DU).clamp(0.0, ERFC_UMAX / ERFC_DU);
-    (s, (s as usize).min(ERFC_NODES - 2))
+fn erfc_node<T: Real>(u: T) -> (T, usize) {
+    let s = (u / T::c(ERFC_DU)).clamp(T::c(0.0), T::c(ERFC_UMAX / ERFC_DU));
+    (s, s.to_index().min(ERFC_NODES - 2))
 }
 
 /// Cubic Hermite interpolation at s between the table entries `lo` (node i) and `hi` (node i+1).
 #[inline(always)]
-fn erfc_hermite(s: f64, i: usize, lo: [f64; 2], hi: [f64; 2]) -> (f64, f64) {
-    let t = s - i as f64;
+fn erfc_hermite<T: Real>(s: T, i: usize, lo: [T; 2], hi: [T; 2]) -> (T, T) {
+    let t = s - T::from_index(i);
     let ([e0, g0], [e1, g1]) = (lo, hi);
-    let u0 = i as f64 * ERFC_DU;
-    let c = std::f64::consts::FRAC_2_SQRT_PI * ERFC_DU;
+    let du = T::c(ERFC_DU);
+    let u0 = T::from_index(i) * du;
+    let c = T::c(std::f64::consts::FRAC_2_SQRT_PI * ERFC_DU);
     // derivatives times Δu at both nodes
     let (de0, de1) = (-c * g0, -c * g1);
-    let (dg0, dg1) = (-2.0 * u0 * ERFC_DU * g0, -2.0 * (u0 + ERFC_DU) * ERFC_DU * g1);
-    let t2 = t * t;
-    let h01 = t2 * (3.0 - 2.0 * t);
-    let h00 = 1.0 - h01;
-    let h10 = t * (1.0 - t) * (1.0 - t);
-    let h11 = t2 * (t - 1.0);
+    let (dg0, dg1) = (T::c(-2.0) * u0 * du * g0, T::c(-2.0) * (u0 + du) * du * g1);
+    let (one, t2) = (T::c(1.0), t * t);
+    let h01 = t2 * (T::c(3.0) - T::c(2.0) * t);
+    let h00 = one - h01;
+    let h10 = t * (one - t) * (one - t);
+    let h11 = t2 * (t - one);
     (h00 * e0 + h01 * e1 + h10 * de0 + h11 * de1, h00 * g0 + h01 * g1 + h10 * dg0 + h11 * dg1)
 }
 
@@ -355,17 +388,23 @@ pub fn short_range_radial_derivatives_sq(r2: f64, eps2: f64, rs: f64) -> (f64, f
 /// [`short_range_radial_derivatives_sq`] given `(erfc, exp(−u²))` at u = r/2rs (from
 /// [`erfc_gauss`], or from [`erfc_gauss_table`] in the tree's lane loops).
 #[inline(always)]
-pub fn short_range_radial_derivatives_with(r2: f64, eps2: f64, rs: f64, eg: (f64, f64)) -> (f64, f64, f64, f64) {
+pub fn short_range_radial_derivatives_with<T: Real>(r2: T, eps2: T, rs: T, eg: (T, T)) -> (T, T, T, T) {
     let (p0, p1, p2, p3) = softened_radial_derivatives_sq(r2, eps2);
     let r = r2.sqrt();
     let (e0, g) = eg;
-    let cg = g / (rs * std::f64::consts::PI.sqrt());
-    let (ir, irs2) = (1.0 / r, 1.0 / (rs * rs));
+    let cg = g / (rs * T::c(std::f64::consts::PI.sqrt()));
+    let (one, two, three) = (T::c(1.0), T::c(2.0), T::c(3.0));
+    let (ir, irs2) = (one / r, one / (rs * rs));
     let ir3 = ir * ir * ir;
     let e1 = -cg * ir;
-    let e2 = cg * (0.5 * irs2 * ir + ir3);
-    let e3 = -cg * (0.25 * irs2 * irs2 * ir + irs2 * ir3 + 3.0 * ir3 * ir * ir);
-    (e0 * p0, e1 * p0 + e0 * p1, e2 * p0 + 2.0 * e1 * p1 + e0 * p2, e3 * p0 + 3.0 * e2 * p1 + 3.0 * e1 * p2 + e0 * p3)
+    let e2 = cg * (T::c(0.5) * irs2 * ir + ir3);
+    let e3 = -cg * (T::c(0.25) * irs2 * irs2 * ir + irs2 * ir3 + three * ir3 * ir * ir);
+    (
+        e0 * p0,
+        e1 * p0 + e0 * p1,
+        e2 * p0 + two * e1 * p1 + e0 * p2,
+        e3 * p0 + three * e2 * p1 + three * e1 * p2 + e0 * p3,
+    )
 }
 
 #[cfg(test)]

@@ -19,6 +19,7 @@ pub mod ewald;
 pub mod kernel;
 pub mod plot;
 pub mod pm;
+pub mod real;
 pub mod samples;
 pub mod tree;
 pub mod treepm;
