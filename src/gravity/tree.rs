@@ -499,21 +499,24 @@ fn group_forces(tree: &Octree, g: &mut [Slot], prm: &TreeParams) {
 
 /// One walk for the selected targets of a group under `crit`: their forces are replaced, the
 /// interactions added.
+///
+/// A lone target of the isolated tree sums as it walks (no list). TreePM lists even a lone
+/// target: its lanes then hold only the particles within its cut-off, and their single-precision
+/// evaluation costs less than the walk's scalar pair terms.
 fn group_pass(tree: &Octree, g: &mut [Slot], select: impl Fn(&Slot) -> bool, crit: Crit, prm: &TreeParams) {
     let sr = prm.short_range;
     let mut chosen = g.iter_mut().filter(|s| select(s));
-    let (Some(first), None) = (chosen.next(), chosen.next()) else {
-        let Some(b) = GroupBox::of(g.iter().filter(|s| select(s)).map(Slot::target), sr) else { return };
-        with_lists(|lists| {
-            tree.interaction_lists(&b, crit, sr, lists);
-            for s in g.iter_mut().filter(|s| select(s)) {
-                s.add(tree.evaluate(s.target(), lists, prm.kernel, sr));
-            }
-        });
+    if let (Some(first), None, None) = (chosen.next(), chosen.next(), sr) {
+        first.add(tree.walk_one(first.target(), crit, prm.kernel, sr));
         return;
-    };
-    // A lone target: no list, the walk sums as it goes.
-    first.add(tree.walk_one(first.target(), crit, prm.kernel, sr));
+    }
+    let Some(b) = GroupBox::of(g.iter().filter(|s| select(s)).map(Slot::target), sr) else { return };
+    with_lists(|lists| {
+        tree.interaction_lists(&b, crit, sr, lists);
+        for s in g.iter_mut().filter(|s| select(s)) {
+            s.add(tree.evaluate(s.target(), lists, prm.kernel, sr));
+        }
+    });
 }
 
 /// The tree solver: builds an [`Octree`] at each call and walks it for the active particles.

@@ -52,7 +52,7 @@ pub struct TreePm {
 }
 
 /// Walk group size of the short-range tree (see [`TreePm::new`]).
-pub const TREEPM_GROUP_SIZE: usize = 16;
+pub const TREEPM_GROUP_SIZE: usize = 32;
 
 impl TreePm {
     /// A solver; panics if the cut-off is not well inside the box (r_cut < L/4).
@@ -62,9 +62,10 @@ impl TreePm {
         let r_cut = params.rcut * rs;
         assert!(r_cut < 0.25 * params.box_size, "TreePM cut-off {r_cut} must be below a quarter of the box");
         let sr = ShortRange { box_size: params.box_size, rs, r_cut };
-        // Walks grouped by 16: with the lists evaluated in SIMD lanes (tree/lanes.rs) the extra
-        // interactions of a group's conservative list cost less than the walks they save
-        // (docs/performance/gravity.md: lcdm_gas 251.5 s per particle, 172.5 s in lanes at group 16).
+        // Walks grouped by 32: with the lists evaluated in SIMD lanes (tree/lanes.rs), which hold
+        // only the particles within the cut-off of the group's box, the extra interactions of a
+        // group's conservative list cost less than the walks they save (docs/performance/gravity.md:
+        // lcdm_gas 251.5 s per particle; in f32 lanes 108.5 s at group 16, 100.1 s at 32, 101.0 s at 64).
         let tree = TreeGravity::new(TreeParams { short_range: Some(sr), group_size: TREEPM_GROUP_SIZE, ..params.tree });
         let pm = PmMesh::new(params.pm_grid, params.box_size, rs, params.tree.g);
         TreePm { params, tree, pm, solved: false, mesh_solves: 0 }

@@ -25,7 +25,7 @@
 //! entry by entry in `walk.rs`: there the copy into lanes cost more than the lanes saved
 //! (docs/performance/gravity.md).
 
-use super::walk::{Sum, Target};
+use super::walk::{GroupBox, Sum, Target};
 use super::{wrap_sep, Node, Octree, ShortRange};
 use crate::gravity::kernel::{
     erfc_gauss_lanes, in_erfc_table, multipole_accel_pot, short_range_factors_with,
@@ -45,17 +45,24 @@ pub(super) struct Lanes {
 }
 
 impl Lanes {
-    /// Copy the accepted nodes `nodes` and the particles of tree-rank ranges `ranges`, in the
-    /// frame centred on `origin` (the group's centre).
-    pub fn fill(&mut self, tree: &Octree, nodes: &[u32], ranges: &[(u32, u32)], sr: ShortRange, origin: [f64; 3]) {
+    /// Copy the accepted nodes `nodes` and the particles of tree-rank ranges `ranges` that lie
+    /// within the cut-off of group box `b`, in the frame centred on the box.
+    ///
+    /// The walk opens whole leaves, and most of an opened leaf's particles lie beyond the cut-off
+    /// of every member (lcdm_gas: 384 particles per list, 116 interactions per member); a particle
+    /// farther than r_cut from the box is farther from every member, so it is left out here
+    /// rather than evaluated and discarded by each member.
+    pub fn fill(&mut self, tree: &Octree, nodes: &[u32], ranges: &[(u32, u32)], sr: ShortRange, b: &GroupBox) {
+        let (origin, half, _) = b.parts();
         self.frame = Frame::new(origin, sr);
         self.nodes.clear();
         self.parts.clear();
         for &n in nodes {
             self.nodes.push(&tree.nodes[n as usize], sr, &self.frame);
         }
+        let rc2 = sr.r_cut * sr.r_cut;
         for &(first, end) in ranges {
-            self.parts.push_range(tree, first, end, &self.frame);
+            self.parts.push_range(tree, first, end, &self.frame, |d| box_dist2(d, &half) <= rc2);
         }
         self.nodes.pad();
         self.parts.pad();
@@ -88,10 +95,16 @@ impl Frame {
         Frame { origin, box_size: sr.box_size, scale: 1.0 / sr.rs }
     }
 
+    /// Minimum-image offset of `x` from the origin, in the run's units.
+    #[inline]
+    fn offset(&self, x: &[f64; 3]) -> [f64; 3] {
+        std::array::from_fn(|c| wrap_sep(x[c] - self.origin[c], self.box_size))
+    }
+
     /// Position `x` in the frame.
     #[inline]
     fn pos(&self, x: &[f64; 3]) -> [f32; 3] {
-        std::array::from_fn(|c| (wrap_sep(x[c] - self.origin[c], self.box_size) * self.scale) as f32)
+        self.offset(x).map(|d| (d * self.scale) as f32)
     }
 
     /// A length in the frame.
@@ -184,18 +197,21 @@ impl PartLanes {
         self.rank.clear();
     }
 
-    /// Append the particles of tree ranks `first..end`.
-    fn push_range(&mut self, tree: &Octree, first: u32, end: u32, f: &Frame) {
-        let r = first as usize..end as usize;
-        for p in &tree.pos[r.clone()] {
-            let x = f.pos(p);
-            for c in 0..3 {
-                self.x[c].push(x[c]);
+    /// Append the particles of tree ranks `first..end` whose offset from the frame's origin
+    /// passes `keep`.
+    fn push_range(&mut self, tree: &Octree, first: u32, end: u32, f: &Frame, keep: impl Fn(&[f64; 3]) -> bool) {
+        for k in first as usize..end as usize {
+            let d = f.offset(&tree.pos[k]);
+            if !keep(&d) {
+                continue;
             }
+            for c in 0..3 {
+                self.x[c].push((d[c] * f.scale) as f32);
+            }
+            self.m.push(tree.mass[k] as f32);
+            self.eps.push(f.len(tree.eps[k]));
+            self.rank.push(k as u32);
         }
-        self.m.extend(tree.mass[r.clone()].iter().map(|&m| m as f32));
-        self.eps.extend(tree.eps[r].iter().map(|&e| f.len(e)));
-        self.rank.extend(first..end);
     }
 
     /// Pad to a multiple of [`W`] with massless copies of the last entry that never count.
@@ -211,6 +227,13 @@ impl PartLanes {
             self.rank.push(u32::MAX);
         }
     }
+}
+
+/// Squared distance from offset `d` to the box of half sides `half` about the origin.
+#[inline]
+fn box_dist2(d: &[f64; 3], half: &[f64; 3]) -> f64 {
+    let t = |k: usize| (d[k].abs() - half[k]).max(0.0);
+    t(0) * t(0) + t(1) * t(1) + t(2) * t(2)
 }
 
 /// A target in the lanes' [`Frame`].
@@ -481,11 +504,12 @@ mod tests {
         (0..3).map(|c| (got.a[c] - want.a[c]).abs()).fold((got.pot - want.pot).abs(), f64::max) / scale
     }
 
-    /// The single-precision lane sums equal the scalar `f64` per-entry sums of `walk.rs` to
-    /// ~10⁻⁶ (same interactions counted), in any units, and the AVX2 variant equals the plain one
-    /// bit for bit, for both kernels: padding, the target itself, a particle at its position,
-    /// entries beyond the cut-off and a node past the end of the erfc table (summed by the scalar
-    /// code) included. A wrong term or scale is off by far more than the tolerance (one node's
+    /// The single-precision lane sums equal the scalar `f64` per-entry sums of `walk.rs` over
+    /// the whole lists to ~10⁻⁶ (same interactions counted), in any units, and the AVX2 variant
+    /// equals the plain one bit for bit, for both kernels: padding, the target itself, a particle
+    /// at its position, particles beyond the cut-off of the group box (left out of the lanes) and
+    /// of the target (evaluated and discarded) and a node past the end of the erfc table (summed
+    /// by the scalar code) included. A wrong term or scale is off by far more than the tolerance (one node's
     /// quadrupole alone is ~10⁻³ of the sum here).
     #[test]
     fn lanes_equal_the_scalar_sums_and_avx2_equals_plain() {
@@ -507,7 +531,11 @@ mod tests {
                 // the frame's origin: a group centre near the target, across the box's faces
                 let origin = [(tree.pos[4][0] + 0.003 * f).rem_euclid(sr.box_size), tree.pos[4][1], tree.pos[4][2]];
                 let mut lanes = Lanes::default();
-                lanes.fill(&tree, &nodes, &[(0, 20), (20, np as u32)], sr, origin);
+                // a group box holding the target (its members' particles beyond r_cut are left out)
+                let b = GroupBox::from_parts(origin, [0.004 * f, 0.001 * f, 0.001 * f], 0.0);
+                lanes.fill(&tree, &nodes, &[(0, 20), (20, np as u32)], sr, &b);
+                let kept = lanes.parts.rank.iter().filter(|&&r| r != u32::MAX).count();
+                assert!(kept < np, "the case must leave out particles beyond the cut-off: {kept} of {np}");
                 assert_eq!(lanes.nodes.m.len() % W, 0);
                 assert_eq!(lanes.parts.m.len() % W, 0);
                 for spline in [false, true] {

@@ -201,7 +201,7 @@ impl Octree {
         lists.ranges.clear();
         self.walk(b, crit, sr, lists);
         if let Some(s) = sr {
-            lists.lanes.fill(self, &lists.nodes, &lists.ranges, s, b.c);
+            lists.lanes.fill(self, &lists.nodes, &lists.ranges, s, b);
         }
     }
 
