@@ -164,7 +164,7 @@ fn pct(e: &[f64], q: f64) -> f64 {
 
 /// The force-error table of docs/performance/gravity.md: |Δa|/|a| of the last measured call of
 /// every workload against direct summation (tree) or Ewald (TreePM), for the walk group sizes 1
-/// (per-particle walk), the default and 16 (TreePM: its fixed `TREEPM_GROUP_SIZE`), written to
+/// (per-particle walk), the default and 16 (TreePM: its fixed `TREEPM_GROUP_SIZE` only), written to
 /// validation/results/gravity_profile_errors.json.
 #[test]
 #[ignore = "force-error table of docs/performance/gravity.md (release, ~2 min)"]
