@@ -352,7 +352,9 @@ impl Octree {
 /// Multipole term (per unit G) of node `nd` at separation `d` (r² = `r2`) for a target of
 /// softening `eps_a`: Plummer nodes use ε² = ¼(ε_a² + 2 ε_a⟨ε⟩ + ⟨ε²⟩) (module docs of the tree),
 /// spline nodes are Newtonian (they lie outside the support).
-#[inline]
+// always: as a plain hint the compiler stopped inlining it into the isolated walk's loops after
+// 35e8325, +13.6% instructions on the tree profiles (docs/performance/gravity.md)
+#[inline(always)]
 fn node_term(
     nd: &Node,
     d: [f64; 3],
@@ -375,7 +377,7 @@ fn node_term(
 /// Force factor and potential (per unit G and source mass) of one particle pair at r² = `rr` with
 /// pair softening `eps`; `None` beyond the TreePM cut-off, which is tested before anything is
 /// evaluated.
-#[inline]
+#[inline(always)]
 fn pair_term(rr: f64, eps: f64, kernel: SofteningKernel, sr: Option<ShortRange>) -> Option<(f64, f64)> {
     match sr {
         None => Some(kernel.force_and_potential(rr, eps)),
