@@ -25,7 +25,7 @@
 //! entry by entry in `walk.rs`: there the copy into lanes cost more than the lanes saved
 //! (docs/performance/gravity.md).
 
-use super::walk::{GroupBox, Sum, Target};
+use super::walk::{box_dist2, GroupBox, Sum, Target};
 use super::{wrap_sep, Node, Octree, ShortRange};
 use crate::gravity::kernel::{
     erfc_gauss_lanes, in_erfc_table, multipole_accel_pot, short_range_factors_with,
@@ -227,13 +227,6 @@ impl PartLanes {
             self.rank.push(u32::MAX);
         }
     }
-}
-
-/// Squared distance from offset `d` to the box of half sides `half` about the origin.
-#[inline]
-fn box_dist2(d: &[f64; 3], half: &[f64; 3]) -> f64 {
-    let t = |k: usize| (d[k].abs() - half[k]).max(0.0);
-    t(0) * t(0) + t(1) * t(1) + t(2) * t(2)
 }
 
 /// A target in the lanes' [`Frame`].

@@ -98,10 +98,7 @@ impl GroupBox {
     /// Lower bound of |x − y|² over the box's points x (minimum images when periodic).
     #[inline]
     fn dist2(&self, y: &[f64; 3], sr: Option<ShortRange>) -> f64 {
-        let d = wrap(sr, [y[0] - self.c[0], y[1] - self.c[1], y[2] - self.c[2]]);
-        let t = |k: usize| (d[k].abs() - self.h[k]).max(0.0);
-        let (a, b, c) = (t(0), t(1), t(2));
-        a * a + b * b + c * c
+        box_dist2(&wrap(sr, [y[0] - self.c[0], y[1] - self.c[1], y[2] - self.c[2]]), &self.h)
     }
 
     /// Whether the box may reach into the cube of half side `half` about `centre`.
@@ -110,6 +107,14 @@ impl GroupBox {
         let d = wrap(sr, [centre[0] - self.c[0], centre[1] - self.c[1], centre[2] - self.c[2]]);
         (0..3).all(|k| d[k].abs() < half + self.h[k])
     }
+}
+
+/// Squared distance from offset `d` (from a box's centre) to the box of half sides `half`.
+#[inline]
+pub(super) fn box_dist2(d: &[f64; 3], half: &[f64; 3]) -> f64 {
+    let t = |k: usize| (d[k].abs() - half[k]).max(0.0);
+    let (a, b, c) = (t(0), t(1), t(2));
+    a * a + b * b + c * c
 }
 
 /// Minimum image of a separation in the periodic mode, the separation itself otherwise.
