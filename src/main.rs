@@ -370,11 +370,12 @@ fn dispatch(cmd: Cmd, quiet: bool) -> Result<()> {
             }
             let meta = frozenflux::run::ic_snapshot_meta(&cfg, &info);
             let frame = frozenflux::run::ic_frame(&cfg, &info);
-            let p = match frame {
-                Some((f, hr)) => frozenflux::run::snapshot_frame(&p, &f, f.a_init, hr),
-                None => p,
+            let moved = frame.map(|(f, hr)| frozenflux::run::snapshot_frame(&p, &f, f.a_init, hr));
+            let stored = match &moved {
+                Some((pos, vel)) => frozenflux::io::Stored { p: &p, pos, vel },
+                None => (&p).into(),
             };
-            frozenflux::io::write_snapshot(&out, &p, &meta)?;
+            frozenflux::io::write_stored(&out, stored, &meta)?;
             println!("wrote {}", out.display());
             Ok(())
         }

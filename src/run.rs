@@ -87,17 +87,14 @@ pub fn unit_system(cfg: &Config) -> UnitSystem {
 
 /// Positions and velocities as a snapshot stores them about the expansion centre: a point fixed
 /// in comoving coordinates at the box centre, peculiar velocities v − H(r − c).
-pub fn snapshot_frame(p: &Particles, frame: &Frame, a: f64, hubble_rate: f64) -> Particles {
-    let mut q = p.clone();
+pub fn snapshot_frame(p: &Particles, frame: &Frame, a: f64, hubble_rate: f64) -> (Vec<[f64; 3]>, Vec<[f64; 3]>) {
     let stretch = a / frame.a_init;
-    for i in 0..q.len() {
-        for c in 0..3 {
-            let d = p.pos[i][c] - frame.centre[c];
-            q.pos[i][c] = frame.centre[c] * stretch + d;
-            q.vel[i][c] = p.vel[i][c] - hubble_rate * d;
-        }
-    }
-    q
+    let moved = |r: &[f64; 3], v: &[f64; 3]| {
+        let d = [r[0] - frame.centre[0], r[1] - frame.centre[1], r[2] - frame.centre[2]];
+        let x = std::array::from_fn(|c| frame.centre[c] * stretch + d[c]);
+        (x, std::array::from_fn(|c| v[c] - hubble_rate * d[c]))
+    };
+    p.pos.iter().zip(&p.vel).map(|(r, v)| moved(r, v)).unzip()
 }
 
 fn snapshot_name(out: &Path, k: usize) -> PathBuf {
@@ -577,20 +574,20 @@ impl RunCtx<'_> {
     /// `analysis.on_the_fly`, its analysis.
     fn write_snapshot(&self, integ: &Integrator, k: usize, report: &mut RunReport) -> Result<()> {
         let (cfg, out, t) = (self.cfg, &self.opts.out, integ.time());
-        let p = match (&self.cosmo, &self.frame) {
-            (Some(c), Some(f)) => snapshot_frame(
-                integ.particles(),
-                f,
-                self.scale_factor(t),
-                c.hubble_rate(self.scale_factor(t), &self.units),
-            ),
-            _ => integ.physical_particles(),
+        let p = integ.particles();
+        let (pos, vel) = match (&self.cosmo, &self.frame) {
+            (Some(c), Some(f)) => {
+                let a = self.scale_factor(t);
+                snapshot_frame(p, f, a, c.hubble_rate(a, &self.units))
+            }
+            _ => integ.physical_pos_vel(),
         };
         let path = snapshot_name(out, k);
         let meta = self.meta_at(t);
-        io::write_snapshot(&path, &p, &meta)?;
+        let stored = io::Stored { p, pos: &pos, vel: &vel };
+        io::write_stored(&path, stored, &meta)?;
         if self.cosmo.is_some() {
-            self.snapshot_halos(&p, &meta, k, t)?;
+            self.snapshot_halos(stored, &meta, k, t)?;
         }
         if cfg.analysis.on_the_fly {
             let opts = crate::analysis::pipeline::AnalyseOptions::from_config(cfg)?;
@@ -611,9 +608,9 @@ impl RunCtx<'_> {
 
     /// The halo catalogue of cosmological snapshot `k` (DESIGN.md), physical kpc and M☉, with a
     /// warning when the main halo holds too much boundary mass.
-    fn snapshot_halos(&self, p: &Particles, meta: &SnapshotMeta, k: usize, t: f64) -> Result<()> {
+    fn snapshot_halos(&self, s: io::Stored, meta: &SnapshotMeta, k: usize, t: f64) -> Result<()> {
         let (cfg, units) = (self.cfg, &self.units);
-        let halos = crate::analysis::pipeline::snapshot_halos(p, meta, cfg.analysis.fof_linking_length);
+        let halos = crate::analysis::pipeline::stored_halos(s, meta, cfg.analysis.fof_linking_length);
         let msun = units.mass_g / crate::units::cgs::M_SUN;
         let csv = crate::analysis::halos::halos_csv(&halos, units.length_cm / crate::units::cgs::KPC, msun);
         io::atomic_write(&self.opts.out.join(format!("halos_{k:03}.csv")), csv.as_bytes())?;

@@ -224,8 +224,15 @@ pub fn rho_crit(meta: &SnapshotMeta) -> f64 {
 
 /// The halo catalogue of a snapshot: FOF (b × mean spacing of gas + dark matter) and SO R200.
 pub fn snapshot_halos(p: &Particles, meta: &SnapshotMeta, b: f64) -> Vec<Halo> {
+    stored_halos(p.into(), meta, b)
+}
+
+/// [`snapshot_halos`] of a snapshot's particles with their positions given apart (a run's
+/// output, before it is written).
+pub fn stored_halos(s: crate::io::Stored, meta: &SnapshotMeta, b: f64) -> Vec<Halo> {
+    let p = s.p;
     let hi_res = p.count(Kind::Gas) + p.count(Kind::DarkMatter);
-    let pos = &p.pos[..hi_res];
+    let pos = &s.pos[..hi_res];
     if pos.is_empty() {
         return Vec::new();
     }
@@ -244,7 +251,7 @@ pub fn snapshot_halos(p: &Particles, meta: &SnapshotMeta, b: f64) -> Vec<Halo> {
         (0..3).map(|c| (hi[c] - lo[c]).max(1e-30)).product()
     };
     let link = b * (vol / pos.len() as f64).cbrt();
-    halos::find_halos(&p.pos, &p.mass, hi_res, link, if l > 0.0 { Some(l) } else { None }, rho_crit(meta), 11)
+    halos::find_halos(s.pos, &p.mass, hi_res, link, if l > 0.0 { Some(l) } else { None }, rho_crit(meta), 11)
 }
 
 /// Read a snapshot; also whether it carries a magnetic field. Gas without density or smoothing

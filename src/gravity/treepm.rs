@@ -147,7 +147,7 @@ impl GravitySolver for TreePm {
         r.put_record("tree", self.tree.export_state());
         r.put_u64("solved", self.solved as u64);
         r.put_u64("mesh_solves", self.mesh_solves);
-        r.put_f64s("phi", self.pm.potential());
+        r.put_u8s("phi_f32", self.pm.potential_bytes());
         r
     }
 
@@ -155,6 +155,10 @@ impl GravitySolver for TreePm {
         self.tree.import_state(state.record("tree")?, p)?;
         self.solved = state.u64("solved")? != 0;
         self.mesh_solves = state.u64("mesh_solves")?;
-        self.pm.set_potential(state.f64s("phi", None)?)
+        match state.has("phi_f32") {
+            true => self.pm.set_potential_bytes(state.u8s("phi_f32", None)?),
+            // checkpoints before 2026-12-24 hold the potential widened to f64
+            false => self.pm.set_potential(state.f64s("phi", None)?),
+        }
     }
 }

@@ -437,17 +437,24 @@ impl Integrator {
     /// The particles in physical positions and peculiar velocities (a copy; in non-comoving runs
     /// the same as [`Integrator::particles`]).
     pub fn physical_particles(&self) -> Particles {
-        let mut q = self.p.clone();
+        let (pos, vel) = self.physical_pos_vel();
+        Particles { pos, vel, ..self.p.clone() }
+    }
+
+    /// Physical positions and peculiar velocities of all particles (copies; in non-comoving runs
+    /// the stored ones).
+    pub fn physical_pos_vel(&self) -> (Vec<[f64; 3]>, Vec<[f64; 3]>) {
+        let (mut pos, mut vel) = (self.p.pos.clone(), self.p.vel.clone());
         if self.comoving.is_some() {
             let a = self.scale_factor();
-            for i in 0..q.len() {
+            for (x, v) in pos.iter_mut().zip(&mut vel) {
                 for c in 0..3 {
-                    q.pos[i][c] *= a;
-                    q.vel[i][c] /= a;
+                    x[c] *= a;
+                    v[c] /= a;
                 }
             }
         }
-        q
+        (pos, vel)
     }
 
     /// Give the particles back.

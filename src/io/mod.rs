@@ -17,7 +17,7 @@ use crate::particles::Particles;
 use crate::units::UnitSystem;
 use std::path::{Path, PathBuf};
 
-pub use snapshot::{read_snapshot, write_snapshot};
+pub use snapshot::{read_snapshot, write_snapshot, write_stored, Stored};
 
 /// What a snapshot says about itself besides the particles.
 #[derive(Debug, Clone, PartialEq)]
@@ -140,10 +140,14 @@ pub fn atomic_write_with(
     std::fs::create_dir_all(dir)?;
     let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
     let tmp = dir.join(format!(".{name}{TMP_MARK}{}", std::process::id()));
-    {
-        let mut f = std::fs::File::create(&tmp)?;
+    let written = std::fs::File::create(&tmp).and_then(|mut f| {
         fill(&mut f)?;
-        f.sync_all()?;
+        f.sync_all()
+    });
+    if let Err(e) = written {
+        // a failed write (bad data, a full disk) leaves neither a partial file nor the old one lost
+        let _ = std::fs::remove_file(&tmp);
+        return Err(e);
     }
     pause_before_rename(&name, &tmp);
     std::fs::rename(&tmp, path)
@@ -218,5 +222,27 @@ pub fn read_any(path: &Path) -> Result<(Particles, SnapshotMeta), IoError> {
         gadget1::read(path)
     } else {
         Err(IoError::UnknownFormat { file: path.to_path_buf(), detail: format!("first bytes {:02x?}", &head[..n]) })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A write whose content fails part-way keeps the previous file and leaves no temporary.
+    #[test]
+    fn failed_atomic_write_keeps_the_old_file_and_no_temporary() {
+        use std::io::Write as _;
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("out.bin");
+        atomic_write(&path, b"old").unwrap();
+        let err = atomic_write_with(&path, |f| {
+            f.write_all(b"half of the new")?;
+            Err(std::io::Error::other("disk full"))
+        })
+        .unwrap_err();
+        assert_eq!(err.to_string(), "disk full");
+        assert_eq!(std::fs::read(&path).unwrap(), b"old");
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1, "no temporary left behind");
     }
 }

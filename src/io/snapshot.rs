@@ -8,7 +8,7 @@
 //! `a_scaling`, `h_scaling`: physical CGS = stored × to_cgs × a^a_scaling × h^h_scaling.
 //! Non-cosmological runs are written with a = 1 (Time = t) and HubbleParam = 1.
 
-use super::{atomic_write, IoError, SnapshotMeta};
+use super::{atomic_write_with, IoError, SnapshotMeta};
 use crate::particles::{Kind, Particles};
 use crate::units::{cgs, UnitSystem};
 use hdf5_pure::{AttrValue, File, FileBuilder};
@@ -95,15 +95,77 @@ fn scalings(u: &UnitSystem) -> HashMap<&'static str, Scaling> {
     ])
 }
 
+/// What a snapshot stores: a particle set, with the positions and velocities in the snapshot's
+/// frame given apart. Writing the snapshot of a state whose frame differs (comoving runs, the
+/// expanding sphere) then copies those two arrays instead of the whole particle set.
+#[derive(Debug, Clone, Copy)]
+pub struct Stored<'a> {
+    /// Every field but the positions and velocities.
+    pub p: &'a Particles,
+    /// Positions in the snapshot's frame, one per particle.
+    pub pos: &'a [[f64; 3]],
+    /// Velocities in the snapshot's frame, one per particle.
+    pub vel: &'a [[f64; 3]],
+}
+
+impl<'a> From<&'a Particles> for Stored<'a> {
+    fn from(p: &'a Particles) -> Self {
+        Self { p, pos: &p.pos, vel: &p.vel }
+    }
+}
+
+impl Stored<'_> {
+    /// The set's own checks, and the given positions and velocities: one per particle, finite.
+    fn validate(&self) -> Result<(), String> {
+        self.p.validate().map_err(|e| e.to_string())?;
+        let n = self.p.len();
+        if self.pos.len() != n || self.vel.len() != n {
+            return Err(format!("{} positions and {} velocities for {n} particles", self.pos.len(), self.vel.len()));
+        }
+        let bad = (0..n).find(|&i| self.pos[i].iter().chain(&self.vel[i]).any(|x| !x.is_finite()));
+        match bad {
+            Some(i) => Err(format!("particle id {}: position or velocity is not finite", self.p.id[i])),
+            None => Ok(()),
+        }
+    }
+}
+
 /// Write a snapshot (refuses nothing: the caller decides about overwriting; the write is atomic).
 pub fn write_snapshot(path: &Path, p: &Particles, meta: &SnapshotMeta) -> Result<(), IoError> {
-    let bytes = encode(p, meta).map_err(|detail| IoError::Corrupt { file: path.to_path_buf(), detail })?;
-    atomic_write(path, &bytes).map_err(|source| IoError::Os { file: path.to_path_buf(), source })
+    write_stored(path, p.into(), meta)
+}
+
+/// Write a snapshot of `s` (atomic, as [`write_snapshot`]). The file is streamed to disk as it is
+/// laid out, so the only copy in memory is the datasets' (not the whole file as well).
+pub fn write_stored(path: &Path, s: Stored, meta: &SnapshotMeta) -> Result<(), IoError> {
+    let corrupt = |detail| IoError::Corrupt { file: path.to_path_buf(), detail };
+    s.validate().map_err(corrupt)?;
+    let mut format_error = None;
+    let written = atomic_write_with(path, |f| {
+        let fb = build(s, meta).map_err(|e| std::io::Error::other(format_error.insert(e).clone()))?;
+        fb.finish_to(f).map_err(|e| match e {
+            hdf5_pure::Error::Io(io) => io,
+            other => std::io::Error::other(format_error.insert(format!("HDF5 encoding failed: {other}")).clone()),
+        })
+    });
+    match (written, format_error) {
+        (Ok(()), _) => Ok(()),
+        (Err(_), Some(detail)) => Err(corrupt(detail)),
+        (Err(source), None) => Err(IoError::Os { file: path.to_path_buf(), source }),
+    }
 }
 
 /// Encode a snapshot into HDF5 bytes.
 pub fn encode(p: &Particles, meta: &SnapshotMeta) -> Result<Vec<u8>, String> {
-    p.validate().map_err(|e| e.to_string())?;
+    let s = Stored::from(p);
+    s.validate()?;
+    build(s, meta)?.finish().map_err(|e| format!("HDF5 encoding failed: {e}"))
+}
+
+/// The snapshot's groups, attributes and datasets, ready to be laid out (after
+/// [`Stored::validate`]).
+fn build(s: Stored, meta: &SnapshotMeta) -> Result<FileBuilder, String> {
+    let p = s.p;
     let a = meta.scale_factor();
     let hub = if meta.cosmological { meta.hubble } else { 1.0 };
     let u = meta.units;
@@ -179,8 +241,8 @@ pub fn encode(p: &Particles, meta: &SnapshotMeta) -> Result<Vec<u8>, String> {
             set_unit_attrs(ds, name, &s);
         };
         let f = |name: &str| sc[name].store_factor(a, hub);
-        put(&mut g, "Coordinates", vec3(&p.pos[r.clone()], f("Coordinates")), true);
-        put(&mut g, "Velocities", vec3(&p.vel[r.clone()], f("Velocities")), true);
+        put(&mut g, "Coordinates", vec3(&s.pos[r.clone()], f("Coordinates")), true);
+        put(&mut g, "Velocities", vec3(&s.vel[r.clone()], f("Velocities")), true);
         put(&mut g, "Masses", p.mass[r.clone()].iter().map(|m| m * f("Masses")).collect(), false);
         {
             let ds = g.create_dataset("ParticleIDs");
@@ -198,7 +260,7 @@ pub fn encode(p: &Particles, meta: &SnapshotMeta) -> Result<Vec<u8>, String> {
         }
         fb.add_group(g.finish());
     }
-    fb.finish().map_err(|e| format!("HDF5 encoding failed: {e}"))
+    Ok(fb)
 }
 
 fn attr_f64(v: &AttrValue) -> Option<f64> {

@@ -114,15 +114,29 @@ impl PmMesh {
         self.n
     }
 
-    /// The long-range potential of the last [`PmMesh::solve`] (n³ values in x-major order; empty
-    /// before one).
-    pub fn potential(&self) -> Vec<f64> {
-        let (n, np) = (self.n, self.n + 2);
-        self.phi.chunks(np).flat_map(|line| &line[..n]).map(|&v| f64::from(v)).collect()
+    /// The long-range potential of the last [`PmMesh::solve`] as little-endian f32 bytes of the
+    /// padded lines (n × n lines of n + 2 values, x-major; empty before a solve). What a
+    /// checkpoint stores: on little-endian machines it borrows the mesh (no copy at the peak).
+    pub fn potential_bytes(&self) -> std::borrow::Cow<'_, [u8]> {
+        if cfg!(target_endian = "little") {
+            std::borrow::Cow::Borrowed(bytemuck::cast_slice(&self.phi))
+        } else {
+            std::borrow::Cow::Owned(self.phi.iter().flat_map(|v| v.to_le_bytes()).collect())
+        }
     }
 
-    /// Replace the mesh potential by one saved with [`PmMesh::potential`] (exact restarts: the
-    /// saved values are f32 values widened, so narrowing them back is exact).
+    /// Replace the mesh potential by one saved with [`PmMesh::potential_bytes`] (bit-exact).
+    pub fn set_potential_bytes(&mut self, bytes: &[u8]) -> Result<(), String> {
+        let len = self.n * self.n * (self.n + 2) * 4;
+        if !bytes.is_empty() && bytes.len() != len {
+            return Err(format!("PM potential has {} bytes, the {}³ mesh needs {len}", bytes.len(), self.n));
+        }
+        self.phi = bytes.chunks_exact(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect();
+        Ok(())
+    }
+
+    /// Replace the mesh potential by n³ values widened to f64 (x-major, unpadded: the layout of
+    /// checkpoints written before [`PmMesh::potential_bytes`]; narrowing back is exact).
     pub fn set_potential(&mut self, phi: &[f64]) -> Result<(), String> {
         let n3 = self.n * self.n * self.n;
         if !phi.is_empty() && phi.len() != n3 {
@@ -346,6 +360,35 @@ impl PmMesh {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A restored potential gives the same forces bit for bit, from the checkpoint's f32 bytes
+    /// and from the f64 layout of older checkpoints; wrong sizes are refused.
+    #[test]
+    fn saved_potential_restores_bit_exactly() {
+        let (n, l) = (16usize, 1.0);
+        let pos: Vec<[f64; 3]> = (0..300)
+            .map(|i| {
+                let t = i as f64;
+                [(0.37 * t).fract(), (0.61 * t + 0.1).fract(), (0.83 * t + 0.2).fract()]
+            })
+            .collect();
+        let mass = vec![1.0 / 300.0; 300];
+        let mut pm = PmMesh::new(n, l, 1.25 / n as f64, 1.0);
+        pm.solve(&pos, &mass);
+        let bytes = pm.potential_bytes().into_owned();
+        let widened: Vec<f64> = pm.phi.chunks(n + 2).flat_map(|line| &line[..n]).map(|&v| f64::from(v)).collect();
+        let mut from_bytes = PmMesh::new(n, l, 1.25 / n as f64, 1.0);
+        from_bytes.set_potential_bytes(&bytes).unwrap();
+        let mut from_f64 = PmMesh::new(n, l, 1.25 / n as f64, 1.0);
+        from_f64.set_potential(&widened).unwrap();
+        for x in pos.iter().step_by(7) {
+            let want = pm.interpolate(*x);
+            assert_eq!(from_bytes.interpolate(*x), want);
+            assert_eq!(from_f64.interpolate(*x), want);
+        }
+        assert!(from_bytes.set_potential_bytes(&bytes[4..]).is_err());
+        assert!(from_f64.set_potential(&widened[1..]).is_err());
+    }
 
     /// Largest error of the x-acceleration, relative to the amplitude, for a plane-wave density
     /// of `mode` wavelengths per box on a 32³ mesh, sampled at 200 scattered points.
