@@ -507,7 +507,7 @@ fn group_pass(tree: &Octree, g: &mut [Slot], select: impl Fn(&Slot) -> bool, cri
     let sr = prm.short_range;
     let mut chosen = g.iter_mut().filter(|s| select(s));
     if let (Some(first), None, None) = (chosen.next(), chosen.next(), sr) {
-        first.add(tree.walk_one(first.target(), crit, prm.kernel, sr));
+        first.add(tree.walk_one(first.target(), crit, prm.kernel));
         return;
     }
     let Some(b) = GroupBox::of(g.iter().filter(|s| select(s)).map(Slot::target), sr) else { return };

@@ -437,24 +437,30 @@ impl Integrator {
     /// The particles in physical positions and peculiar velocities (a copy; in non-comoving runs
     /// the same as [`Integrator::particles`]).
     pub fn physical_particles(&self) -> Particles {
-        let (pos, vel) = self.physical_pos_vel();
-        Particles { pos, vel, ..self.p.clone() }
+        let mut q = self.p.clone();
+        self.to_physical(&mut q.pos, &mut q.vel);
+        q
     }
 
     /// Physical positions and peculiar velocities of all particles (copies; in non-comoving runs
     /// the stored ones).
     pub fn physical_pos_vel(&self) -> (Vec<[f64; 3]>, Vec<[f64; 3]>) {
         let (mut pos, mut vel) = (self.p.pos.clone(), self.p.vel.clone());
+        self.to_physical(&mut pos, &mut vel);
+        (pos, vel)
+    }
+
+    /// Comoving x and w = a v to physical a·x and v in place (nothing outside comoving mode).
+    fn to_physical(&self, pos: &mut [[f64; 3]], vel: &mut [[f64; 3]]) {
         if self.comoving.is_some() {
             let a = self.scale_factor();
-            for (x, v) in pos.iter_mut().zip(&mut vel) {
+            for (x, v) in pos.iter_mut().zip(vel) {
                 for c in 0..3 {
                     x[c] *= a;
                     v[c] /= a;
                 }
             }
         }
-        (pos, vel)
     }
 
     /// Give the particles back.

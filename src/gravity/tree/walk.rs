@@ -182,20 +182,20 @@ pub(super) struct Sum {
     pub inter: u64,
 }
 
-/// Sink summing every accepted node and opened leaf for target `t` at once (the per-particle
-/// walk: no list is stored), monomorphised like [`Octree::evaluate`].
-struct Direct<const SPLINE: bool, const PERIODIC: bool> {
+/// Sink summing every accepted node and opened leaf for target `t` at once (the isolated tree's
+/// per-particle walk: no list is stored), monomorphised over the kernel like
+/// [`Octree::evaluate`].
+struct Direct<const SPLINE: bool> {
     t: Target,
-    sr: Option<ShortRange>,
     sum: Sum,
 }
 
-impl<const SPLINE: bool, const PERIODIC: bool> Sink for Direct<SPLINE, PERIODIC> {
+impl<const SPLINE: bool> Sink for Direct<SPLINE> {
     fn node(&mut self, tree: &Octree, n: u32) {
-        tree.add_node::<SPLINE, PERIODIC>(&mut self.sum, self.t, n, self.sr);
+        tree.add_node::<SPLINE, false>(&mut self.sum, self.t, n, None);
     }
     fn range(&mut self, tree: &Octree, first: u32, end: u32) {
-        tree.add_range::<SPLINE, PERIODIC>(&mut self.sum, self.t, first, end, self.sr);
+        tree.add_range::<SPLINE, false>(&mut self.sum, self.t, first, end, None);
     }
 }
 
@@ -210,25 +210,18 @@ impl Octree {
         }
     }
 
-    /// Force on a lone target `t` (a group of one): the walk sums as it goes.
-    pub(super) fn walk_one(&self, t: Target, crit: Crit, kernel: SofteningKernel, sr: Option<ShortRange>) -> Sum {
-        let b = GroupBox::of(std::iter::once(t), sr).expect("one target");
-        fn run<const S: bool, const P: bool>(
-            tree: &Octree,
-            b: &GroupBox,
-            t: Target,
-            crit: Crit,
-            sr: Option<ShortRange>,
-        ) -> Sum {
-            let mut d = Direct::<S, P> { t, sr, sum: Sum::default() };
-            tree.walk(b, crit, sr, &mut d);
+    /// Force on a lone target `t` (a group of one) of the isolated tree: the walk sums as it
+    /// goes. (TreePM lists even a lone target, for its lanes: see `group_pass`.)
+    pub(super) fn walk_one(&self, t: Target, crit: Crit, kernel: SofteningKernel) -> Sum {
+        let b = GroupBox::of(std::iter::once(t), None).expect("one target");
+        fn run<const S: bool>(tree: &Octree, b: &GroupBox, t: Target, crit: Crit) -> Sum {
+            let mut d = Direct::<S> { t, sum: Sum::default() };
+            tree.walk(b, crit, None, &mut d);
             d.sum
         }
-        match (kernel, sr.is_some()) {
-            (SofteningKernel::Plummer, false) => run::<false, false>(self, &b, t, crit, sr),
-            (SofteningKernel::Spline, false) => run::<true, false>(self, &b, t, crit, sr),
-            (SofteningKernel::Plummer, true) => run::<false, true>(self, &b, t, crit, sr),
-            (SofteningKernel::Spline, true) => run::<true, true>(self, &b, t, crit, sr),
+        match kernel {
+            SofteningKernel::Plummer => run::<false>(self, &b, t, crit),
+            SofteningKernel::Spline => run::<true>(self, &b, t, crit),
         }
     }
 
