@@ -317,6 +317,26 @@ impl Pack for [f64; 3] {
     }
 }
 
+/// Tuples travel as their fields in order (e.g. a ghost particle's row of fields).
+macro_rules! pack_tuple {
+    ($($t:ident),+) => {
+        impl<$($t: Pack),+> Pack for ($($t,)+) {
+            #[allow(non_snake_case)]
+            fn pack(&self, out: &mut Vec<f64>) {
+                let ($($t,)+) = self;
+                $($t.pack(out);)+
+            }
+            fn unpack(w: &mut &[f64]) -> Self {
+                ($($t::unpack(w),)+)
+            }
+        }
+    };
+}
+pack_tuple!(A, B);
+pack_tuple!(A, B, C);
+pack_tuple!(A, B, C, D);
+pack_tuple!(A, B, C, D, E);
+
 impl<T: Pack> Pack for Vec<T> {
     fn pack(&self, out: &mut Vec<f64>) {
         self.len().pack(out);
@@ -326,6 +346,21 @@ impl<T: Pack> Pack for Vec<T> {
         let n = usize::unpack(w);
         (0..n).map(|_| T::unpack(w)).collect()
     }
+}
+
+/// Every rank's `items`, on every rank, indexed by rank (an all-gather of lists of any length).
+pub fn gather_all<T: Pack>(comm: &dyn Comm, items: &[T]) -> Vec<Vec<T>> {
+    let mut w = Vec::new();
+    items.len().pack(&mut w);
+    items.iter().for_each(|x| x.pack(&mut w));
+    let all = comm.all_gather(&w);
+    let mut r = &all[..];
+    (0..comm.size())
+        .map(|_| {
+            let n = usize::unpack(&mut r);
+            (0..n).map(|_| T::unpack(&mut r)).collect()
+        })
+        .collect()
 }
 
 /// Start of every rank's share of `n` items (and `n` at the end): contiguous, equal counts.

@@ -49,6 +49,9 @@ pub struct DensityResult<E = ()> {
     pub n_inside: usize,
     /// Whether the h iteration converged to the tolerance.
     pub converged: bool,
+    /// Largest radius the iteration searched: the result depends on the particles within it
+    /// only, so a rank that holds all of them (its own and ghosts) gets the one-rank result.
+    pub searched: f64,
 }
 
 impl<E: Pack> Pack for DensityResult<E> {
@@ -58,6 +61,7 @@ impl<E: Pack> Pack for DensityResult<E> {
         self.n_ngb.pack(out);
         self.n_inside.pack(out);
         self.converged.pack(out);
+        self.searched.pack(out);
     }
     fn unpack(w: &mut &[f64]) -> Self {
         let [h, rho, omega, div_v, curl_v] = [(); 5].map(|_| f64::unpack(w));
@@ -72,6 +76,7 @@ impl<E: Pack> Pack for DensityResult<E> {
             n_ngb: f64::unpack(w),
             n_inside: usize::unpack(w),
             converged: bool::unpack(w),
+            searched: f64::unpack(w),
         }
     }
 }
@@ -225,6 +230,7 @@ fn sums<K: KernelEval, H: DensityHook>(
         n_ngb: 0.0,
         n_inside: inside,
         converged: false,
+        searched: 0.0,
     };
     (res, drho_dh)
 }
@@ -247,10 +253,12 @@ fn solve_one<K: KernelEval, H: DensityHook>(
     let mut h = h0.max(par.h_min).max(1e-300);
     let (mut lo, mut hi) = (0.0f64, f64::INFINITY);
     let mut reach = 0.0;
+    let mut searched: f64 = 0.0;
     let mut converged = false;
     for _ in 0..200 {
         if 2.0 * h > reach || 2.0 * h < 0.4 * reach {
             reach = 2.0 * h * 1.2;
+            searched = searched.max(reach);
             tree.within(inp.pos[a], reach, cand);
         }
         let (s, drho_dh) = sums(par, kern, inp, hook, a, h, cand, false);
@@ -266,7 +274,7 @@ fn solve_one<K: KernelEval, H: DensityHook>(
             converged = true;
             break;
         }
-        if err < 0.0 && s.n_inside == tree.len() {
+        if err < 0.0 && s.n_inside == tree.total() {
             break; // the kernel already covers every particle: the target cannot be reached
         }
         if err < 0.0 {
@@ -291,10 +299,12 @@ fn solve_one<K: KernelEval, H: DensityHook>(
     }
     if 2.0 * h > reach {
         tree.within(inp.pos[a], 2.0 * h, cand);
+        searched = searched.max(2.0 * h);
     }
     let (mut res, _) = sums(par, kern, inp, hook, a, h, cand, true);
     res.n_ngb = vd * (2.0 * h).powi(d) * res.rho / ma;
     res.converged = converged;
+    res.searched = searched;
     res
 }
 

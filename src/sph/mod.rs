@@ -19,6 +19,7 @@
 
 pub mod density;
 pub mod force;
+pub mod ghosts;
 pub mod hooks;
 pub mod pair;
 

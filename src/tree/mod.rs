@@ -1,16 +1,25 @@
-//! Neighbour search: a kd-tree (binary space partition, median split along the longest side of
-//! each node's tight bounding box) over particle positions, with open or periodic boundaries in
-//! any subset of the axes, in 1, 2 or 3 dimensions (unused axes simply have zero extent).
+//! Neighbour search: a binary tree over particle positions sorted along the Morton (Z-order)
+//! curve, each node a halving of an octree cell with its points' tight bounding box, with open
+//! or periodic boundaries in any subset of the axes, in 1, 2 or 3 dimensions (unused axes simply
+//! have zero extent).
 //!
 //! Each node also stores the largest search radius (kernel support 2h) of its particles, so the
 //! symmetric force loop can ask for every b with |r_ab| < max(2h_a, 2h_b) in one walk
-//! ([`Tree::for_each_symmetric`]). Results come in tree order, which depends only on the
-//! positions, so sums over neighbours are deterministic whatever the number of threads.
+//! ([`Tree::for_each_symmetric`]).
+//!
+//! **Visiting order.** A walk visits its hits in the points' Morton order (ties by index, or by
+//! an ID given with [`Ordering`]), whatever the tree's shape: the nodes are contiguous ranges of
+//! the sorted points, visited left first. So sums over neighbours are deterministic whatever the
+//! number of threads, and a tree over a *subset* that holds all of a particle's neighbours (a
+//! rank's own gas and its ghosts) gives that particle the very sums it has on one rank.
 //!
 //! Why our own tree rather than `kiddo`: we need the per-node maximum support for the
 //! max(2h_a, 2h_b) query, partial periodicity (a shock tube periodic in y, z only), and exact
 //! control over the visiting order for bit-identical sums; all three are a few lines here.
 #![allow(clippy::needless_range_loop)] // component loops over [f64; 3] read best indexed
+
+pub use crate::parallel::domain::Cube;
+use rayon::prelude::*;
 
 /// Boundary conditions of the domain: each axis is open (`None`) or periodic with the given
 /// period; periodic boxes span `[0, L)`.
@@ -101,7 +110,17 @@ pub struct Hit {
     pub r: f64,
 }
 
-/// A kd-tree over a set of points.
+/// The order a tree puts its points in, fixed from outside so that trees over different sets
+/// agree (see the module's "Visiting order").
+#[derive(Debug, Clone, Copy)]
+pub struct Ordering<'a> {
+    /// The cube the Morton keys are taken in.
+    pub cube: Cube,
+    /// Tie-break between equal keys, indexed like the positions (global IDs); None = index.
+    pub id: Option<&'a [u64]>,
+}
+
+/// A neighbour-search tree over a set of points.
 #[derive(Debug, Clone)]
 pub struct Tree {
     nodes: Vec<Node>,
@@ -112,23 +131,76 @@ pub struct Tree {
     /// Search radius per point in tree order.
     radius: Vec<f64>,
     boundary: Boundary,
+    /// Points of the whole set this tree holds part of ([`Tree::with_total`]).
+    total: usize,
 }
 
 impl Tree {
     /// Build over `pos` (a subset `indices` of it, or all points when `indices` is `None`) with a
-    /// search radius per point (`radius[i]`, indexed like `pos`; pass zeros if unused).
+    /// search radius per point (`radius[i]`, indexed like `pos`; pass zeros if unused). The
+    /// points are ordered along the Morton curve of their own bounding cube, ties by index.
     pub fn build(pos: &[[f64; 3]], radius: &[f64], indices: Option<&[usize]>, boundary: Boundary) -> Self {
-        let mut order: Vec<usize> = match indices {
+        Self::build_ordered(pos, radius, indices, boundary, None)
+    }
+
+    /// [`Tree::build`] with the order fixed from outside: Morton keys in `order.cube`, ties
+    /// broken by `order.id` (indexed like `pos`). Two trees built with the same `order` over
+    /// different sets visit their common points in the same order, so a rank that holds a
+    /// particle's neighbours (its own and ghosts) sums over them in the one-rank order.
+    pub fn build_ordered(
+        pos: &[[f64; 3]],
+        radius: &[f64],
+        indices: Option<&[usize]>,
+        boundary: Boundary,
+        order: Option<Ordering<'_>>,
+    ) -> Self {
+        let idx: Vec<usize> = match indices {
             Some(ix) => ix.to_vec(),
             None => (0..pos.len()).collect(),
         };
-        let mut nodes = vec![Node::default(); if order.is_empty() { 0 } else { node_count(order.len()) }];
-        if !order.is_empty() {
-            build_into(pos, radius, &mut order, 0, &mut nodes, 0);
-        }
-        let pts = order.iter().map(|&i| pos[i]).collect();
-        let radius = order.iter().map(|&i| radius[i]).collect();
-        Self { nodes, order, pts, radius, boundary }
+        let cube = order.map(|o| o.cube).unwrap_or_else(|| {
+            let (lo, hi) = idx.iter().fold(([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]), |(mut lo, mut hi), &i| {
+                for c in 0..3 {
+                    lo[c] = lo[c].min(pos[i][c]);
+                    hi[c] = hi[c].max(pos[i][c]);
+                }
+                (lo, hi)
+            });
+            Cube::of_bounds(&lo, &hi)
+        });
+        let id = |i: usize| order.and_then(|o| o.id).map_or(i as u64, |d| d[i]);
+        let mut keyed: Vec<(u64, u64, usize)> = idx.par_iter().map(|&i| (cube.key(&pos[i]), id(i), i)).collect();
+        keyed.par_sort_unstable();
+        let keys: Vec<u64> = keyed.iter().map(|k| k.0).collect();
+        let order: Vec<usize> = keyed.iter().map(|k| k.2).collect();
+        drop(keyed);
+        let pts: Vec<[f64; 3]> = order.iter().map(|&i| pos[i]).collect();
+        let radius: Vec<f64> = order.iter().map(|&i| radius[i]).collect();
+        let nodes = if order.is_empty() {
+            Vec::new()
+        } else {
+            build_range(&Sorted { keys: &keys, pts: &pts, radius: &radius }, 0, order.len())
+        };
+        let total = order.len();
+        Self { nodes, order, pts, radius, boundary, total }
+    }
+
+    /// Declare that this tree holds part of a set of `total` points (a rank's gas and its
+    /// ghosts, out of all gas): the density loop's test "the kernel covers every particle"
+    /// compares with it.
+    pub fn with_total(mut self, total: usize) -> Self {
+        self.total = total;
+        self
+    }
+
+    /// Points of the whole set (the tree's own count unless [`Tree::with_total`] said more).
+    pub fn total(&self) -> usize {
+        self.total
+    }
+
+    /// Indices of the points in the tree's (Morton) order.
+    pub fn order(&self) -> &[usize] {
+        &self.order
     }
 
     /// Replace the search radii (indexed like the positions the tree was built from) without
@@ -217,6 +289,59 @@ impl Tree {
         }
     }
 
+    /// Lower bound of the distance between the boxes `[lo, hi]` and `[lo2, hi2]` (minimum image
+    /// on periodic axes), squared.
+    #[inline]
+    fn box_gap2(&self, lo: &[f64; 3], hi: &[f64; 3], lo2: &[f64; 3], hi2: &[f64; 3]) -> f64 {
+        let mut d2 = 0.0;
+        for c in 0..3 {
+            let d = match self.boundary.period[c] {
+                Some(l) => {
+                    let mut dx = (0.5 * (lo[c] + hi[c]) - 0.5 * (lo2[c] + hi2[c])).abs();
+                    if dx > 0.5 * l {
+                        dx = (l - dx).abs();
+                    }
+                    (dx - 0.5 * (hi[c] - lo[c]) - 0.5 * (hi2[c] - lo2[c])).max(0.0)
+                }
+                None => (lo[c] - hi2[c]).max(lo2[c] - hi[c]).max(0.0),
+            };
+            d2 += d * d;
+        }
+        d2
+    }
+
+    /// Every point b whose distance from the box `[lo, hi]` is below `r` — or, when
+    /// `symmetric`, below max(r, radius_b) — in tree order (the points another rank's targets
+    /// in that box may need as neighbours). The distances are lower bounds, so a point at
+    /// exactly the limit may be included: callers must tolerate extra points.
+    pub fn for_each_near_box(&self, lo: [f64; 3], hi: [f64; 3], r: f64, symmetric: bool, mut f: impl FnMut(usize)) {
+        if self.nodes.is_empty() {
+            return;
+        }
+        let mut stack = [0usize; 128];
+        let mut sp = 1;
+        while sp > 0 {
+            sp -= 1;
+            let n = &self.nodes[stack[sp]];
+            let reach = if symmetric { r.max(n.rmax) } else { r };
+            if self.box_gap2(&n.lo, &n.hi, &lo, &hi) >= reach * reach {
+                continue;
+            }
+            if n.left == 0 {
+                for k in n.start..n.end {
+                    let lim = if symmetric { r.max(self.radius[k]) } else { r };
+                    if self.box_gap2(&self.pts[k], &self.pts[k], &lo, &hi) < lim * lim {
+                        f(self.order[k]);
+                    }
+                }
+            } else {
+                stack[sp] = n.right;
+                stack[sp + 1] = n.left;
+                sp += 2;
+            }
+        }
+    }
+
     /// Every point within distance `< r` of `x` (gather), in tree order.
     pub fn for_each_within(&self, x: [f64; 3], r: f64, mut f: impl FnMut(Hit)) {
         self.walk(x, r, false, &mut f)
@@ -240,59 +365,93 @@ impl Tree {
     }
 }
 
-/// Nodes of the tree over `n` points: a node splits at the median until at most [`LEAF`] remain
-/// (fewer are used only where all of a node's points coincide, which leaves unused slots).
-fn node_count(n: usize) -> usize {
-    if n <= LEAF {
-        1
-    } else {
-        1 + node_count(n / 2) + node_count(n - n / 2)
-    }
-}
-
 /// Subtrees at least this large are built in parallel (rayon), below it serially.
 const PAR_BUILD: usize = 1 << 14;
 
-/// Build the subtree over `order` (the points `offset..` in tree order) into `slots`, its nodes
-/// in pre-order with the root at `slots[0]`, whose global index is `id`. Each subtree's slots
-/// are known in advance ([`node_count`]), so the two halves of a large node are built in
-/// parallel into their own parts of the array: the tree is the same for any thread count.
-fn build_into(pos: &[[f64; 3]], radius: &[f64], order: &mut [usize], offset: usize, slots: &mut [Node], id: usize) {
-    let mut lo = [f64::INFINITY; 3];
-    let mut hi = [f64::NEG_INFINITY; 3];
-    let mut rmax: f64 = 0.0;
-    for &i in order.iter() {
+/// The points of a tree in its order, with their Morton keys (sorted).
+struct Sorted<'a> {
+    keys: &'a [u64],
+    pts: &'a [[f64; 3]],
+    radius: &'a [f64],
+}
+
+/// Where the node over `start..end` splits: at the highest key bit in which its first and last
+/// points differ (a halving of an octree cell along one axis), so every node is a cell of the
+/// Morton curve with a compact box; points that share a key are halved by count. Any split
+/// keeps the points' order, which is what the visiting order depends on.
+fn split_point(s: &Sorted, start: usize, end: usize) -> usize {
+    let (k0, k1) = (s.keys[start], s.keys[end - 1]);
+    if k0 == k1 {
+        return start + (end - start) / 2;
+    }
+    let bit = 63 - (k0 ^ k1).leading_zeros();
+    start + s.keys[start..end].partition_point(|&k| k >> bit & 1 == 0)
+}
+
+/// A leaf over `start..end`: the points' tight box and largest radius.
+fn leaf(s: &Sorted, start: usize, end: usize) -> Node {
+    let mut n = Node { lo: [f64::INFINITY; 3], hi: [f64::NEG_INFINITY; 3], start, end, ..Node::default() };
+    for k in start..end {
         for c in 0..3 {
-            lo[c] = lo[c].min(pos[i][c]);
-            hi[c] = hi[c].max(pos[i][c]);
+            n.lo[c] = n.lo[c].min(s.pts[k][c]);
+            n.hi[c] = n.hi[c].max(s.pts[k][c]);
         }
-        rmax = rmax.max(radius[i]);
+        n.rmax = n.rmax.max(s.radius[k]);
     }
-    let (root, rest) = slots.split_first_mut().expect("a slot for every node");
-    *root = Node { lo, hi, start: offset, end: offset + order.len(), left: 0, right: 0, rmax };
-    if order.len() <= LEAF {
-        return;
+    n
+}
+
+/// The parent of children `l` and `r` (stored at `left`, `right`).
+fn parent(l: &Node, r: &Node, left: usize, right: usize) -> Node {
+    Node {
+        lo: std::array::from_fn(|c| l.lo[c].min(r.lo[c])),
+        hi: std::array::from_fn(|c| l.hi[c].max(r.hi[c])),
+        start: l.start,
+        end: r.end,
+        left,
+        right,
+        rmax: l.rmax.max(r.rmax),
     }
-    let axis = (0..3).max_by(|&a, &b| (hi[a] - lo[a]).total_cmp(&(hi[b] - lo[b]))).unwrap_or(0);
-    if hi[axis] - lo[axis] <= 0.0 {
-        return; // all points coincide: keep as one (large) leaf
+}
+
+/// The subtree over `start..end` pushed onto `nodes` in pre-order; returns its root's index.
+fn build_serial(s: &Sorted, start: usize, end: usize, nodes: &mut Vec<Node>) -> usize {
+    let id = nodes.len();
+    if end - start <= LEAF {
+        nodes.push(leaf(s, start, end));
+        return id;
     }
-    let mid = order.len() / 2;
-    order.select_nth_unstable_by(mid, |&a, &b| pos[a][axis].total_cmp(&pos[b][axis]).then(a.cmp(&b)));
-    let (l, r) = order.split_at_mut(mid);
-    let (ls, rs) = rest.split_at_mut(node_count(mid));
-    let (left, right) = (id + 1, id + 1 + ls.len());
-    root.left = left;
-    root.right = right;
-    if l.len() + r.len() >= PAR_BUILD {
-        rayon::join(
-            || build_into(pos, radius, l, offset, ls, left),
-            || build_into(pos, radius, r, offset + mid, rs, right),
-        );
-    } else {
-        build_into(pos, radius, l, offset, ls, left);
-        build_into(pos, radius, r, offset + mid, rs, right);
+    nodes.push(Node::default());
+    let mid = split_point(s, start, end);
+    let left = build_serial(s, start, mid, nodes);
+    let right = build_serial(s, mid, end, nodes);
+    nodes[id] = parent(&nodes[left], &nodes[right], left, right);
+    id
+}
+
+/// The subtree over `start..end` in pre-order, its root first; the halves of large nodes are
+/// built in parallel and joined, which gives the serial build's tree node for node.
+fn build_range(s: &Sorted, start: usize, end: usize) -> Vec<Node> {
+    if end - start < PAR_BUILD {
+        let mut nodes = Vec::with_capacity(2 * (end - start) / LEAF + 1);
+        build_serial(s, start, end, &mut nodes);
+        return nodes;
     }
+    let mid = split_point(s, start, end);
+    let (l, r) = rayon::join(|| build_range(s, start, mid), || build_range(s, mid, end));
+    let (left, right) = (1, 1 + l.len());
+    let mut nodes = Vec::with_capacity(1 + l.len() + r.len());
+    nodes.push(parent(&l[0], &r[0], left, right));
+    for (sub, off) in [(l, left), (r, right)] {
+        nodes.extend(sub.into_iter().map(|mut n| {
+            if n.left != 0 {
+                n.left += off;
+                n.right += off;
+            }
+            n
+        }));
+    }
+    nodes
 }
 
 #[cfg(test)]
@@ -301,40 +460,8 @@ mod tests {
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
-    /// The serial pre-order build without precomputed slots (the reference for the slotted one).
-    fn pushed_build(
-        pos: &[[f64; 3]],
-        radius: &[f64],
-        order: &mut [usize],
-        offset: usize,
-        nodes: &mut Vec<Node>,
-    ) -> usize {
-        let mut nd = Node { lo: [f64::INFINITY; 3], hi: [f64::NEG_INFINITY; 3], start: offset, ..Node::default() };
-        nd.end = offset + order.len();
-        for &i in order.iter() {
-            for c in 0..3 {
-                nd.lo[c] = nd.lo[c].min(pos[i][c]);
-                nd.hi[c] = nd.hi[c].max(pos[i][c]);
-            }
-            nd.rmax = nd.rmax.max(radius[i]);
-        }
-        let id = nodes.len();
-        let (lo, hi) = (nd.lo, nd.hi);
-        nodes.push(nd);
-        let axis = (0..3).max_by(|&a, &b| (hi[a] - lo[a]).total_cmp(&(hi[b] - lo[b]))).unwrap();
-        if order.len() <= LEAF || hi[axis] - lo[axis] <= 0.0 {
-            return id;
-        }
-        let mid = order.len() / 2;
-        order.select_nth_unstable_by(mid, |&a, &b| pos[a][axis].total_cmp(&pos[b][axis]).then(a.cmp(&b)));
-        let (l, r) = order.split_at_mut(mid);
-        nodes[id].left = pushed_build(pos, radius, l, offset, nodes);
-        nodes[id].right = pushed_build(pos, radius, r, offset + mid, nodes);
-        id
-    }
-
     /// Above [`PAR_BUILD`] points the halves are built in parallel: the tree must be the one a
-    /// single thread builds, node for node (and its slot count the one [`node_count`] says).
+    /// single thread builds, node for node.
     #[test]
     fn parallel_build_is_the_serial_tree() {
         let mut rng = ChaCha8Rng::seed_from_u64(11);
@@ -347,15 +474,57 @@ mod tests {
             pool.install(|| Tree::build(&pos, &rad, None, Boundary::open()))
         };
         let (one, two) = (build(1), build(2));
-        assert_eq!(one.nodes.len(), node_count(n));
         assert!(one.nodes == two.nodes && one.order == two.order);
-        // and the tree the plain recursive, push-as-you-go build gives
-        let mut order: Vec<usize> = (0..n).collect();
-        let mut nodes = Vec::new();
-        pushed_build(&pos, &rad, &mut order, 0, &mut nodes);
-        assert!(nodes == two.nodes && order == two.order);
-        assert!(one.nodes.iter().skip(1).all(|nd| nd.end > nd.start), "no unused slots here");
+        // every node is the range of its children, the leaves hold at most LEAF points
+        for nd in &one.nodes {
+            if nd.left == 0 {
+                assert!(nd.end - nd.start <= LEAF && nd.end > nd.start);
+            } else {
+                let (l, r) = (&one.nodes[nd.left], &one.nodes[nd.right]);
+                assert!(l.start == nd.start && l.end == r.start && r.end == nd.end);
+            }
+        }
         check(&pos, &rad, Boundary::open());
+    }
+
+    /// A tree over a subset holding all of a point's neighbours visits them in the order the
+    /// tree over every point does, with the same separations (what a rank with ghosts needs).
+    #[test]
+    fn a_subset_tree_visits_common_points_in_the_full_trees_order() {
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let n = 20_000;
+        let mut pos: Vec<[f64; 3]> =
+            (0..n).map(|_| [rng.random(), rng.random::<f64>(), rng.random::<f64>().powi(3)]).collect();
+        pos[11] = pos[12]; // coincident points: their order comes from the IDs
+        let ids: Vec<u64> = (0..n as u64).map(|i| 1_000_003 * i % 7919 + 17 * i).collect();
+        let rad: Vec<f64> = (0..n).map(|_| 0.02 + 0.06 * rng.random::<f64>()).collect();
+        for b in [Boundary::open(), Boundary::periodic([1.0; 3])] {
+            let (lo, hi) = Cube::bounds(&pos);
+            let order = Ordering { cube: Cube::of_bounds(&lo, &hi), id: Some(&ids) };
+            let full = Tree::build_ordered(&pos, &rad, None, b, Some(order));
+            // the subset: everything within 0.25 of x = (0.3, 0.5, ·) on a periodic x–y slab
+            let near = |p: &[f64; 3]| b.separation(*p, [0.3, 0.5, p[2]]).1 < 0.25;
+            let sub: Vec<usize> = (0..n).filter(|&i| near(&pos[i])).collect();
+            let part = Tree::build_ordered(&pos, &rad, Some(&sub), b, Some(order));
+            let (mut x, mut y, mut total) = (Vec::new(), Vec::new(), 0);
+            for &a in sub.iter().filter(|&&a| b.separation(pos[a], [0.3, 0.5, pos[a][2]]).1 < 0.1) {
+                for sym in [false, true] {
+                    let r = if sym { rad[a] } else { 0.06 };
+                    let hits = |t: &Tree, out: &mut Vec<Hit>| {
+                        if sym {
+                            t.symmetric(pos[a], r, out)
+                        } else {
+                            t.within(pos[a], r, out)
+                        }
+                    };
+                    hits(&full, &mut x);
+                    hits(&part, &mut y);
+                    assert!(x == y, "point {a} sym {sym}: {} vs {} hits", x.len(), y.len());
+                    total += x.len();
+                }
+            }
+            assert!(total > 5_000, "{total} hits compared");
+        }
     }
 
     fn brute(pos: &[[f64; 3]], rad: &[f64], x: [f64; 3], r: f64, sym: bool, b: Boundary) -> Vec<usize> {

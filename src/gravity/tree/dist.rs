@@ -33,7 +33,7 @@ use super::walk::{GroupBox, Sink};
 use super::{group_pass, Crit, Node, Octree, Slot, TreeParams};
 use crate::config::Opening;
 use crate::parallel::domain::{cell_of, child_centre, redistribute, Cube, Domain, KEY_LEVELS};
-use crate::parallel::{Comm, Pack};
+use crate::parallel::{gather_all, Comm, Pack};
 use crate::particles::Particles;
 use rayon::prelude::*;
 
@@ -174,21 +174,6 @@ impl Pack for Request {
         let (c, h, rsoft, a_min) = (<[f64; 3]>::unpack(w), <[f64; 3]>::unpack(w), f64::unpack(w), f64::unpack(w));
         Request { b: GroupBox::from_parts(c, h, rsoft), missing: bool::unpack(w), a_min }
     }
-}
-
-/// Every rank's `items`, on every rank, indexed by rank.
-fn gather_all<T: Pack>(comm: &dyn Comm, items: &[T]) -> Vec<Vec<T>> {
-    let mut w = Vec::new();
-    items.len().pack(&mut w);
-    items.iter().for_each(|x| x.pack(&mut w));
-    let all = comm.all_gather(&w);
-    let mut r = &all[..];
-    (0..comm.size())
-        .map(|_| {
-            let n = usize::unpack(&mut r);
-            (0..n).map(|_| T::unpack(&mut r)).collect()
-        })
-        .collect()
 }
 
 /// Marks of a locally-essential-tree walk: 1 = the node is used whole, 2 = it is opened.

@@ -1,0 +1,482 @@
+//! The SPH loops across domains (MPI stage 2): each rank holds only its own gas, receives the
+//! **ghosts** its targets need from the others, and gets **bit-identical** results to one rank.
+//!
+//! Why the results do not depend on where the domains are cut:
+//! - Every neighbour walk visits its hits in the points' Morton order in one cube, ties by the
+//!   global ID (`tree::Ordering`). A rank's tree over its own gas and its ghosts, built in the
+//!   cube of all gas, therefore visits a target's neighbours in the one-rank tree's order, with
+//!   the same separations, so every sum is formed in the same order from the same numbers.
+//! - Ghosts are chosen by **request boxes**: a rank groups its targets in Morton order, at most
+//!   [`REQUEST_SIZE`] per group, and sends every other rank each group's tight box with the
+//!   group's largest search radius. The other rank returns its gas within that radius of the
+//!   box — for the force loop, within max(radius, its own 2h) (the gather–scatter condition
+//!   |r_ab| < max(2h_a, 2h_b)). The distances are lower bounds, enlarged by 10⁻⁹, so
+//!   rounding can only add ghosts, never lose one.
+//! - **Density:** h is not known before the iteration. The first request uses 1.2 × 2h of the
+//!   guess, enlarged by [`FIRST_MARGIN`]; every result reports the largest radius it searched
+//!   (`DensityResult::searched`). A target that searched beyond what its box covered is solved
+//!   again after a second request with the larger radius, until every target is covered. Its
+//!   result then depends on nothing it lacked.
+//! - **Force:** one request with the final 2h; the ghosts bring their h, ρ, u, Ω, pressure,
+//!   wave speed, viscosity switch and time bin.
+//!
+//! What this module does not do yet (docs/PERFORMANCE.md, MPI): the hooks' extra fields (MHD's
+//! B, ψ) do not travel, and the loops inside still share their targets through
+//! `parallel::map_shared` with the process's world, so under real MPI ranks they are called
+//! with a world of one (the thread-rank tests) until the run's integrator holds domains.
+
+use super::density::{density, DensityInput, DensityResult};
+use super::force::{force, ForceInput, ForceSum};
+use super::{GasState, SphParams};
+use crate::parallel::{gather_all, Comm, Pack, Reduce};
+use crate::tree::{Boundary, Cube, Ordering, Tree};
+
+/// Targets per request box at most: smaller boxes import fewer ghosts and cost more walks.
+pub const REQUEST_SIZE: usize = 64;
+
+/// Relative enlargement of the request radii against rounding in the box distances.
+const MARGIN: f64 = 1e-9;
+
+/// The first density request covers this many times 1.2 × 2h of the guess (the iteration's
+/// first search): h rarely grows more in one step, and a target that does is asked again.
+pub const FIRST_MARGIN: f64 = 1.5;
+
+/// A target asked again is covered to this many times the radius it searched.
+const RETRY_MARGIN: f64 = 1.25;
+
+/// A rank's own gas: global IDs (the one-rank order's tie-break, and the one-rank indices when
+/// the particles are numbered so) and the fields every loop reads.
+#[derive(Debug, Clone, Copy)]
+pub struct OwnGas<'a> {
+    /// Global IDs, unique over all ranks.
+    pub id: &'a [u64],
+    /// Positions.
+    pub pos: &'a [[f64; 3]],
+    /// Velocities.
+    pub vel: &'a [[f64; 3]],
+    /// Masses.
+    pub mass: &'a [f64],
+    /// Smoothing lengths (≤ 0 = unknown).
+    pub h: &'a [f64],
+}
+
+/// A request: the tight box of a group of targets and the radius around it they may search.
+#[derive(Debug, Clone, Copy)]
+struct Request {
+    lo: [f64; 3],
+    hi: [f64; 3],
+    radius: f64,
+}
+
+impl Pack for Request {
+    fn pack(&self, out: &mut Vec<f64>) {
+        self.lo.pack(out);
+        self.hi.pack(out);
+        self.radius.pack(out);
+    }
+    fn unpack(w: &mut &[f64]) -> Self {
+        Request { lo: <[f64; 3]>::unpack(w), hi: <[f64; 3]>::unpack(w), radius: f64::unpack(w) }
+    }
+}
+
+/// The shared cube and ordering of all ranks' gas, and the gas count (collective).
+fn ordering<'a>(comm: &dyn Comm, pos: &[[f64; 3]], id: &'a [u64]) -> (Option<Ordering<'a>>, usize) {
+    let mut n = [pos.len() as f64];
+    comm.all_reduce(&mut n, Reduce::Sum);
+    let cube = Cube::global(comm, pos);
+    (cube.map(|cube| Ordering { cube, id: Some(id) }), n[0] as usize)
+}
+
+/// Request boxes of `targets` (indices into `pos`), grouped in the order of `tree` (built over
+/// `pos`), each with its group's largest `radius(target)`.
+fn requests(tree: &Tree, pos: &[[f64; 3]], targets: &[usize], radius: impl Fn(usize) -> f64) -> Vec<Request> {
+    let mut place = vec![usize::MAX; pos.len()];
+    for (k, &i) in tree.order().iter().enumerate() {
+        place[i] = k;
+    }
+    let mut sorted = targets.to_vec();
+    sorted.sort_unstable_by_key(|&i| place[i]);
+    sorted
+        .chunks(REQUEST_SIZE)
+        .map(|g| {
+            let (lo, hi) = Cube::bounds(&g.iter().map(|&i| pos[i]).collect::<Vec<_>>());
+            Request { lo, hi, radius: g.iter().map(|&i| radius(i)).fold(0.0, f64::max) }
+        })
+        .collect()
+}
+
+/// For every other rank, the indices of this rank's gas (ascending) that its requests reach:
+/// `tree` is this rank's own gas, with its 2h as radii when `symmetric`.
+fn selection(comm: &dyn Comm, tree: &Tree, n_own: usize, mine: &[Request], symmetric: bool) -> Vec<Vec<usize>> {
+    let all = gather_all(comm, mine);
+    let mut marks = vec![false; n_own];
+    all.iter()
+        .enumerate()
+        .map(|(r, reqs)| {
+            if r == comm.rank() {
+                return Vec::new();
+            }
+            marks.iter_mut().for_each(|m| *m = false);
+            for q in reqs {
+                tree.for_each_near_box(q.lo, q.hi, q.radius * (1.0 + MARGIN), symmetric, |j| marks[j] = true);
+            }
+            (0..n_own).filter(|&j| marks[j]).collect()
+        })
+        .collect()
+}
+
+/// Send `row(j)` for the selected `j` of every rank; returns the rows received, in rank order.
+fn trade<T: Pack>(comm: &dyn Comm, send: &[Vec<usize>], row: impl Fn(usize) -> T) -> Vec<T> {
+    let words: Vec<Vec<f64>> = send
+        .iter()
+        .map(|sel| {
+            let mut w = Vec::new();
+            sel.iter().for_each(|&j| row(j).pack(&mut w));
+            w
+        })
+        .collect();
+    let got = comm.all_to_all(&words);
+    let mut out = Vec::new();
+    for w in got {
+        let mut r = &w[..];
+        while !r.is_empty() {
+            out.push(T::unpack(&mut r));
+        }
+    }
+    out
+}
+
+/// A rank's gas followed by its ghosts: the arrays the loops index (the force loop's fields
+/// are filled only for it).
+#[derive(Debug, Default)]
+struct Cloud {
+    id: Vec<u64>,
+    pos: Vec<[f64; 3]>,
+    vel: Vec<[f64; 3]>,
+    mass: Vec<f64>,
+    h: Vec<f64>,
+    rho: Vec<f64>,
+    u: Vec<f64>,
+    omega: Vec<f64>,
+    bin: Vec<u8>,
+    state: GasState,
+}
+
+/// One ghost's density inputs: ID, position, velocity, mass.
+type DensityRow = (u64, [f64; 3], [f64; 3], f64);
+
+/// One ghost's force inputs: ID, position, velocity, (m, h, ρ, u, Ω), (P, c, f_visc), time bin.
+type ForceRow = (u64, [f64; 3], [f64; 3], ([f64; 4], f64), ([f64; 3], u8));
+
+impl Cloud {
+    fn push_density(&mut self, (id, x, v, m): DensityRow) {
+        self.id.push(id);
+        self.pos.push(x);
+        self.vel.push(v);
+        self.mass.push(m);
+        self.h.push(0.0);
+    }
+
+    fn push_force(&mut self, (id, x, v, ([m, h, rho, u], omega), ([p, c, f_visc], bin)): ForceRow) {
+        self.push_density((id, x, v, m));
+        *self.h.last_mut().expect("just pushed") = h;
+        self.rho.push(rho);
+        self.u.push(u);
+        self.omega.push(omega);
+        self.bin.push(bin);
+        self.state.p.push(p);
+        self.state.c.push(c);
+        self.state.f_visc.push(f_visc);
+    }
+
+    /// The tree over every point, in the shared order, with `radius` per point.
+    fn tree(&self, radius: &[f64], boundary: Boundary, cube: Cube) -> Tree {
+        Tree::build_ordered(&self.pos, radius, None, boundary, Some(Ordering { cube, id: Some(&self.id) }))
+    }
+}
+
+/// The density loop for this rank's `active` gas (indices into `gas`), bit-identical to one
+/// rank's [`density`] over all ranks' gas with the same `h_guess_default`. Collective: every
+/// rank calls it, with or without targets.
+pub fn density_across(
+    comm: &dyn Comm,
+    par: &SphParams,
+    gas: &OwnGas,
+    boundary: Boundary,
+    active: &[usize],
+    h_guess_default: f64,
+) -> Vec<DensityResult> {
+    let n_own = gas.pos.len();
+    let (order, total) = ordering(comm, gas.pos, gas.id);
+    let Some(order) = order else { return Vec::new() };
+    let own_tree = Tree::build_ordered(gas.pos, &vec![0.0; n_own], None, boundary, Some(order));
+    let guess = |i: usize| if gas.h[i] > 0.0 { gas.h[i] } else { h_guess_default };
+    // the radius each own particle's request covers, and the targets still to solve
+    let mut covered = vec![0.0; n_own];
+    for &i in active {
+        covered[i] = FIRST_MARGIN * 1.2 * 2.0 * guess(i).max(par.h_min);
+    }
+    let mut todo: Vec<usize> = (0..active.len()).collect();
+    let mut out = vec![DensityResult::default(); active.len()];
+    let mut cloud = Cloud {
+        id: gas.id.to_vec(),
+        pos: gas.pos.to_vec(),
+        vel: gas.vel.to_vec(),
+        mass: gas.mass.to_vec(),
+        h: gas.h.to_vec(),
+        ..Cloud::default()
+    };
+    let mut known: std::collections::HashSet<u64> = gas.id.iter().copied().collect();
+    loop {
+        let targets: Vec<usize> = todo.iter().map(|&t| active[t]).collect();
+        let reqs = requests(&own_tree, gas.pos, &targets, |i| covered[i]);
+        let send = selection(comm, &own_tree, n_own, &reqs, false);
+        let rows: Vec<DensityRow> = trade(comm, &send, |j| (gas.id[j], gas.pos[j], gas.vel[j], gas.mass[j]));
+        rows.into_iter().filter(|r| known.insert(r.0)).for_each(|r| cloud.push_density(r));
+        let tree = cloud.tree(&vec![0.0; cloud.pos.len()], boundary, order.cube).with_total(total);
+        let inp = DensityInput { pos: &cloud.pos, vel: &cloud.vel, mass: &cloud.mass, h: &cloud.h };
+        let res = density(par, &tree, &inp, &targets, h_guess_default);
+        let mut again = Vec::new();
+        for ((&t, &i), r) in todo.iter().zip(&targets).zip(res) {
+            if r.searched > covered[i] {
+                covered[i] = RETRY_MARGIN * r.searched;
+                again.push(t);
+            } else {
+                out[t] = r;
+            }
+        }
+        todo = again;
+        if !comm.any(!todo.is_empty()) {
+            return out;
+        }
+    }
+}
+
+/// The force loop for this rank's `active` gas (`f` holds this rank's gas, `ids` their global
+/// IDs), bit-identical to one rank's [`force`] over all ranks' gas. Collective.
+pub fn force_across(
+    comm: &dyn Comm,
+    par: &SphParams,
+    ids: &[u64],
+    f: &ForceInput,
+    boundary: Boundary,
+    active: &[usize],
+) -> Vec<ForceSum> {
+    let n_own = f.pos.len();
+    let (order, _) = ordering(comm, f.pos, ids);
+    let Some(order) = order else { return Vec::new() };
+    let support: Vec<f64> = f.h.iter().map(|h| 2.0 * h).collect();
+    let own_tree = Tree::build_ordered(f.pos, &support, None, boundary, Some(order));
+    let reqs = requests(&own_tree, f.pos, active, |i| support[i]);
+    let send = selection(comm, &own_tree, n_own, &reqs, true);
+    let rows: Vec<ForceRow> = trade(comm, &send, |j| {
+        let st = &f.state;
+        let fields = ([f.mass[j], f.h[j], f.rho[j], f.u[j]], f.omega[j]);
+        (ids[j], f.pos[j], f.vel[j], fields, ([st.p[j], st.c[j], st.f_visc[j]], f.bin[j]))
+    });
+    let mut cloud = Cloud {
+        id: ids.to_vec(),
+        pos: f.pos.to_vec(),
+        vel: f.vel.to_vec(),
+        mass: f.mass.to_vec(),
+        h: f.h.to_vec(),
+        rho: f.rho.to_vec(),
+        u: f.u.to_vec(),
+        omega: f.omega.to_vec(),
+        bin: f.bin.to_vec(),
+        state: f.state.clone(),
+    };
+    rows.into_iter().for_each(|r| cloud.push_force(r));
+    let support: Vec<f64> = cloud.h.iter().map(|h| 2.0 * h).collect();
+    let tree = cloud.tree(&support, boundary, order.cube);
+    let c = &cloud;
+    let inp = ForceInput {
+        pos: &c.pos,
+        vel: &c.vel,
+        mass: &c.mass,
+        h: &c.h,
+        rho: &c.rho,
+        u: &c.u,
+        omega: &c.omega,
+        state: &c.state,
+        bin: &c.bin,
+        hubble: f.hubble,
+    };
+    force(par, &tree, &inp, active)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::SphConfig;
+    use crate::parallel::local::run_local;
+    use crate::sph::density::initial_h;
+    use crate::sph::GasState;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// A uniform background with a dense clump (so h varies tenfold), random velocities,
+    /// energies and time bins.
+    struct Gas {
+        pos: Vec<[f64; 3]>,
+        vel: Vec<[f64; 3]>,
+        mass: Vec<f64>,
+        u: Vec<f64>,
+        bin: Vec<u8>,
+    }
+
+    fn gas(n: usize, boundary: Boundary) -> Gas {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let pos = (0..n)
+            .map(|i| {
+                let x: [f64; 3] = if i % 5 < 3 {
+                    [rng.random(), rng.random(), rng.random()]
+                } else {
+                    // a clump across the periodic box's corner
+                    std::array::from_fn(|_| 0.97 + 0.04 * (0..4).map(|_| rng.random::<f64>() - 0.5).sum::<f64>())
+                };
+                boundary.wrap(x)
+            })
+            .collect();
+        Gas {
+            pos,
+            vel: (0..n).map(|_| std::array::from_fn(|_| rng.random::<f64>() - 0.5)).collect(),
+            mass: (0..n).map(|_| 1.0 + 0.1 * rng.random::<f64>()).collect(),
+            u: (0..n).map(|_| 1.0 + rng.random::<f64>()).collect(),
+            bin: (0..n).map(|_| rng.random_range(0..6)).collect(),
+        }
+    }
+
+    /// h and ρ after a density pass over `set` (results `d`) from `h_in`; ρ = 1 elsewhere.
+    fn updated(h_in: &[f64], set: &[usize], d: &[DensityResult]) -> (Vec<f64>, Vec<f64>) {
+        let (mut h, mut rho) = (h_in.to_vec(), vec![1.0; h_in.len()]);
+        for (&i, r) in set.iter().zip(d) {
+            (h[i], rho[i]) = (r.h, r.rho);
+        }
+        (h, rho)
+    }
+
+    /// One rank: density for `set` from `h_in`, then the force loop for `set`.
+    fn one_rank(
+        par: &SphParams,
+        g: &Gas,
+        h_in: &[f64],
+        set: &[usize],
+        b: Boundary,
+    ) -> (Vec<DensityResult>, Vec<ForceSum>) {
+        let n = g.pos.len();
+        let mut tree = Tree::build(&g.pos, &vec![0.0; n], None, b);
+        let inp = DensityInput { pos: &g.pos, vel: &g.vel, mass: &g.mass, h: h_in };
+        let d = density(par, &tree, &inp, set, initial_h(&g.pos, par));
+        let (h, rho) = updated(h_in, set, &d);
+        let (zeros, omega) = (vec![0.0; n], vec![1.0; n]);
+        let state = GasState::compute(par, &g.u, &rho, &h, &zeros, &zeros);
+        tree.set_radius(&h.iter().map(|h| 2.0 * h).collect::<Vec<_>>());
+        let f = ForceInput {
+            pos: &g.pos,
+            vel: &g.vel,
+            mass: &g.mass,
+            h: &h,
+            rho: &rho,
+            u: &g.u,
+            omega: &omega,
+            state: &state,
+            bin: &g.bin,
+            hubble: 0.0,
+        };
+        (d, force(par, &tree, &f, set))
+    }
+
+    /// The same on `ranks` thread ranks, the gas cut along its Morton order at the fractions
+    /// `cuts` (one per rank boundary); results back in the one-rank order of `set`.
+    fn across(
+        par: &SphParams,
+        g: &Gas,
+        h_in: &[f64],
+        set: &[usize],
+        b: Boundary,
+        cuts: &[f64],
+    ) -> (Vec<DensityResult>, Vec<ForceSum>) {
+        let n = g.pos.len();
+        let (lo, hi) = Cube::bounds(&g.pos);
+        let cube = Cube::of_bounds(&lo, &hi);
+        let mut by_key: Vec<usize> = (0..n).collect();
+        by_key.sort_by_key(|&i| cube.key(&g.pos[i]));
+        let ranks = cuts.len() + 1;
+        let bounds: Vec<usize> =
+            std::iter::once(0).chain(cuts.iter().map(|c| (c * n as f64) as usize)).chain([n]).collect();
+        let h0 = initial_h(&g.pos, par);
+        let per_rank = run_local(ranks, |c| {
+            let mut mine = by_key[bounds[c.rank()]..bounds[c.rank() + 1]].to_vec();
+            mine.sort_unstable();
+            let pick = |v: &[f64]| mine.iter().map(|&i| v[i]).collect::<Vec<f64>>();
+            let pick3 = |v: &[[f64; 3]]| mine.iter().map(|&i| v[i]).collect::<Vec<_>>();
+            let (pos, vel, mass, hh, u) = (pick3(&g.pos), pick3(&g.vel), pick(&g.mass), pick(h_in), pick(&g.u));
+            let bin: Vec<u8> = mine.iter().map(|&i| g.bin[i]).collect();
+            let id: Vec<u64> = mine.iter().map(|&i| i as u64).collect();
+            let local_set: Vec<usize> = (0..mine.len()).filter(|&k| set.binary_search(&mine[k]).is_ok()).collect();
+            let own = OwnGas { id: &id, pos: &pos, vel: &vel, mass: &mass, h: &hh };
+            let d = density_across(c, par, &own, b, &local_set, h0);
+            let (h, rho) = updated(&hh, &local_set, &d);
+            let (zeros, omega) = (vec![0.0; mine.len()], vec![1.0; mine.len()]);
+            let state = GasState::compute(par, &u, &rho, &h, &zeros, &zeros);
+            let f = ForceInput {
+                pos: &pos,
+                vel: &vel,
+                mass: &mass,
+                h: &h,
+                rho: &rho,
+                u: &u,
+                omega: &omega,
+                state: &state,
+                bin: &bin,
+                hubble: 0.0,
+            };
+            let fs = force_across(c, par, &id, &f, b, &local_set);
+            let global: Vec<usize> = local_set.iter().map(|&k| mine[k]).collect();
+            (global, d, fs)
+        });
+        let mut out: Vec<(usize, DensityResult, ForceSum)> = per_rank
+            .into_iter()
+            .flat_map(|(g, d, f)| g.into_iter().zip(d).zip(f).map(|((g, d), f)| (g, d, f)))
+            .collect();
+        out.sort_by_key(|x| x.0);
+        assert_eq!(out.iter().map(|x| x.0).collect::<Vec<_>>(), set, "every target once");
+        out.into_iter().map(|(_, d, f)| (d, f)).unzip()
+    }
+
+    /// Density and forces on 1–4 thread ranks equal one rank's bit for bit: open and periodic,
+    /// every particle active (from unknown h) and a partial active set (from known h), with a
+    /// rank that holds no gas.
+    #[test]
+    fn sph_across_ranks_is_bit_identical_to_one_rank() {
+        let par = SphParams::from_config(&SphConfig::default(), 3);
+        let n = 3000;
+        for b in [Boundary::open(), Boundary::periodic([1.0; 3])] {
+            let g = gas(n, b);
+            let all: Vec<usize> = (0..n).collect();
+            let h_none = vec![0.0; n];
+            let (d_all, f_all) = one_rank(&par, &g, &h_none, &all, b);
+            assert!(d_all.iter().all(|r| r.converged));
+            let spread =
+                d_all.iter().map(|r| r.h).fold(0.0, f64::max) / d_all.iter().map(|r| r.h).fold(f64::MAX, f64::min);
+            assert!(spread > 5.0, "h varies {spread}-fold");
+            // a later step: known h, a third of the gas inactive
+            let h_prev: Vec<f64> = d_all.iter().map(|r| r.h * 0.9).collect();
+            let part: Vec<usize> = (0..n).filter(|i| i % 3 != 0).collect();
+            let (d_part, f_part) = one_rank(&par, &g, &h_prev, &part, b);
+            // guesses far too small: the first request covers too little, targets are asked again
+            let h_low: Vec<f64> = d_all.iter().map(|r| r.h * 0.3).collect();
+            let (d_low, f_low) = one_rank(&par, &g, &h_low, &part, b);
+            for cuts in [vec![], vec![0.5], vec![0.2, 0.7], vec![0.3, 0.3, 0.8]] {
+                let got = across(&par, &g, &h_none, &all, b, &cuts);
+                assert!(got.0 == d_all, "density, all active, cuts {cuts:?}, {b:?}");
+                assert!(got.1 == f_all, "forces, all active, cuts {cuts:?}, {b:?}");
+                let got = across(&par, &g, &h_prev, &part, b, &cuts);
+                assert!(got.0 == d_part && got.1 == f_part, "partial set, cuts {cuts:?}, {b:?}");
+                let got = across(&par, &g, &h_low, &part, b, &cuts);
+                assert!(got.0 == d_low && got.1 == f_low, "low guesses, cuts {cuts:?}, {b:?}");
+            }
+        }
+    }
+}
