@@ -131,8 +131,9 @@ enum Cmd {
     /// Check that the distributed code agrees with one rank on this rank count (run it under
     /// `mpirun -np N` to check an MPI installation): the distributed gravity tree, every rank
     /// holding only its share of a Plummer sphere, must give forces bit-identical to the
-    /// one-rank tree, and the PM mesh in slabs (a 32³ mesh of a clustered periodic box) the
-    /// one-rank mesh's long-range forces.
+    /// one-rank tree, the PM mesh in slabs (a 32³ mesh of a clustered periodic box) the
+    /// one-rank mesh's long-range forces, and the SPH density and force loops with ghosts (a
+    /// clumpy periodic gas of at most 20,000 particles) the one-rank results.
     Selfcheck {
         /// Particles in the Plummer sphere.
         #[arg(long, default_value_t = 20000)]
@@ -322,8 +323,10 @@ fn dispatch(cmd: Cmd, quiet: bool) -> Result<()> {
                 .map_err(|e| anyhow::anyhow!("selfcheck failed: {e}"))?;
             let pm = frozenflux::gravity::pm::slab::selfcheck(world, n, 32, seed)
                 .map_err(|e| anyhow::anyhow!("selfcheck failed: {e}"))?;
+            let sph = frozenflux::sph::ghosts::selfcheck(world, n.min(20_000), seed)
+                .map_err(|e| anyhow::anyhow!("selfcheck failed: {e}"))?;
             if frozenflux::parallel::is_root() {
-                println!("{tree}\n{pm}");
+                println!("{tree}\n{pm}\n{sph}");
             }
             Ok(())
         }

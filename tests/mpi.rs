@@ -128,8 +128,9 @@ fn periodic_treepm_box_on_two_ranks_is_bit_identical_to_one() {
     assert!(n >= 3, "snapshots and energies compared ({n} files)");
 }
 
-/// The distributed gravity tree (MPI stage 2, `gravity::tree::dist`) on two real MPI ranks, each
-/// holding only its share: forces bit-identical to the one-rank tree (`frozenflux selfcheck`).
+/// The distributed gravity tree (MPI stage 2, `gravity::tree::dist`), the slab PM mesh and the
+/// SPH loops with ghosts (`sph::ghosts`) on two real MPI ranks, each holding only its share:
+/// results bit-identical to one rank's (`frozenflux selfcheck`).
 #[cfg(feature = "mpi")]
 #[test]
 fn the_distributed_tree_on_two_ranks_gives_the_one_rank_forces() {
@@ -143,4 +144,5 @@ fn the_distributed_tree_on_two_ranks_gives_the_one_rank_forces() {
     assert!(res.status.success(), "{text}\n{}", String::from_utf8_lossy(&res.stderr));
     assert!(text.contains("on 2 ranks: forces and potentials bit-identical"), "{text}");
     assert!(text.contains("on 2 ranks: long-range forces and potentials bit-identical"), "{text}");
+    assert!(text.contains("on 2 ranks: densities and hydro forces bit-identical to one rank"), "{text}");
 }

@@ -419,8 +419,28 @@ pub fn exchange<T: Send>(
     assert!(words.is_empty(), "{} words left over after the exchange", words.len());
 }
 
+thread_local! {
+    /// Set while this thread runs loops over its own domain's targets ([`on_own_domain`]).
+    static OWN_DOMAIN: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Run `f` with [`map_shared`] on this thread computing every target itself: for the loops of
+/// stage 2, whose targets are already this rank's own (its domain), not a share to be exchanged.
+pub fn on_own_domain<R>(f: impl FnOnce() -> R) -> R {
+    /// Restores the previous setting, also when `f` panics.
+    struct Restore(bool);
+    impl Drop for Restore {
+        fn drop(&mut self) {
+            OWN_DOMAIN.with(|c| c.set(self.0));
+        }
+    }
+    let _restore = Restore(OWN_DOMAIN.with(|c| c.replace(true)));
+    f()
+}
+
 /// The rayon map `items.par_iter().map(f).collect()`, its work shared among the ranks: each
-/// computes its contiguous share and all results are exchanged, in the order of `items`.
+/// computes its contiguous share and all results are exchanged, in the order of `items`
+/// (inside [`on_own_domain`], this rank computes them all).
 pub fn map_shared<T: Sync, R: Pack + Default + Send>(items: &[T], f: impl Fn(&T) -> R + Sync + Send) -> Vec<R> {
     map_shared_init(items, || (), |_, x| f(x))
 }
@@ -432,7 +452,7 @@ pub fn map_shared_init<T: Sync, S, R: Pack + Default + Send>(
     f: impl Fn(&mut S, &T) -> R + Sync + Send,
 ) -> Vec<R> {
     let w = world();
-    if w.size() == 1 {
+    if w.size() == 1 || OWN_DOMAIN.with(|c| c.get()) {
         return items.par_iter().map_init(init, f).collect();
     }
     let bounds = equal_shares(items.len(), w.size());

@@ -20,15 +20,14 @@
 //! - **Force:** one request with the final 2h; the ghosts bring their h, ρ, u, Ω, pressure,
 //!   wave speed, viscosity switch and time bin.
 //!
-//! What this module does not do yet (docs/PERFORMANCE.md, MPI): the hooks' extra fields (MHD's
-//! B, ψ) do not travel, and the loops inside still share their targets through
-//! `parallel::map_shared` with the process's world, so under real MPI ranks they are called
-//! with a world of one (the thread-rank tests) until the run's integrator holds domains.
+//! The loops inside run on the rank's own targets (`parallel::on_own_domain`), so this works on
+//! real MPI ranks too (`frozenflux selfcheck`). Not yet (docs/PERFORMANCE.md, MPI): the hooks'
+//! extra fields (MHD's B, ψ) do not travel, and the run's integrator does not hold domains.
 
 use super::density::{density, DensityInput, DensityResult};
 use super::force::{force, ForceInput, ForceSum};
 use super::{GasState, SphParams};
-use crate::parallel::{gather_all, Comm, Pack, Reduce};
+use crate::parallel::{gather_all, on_own_domain, Comm, Pack, Reduce};
 use crate::tree::{Boundary, Cube, Ordering, Tree};
 
 /// Targets per request box at most: smaller boxes import fewer ghosts and cost more walks.
@@ -235,7 +234,7 @@ pub fn density_across(
         rows.into_iter().filter(|r| known.insert(r.0)).for_each(|r| cloud.push_density(r));
         let tree = cloud.tree(&vec![0.0; cloud.pos.len()], boundary, order.cube).with_total(total);
         let inp = DensityInput { pos: &cloud.pos, vel: &cloud.vel, mass: &cloud.mass, h: &cloud.h };
-        let res = density(par, &tree, &inp, &targets, h_guess_default);
+        let res = on_own_domain(|| density(par, &tree, &inp, &targets, h_guess_default));
         let mut again = Vec::new();
         for ((&t, &i), r) in todo.iter().zip(&targets).zip(res) {
             if r.searched > covered[i] {
@@ -302,43 +301,39 @@ pub fn force_across(
         bin: &c.bin,
         hubble: f.hubble,
     };
-    force(par, &tree, &inp, active)
+    on_own_domain(|| force(par, &tree, &inp, active))
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::config::SphConfig;
-    use crate::parallel::local::run_local;
-    use crate::sph::density::initial_h;
-    use crate::sph::GasState;
-    use rand::{Rng, SeedableRng};
-    use rand_chacha::ChaCha8Rng;
+/// Gas for checking the loops across ranks: a uniform background with a dense clump across the
+/// box's corner (so h varies tenfold), random velocities, energies and time bins.
+#[derive(Debug, Clone)]
+pub struct Sample {
+    /// Positions in the unit cube.
+    pub pos: Vec<[f64; 3]>,
+    /// Velocities.
+    pub vel: Vec<[f64; 3]>,
+    /// Masses.
+    pub mass: Vec<f64>,
+    /// Internal energies.
+    pub u: Vec<f64>,
+    /// Time bins.
+    pub bin: Vec<u8>,
+}
 
-    /// A uniform background with a dense clump (so h varies tenfold), random velocities,
-    /// energies and time bins.
-    struct Gas {
-        pos: Vec<[f64; 3]>,
-        vel: Vec<[f64; 3]>,
-        mass: Vec<f64>,
-        u: Vec<f64>,
-        bin: Vec<u8>,
-    }
-
-    fn gas(n: usize, boundary: Boundary) -> Gas {
-        let mut rng = ChaCha8Rng::seed_from_u64(3);
+impl Sample {
+    /// `n` particles from `seed`, wrapped into the box on `boundary`'s periodic axes.
+    pub fn clumpy(n: usize, boundary: Boundary, seed: u64) -> Self {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let clump =
+            |rng: &mut rand_chacha::ChaCha8Rng| 0.97 + 0.04 * (0..4).map(|_| rng.random::<f64>() - 0.5).sum::<f64>();
         let pos = (0..n)
             .map(|i| {
-                let x: [f64; 3] = if i % 5 < 3 {
-                    [rng.random(), rng.random(), rng.random()]
-                } else {
-                    // a clump across the periodic box's corner
-                    std::array::from_fn(|_| 0.97 + 0.04 * (0..4).map(|_| rng.random::<f64>() - 0.5).sum::<f64>())
-                };
+                let x = if i % 5 < 3 { rng.random() } else { std::array::from_fn(|_| clump(&mut rng)) };
                 boundary.wrap(x)
             })
             .collect();
-        Gas {
+        Sample {
             pos,
             vel: (0..n).map(|_| std::array::from_fn(|_| rng.random::<f64>() - 0.5)).collect(),
             mass: (0..n).map(|_| 1.0 + 0.1 * rng.random::<f64>()).collect(),
@@ -346,136 +341,163 @@ mod tests {
             bin: (0..n).map(|_| rng.random_range(0..6)).collect(),
         }
     }
+}
 
-    /// h and ρ after a density pass over `set` (results `d`) from `h_in`; ρ = 1 elsewhere.
-    fn updated(h_in: &[f64], set: &[usize], d: &[DensityResult]) -> (Vec<f64>, Vec<f64>) {
-        let (mut h, mut rho) = (h_in.to_vec(), vec![1.0; h_in.len()]);
-        for (&i, r) in set.iter().zip(d) {
-            (h[i], rho[i]) = (r.h, r.rho);
+/// h and ρ after a density pass over `set` (results `d`) from `h_in`; ρ = 1 elsewhere.
+fn updated(h_in: &[f64], set: &[usize], d: &[DensityResult]) -> (Vec<f64>, Vec<f64>) {
+    let (mut h, mut rho) = (h_in.to_vec(), vec![1.0; h_in.len()]);
+    for (&i, r) in set.iter().zip(d) {
+        (h[i], rho[i]) = (r.h, r.rho);
+    }
+    (h, rho)
+}
+
+/// A density pass over `set` of `g` from `h_in`, then the force loop for `set` (with Ω = 1 and
+/// no ∇·v, ∇×v in the state): on one rank with `ids` None and all of `g`, or across ranks with
+/// `g` this rank's gas and `ids` their global IDs.
+#[allow(clippy::too_many_arguments)]
+fn density_then_force(
+    comm: &dyn Comm,
+    par: &SphParams,
+    g: &Sample,
+    ids: Option<&[u64]>,
+    h_in: &[f64],
+    set: &[usize],
+    b: Boundary,
+    h0: f64,
+) -> (Vec<DensityResult>, Vec<ForceSum>) {
+    let n = g.pos.len();
+    let d = match ids {
+        None => {
+            let tree = Tree::build(&g.pos, &vec![0.0; n], None, b);
+            let inp = DensityInput { pos: &g.pos, vel: &g.vel, mass: &g.mass, h: h_in };
+            on_own_domain(|| density(par, &tree, &inp, set, h0))
         }
-        (h, rho)
-    }
+        Some(id) => {
+            let own = OwnGas { id, pos: &g.pos, vel: &g.vel, mass: &g.mass, h: h_in };
+            density_across(comm, par, &own, b, set, h0)
+        }
+    };
+    let (h, rho) = updated(h_in, set, &d);
+    let (zeros, omega) = (vec![0.0; n], vec![1.0; n]);
+    let state = GasState::compute(par, &g.u, &rho, &h, &zeros, &zeros);
+    let (pos, vel, mass, u, bin) = (&g.pos, &g.vel, &g.mass, &g.u, &g.bin);
+    let f = ForceInput { pos, vel, mass, h: &h, rho: &rho, u, omega: &omega, state: &state, bin, hubble: 0.0 };
+    let fs = match ids {
+        None => {
+            let tree = Tree::build(&g.pos, &h.iter().map(|h| 2.0 * h).collect::<Vec<_>>(), None, b);
+            on_own_domain(|| force(par, &tree, &f, set))
+        }
+        Some(id) => force_across(comm, par, id, &f, b, set),
+    };
+    (d, fs)
+}
 
-    /// One rank: density for `set` from `h_in`, then the force loop for `set`.
-    fn one_rank(
-        par: &SphParams,
-        g: &Gas,
-        h_in: &[f64],
-        set: &[usize],
-        b: Boundary,
-    ) -> (Vec<DensityResult>, Vec<ForceSum>) {
-        let n = g.pos.len();
-        let mut tree = Tree::build(&g.pos, &vec![0.0; n], None, b);
-        let inp = DensityInput { pos: &g.pos, vel: &g.vel, mass: &g.mass, h: h_in };
-        let d = density(par, &tree, &inp, set, initial_h(&g.pos, par));
-        let (h, rho) = updated(h_in, set, &d);
-        let (zeros, omega) = (vec![0.0; n], vec![1.0; n]);
-        let state = GasState::compute(par, &g.u, &rho, &h, &zeros, &zeros);
-        tree.set_radius(&h.iter().map(|h| 2.0 * h).collect::<Vec<_>>());
-        let f = ForceInput {
-            pos: &g.pos,
-            vel: &g.vel,
-            mass: &g.mass,
-            h: &h,
-            rho: &rho,
-            u: &g.u,
-            omega: &omega,
-            state: &state,
-            bin: &g.bin,
-            hubble: 0.0,
-        };
-        (d, force(par, &tree, &f, set))
+/// This rank's part of a check: every rank holds all of `g`, takes its share of the Morton
+/// order (ranks cut at the fractions `cuts`, one fewer than the ranks), runs the loops across
+/// ranks for its targets in `set` and compares them with one rank's loops over all of `g`.
+/// Returns (targets compared, density results differing, force sums differing), summed over
+/// the ranks. Collective.
+pub fn compare_with_one_rank(
+    comm: &dyn Comm,
+    par: &SphParams,
+    g: &Sample,
+    h_in: &[f64],
+    set: &[usize],
+    b: Boundary,
+    cuts: &[f64],
+) -> [usize; 3] {
+    let n = g.pos.len();
+    let (lo, hi) = Cube::bounds(&g.pos);
+    let cube = Cube::of_bounds(&lo, &hi);
+    let mut by_key: Vec<usize> = (0..n).collect();
+    by_key.sort_by_key(|&i| cube.key(&g.pos[i]));
+    let bounds: Vec<usize> =
+        std::iter::once(0).chain(cuts.iter().map(|c| (c * n as f64) as usize)).chain([n]).collect();
+    assert_eq!(bounds.len(), comm.size() + 1, "one cut fewer than ranks");
+    let h0 = super::density::initial_h(&g.pos, par);
+    let (d_one, f_one) = density_then_force(comm, par, g, None, h_in, set, b, h0);
+    let mut mine = by_key[bounds[comm.rank()]..bounds[comm.rank() + 1]].to_vec();
+    mine.sort_unstable();
+    let pick = |v: &[f64]| mine.iter().map(|&i| v[i]).collect::<Vec<f64>>();
+    let pick3 = |v: &[[f64; 3]]| mine.iter().map(|&i| v[i]).collect::<Vec<_>>();
+    let own = Sample {
+        pos: pick3(&g.pos),
+        vel: pick3(&g.vel),
+        mass: pick(&g.mass),
+        u: pick(&g.u),
+        bin: mine.iter().map(|&i| g.bin[i]).collect(),
+    };
+    let id: Vec<u64> = mine.iter().map(|&i| i as u64).collect();
+    let local_set: Vec<usize> = (0..mine.len()).filter(|&k| set.binary_search(&mine[k]).is_ok()).collect();
+    let (d, f) = density_then_force(comm, par, &own, Some(&id), &pick(h_in), &local_set, b, h0);
+    let mut count = [local_set.len() as f64, 0.0, 0.0];
+    for (k, &l) in local_set.iter().enumerate() {
+        let t = set.binary_search(&mine[l]).expect("a target");
+        count[1] += (d[k] != d_one[t]) as u8 as f64;
+        count[2] += (f[k] != f_one[t]) as u8 as f64;
     }
+    comm.all_reduce(&mut count, Reduce::Sum);
+    count.map(|c| c as usize)
+}
 
-    /// The same on `ranks` thread ranks, the gas cut along its Morton order at the fractions
-    /// `cuts` (one per rank boundary); results back in the one-rank order of `set`.
-    fn across(
-        par: &SphParams,
-        g: &Gas,
-        h_in: &[f64],
-        set: &[usize],
-        b: Boundary,
-        cuts: &[f64],
-    ) -> (Vec<DensityResult>, Vec<ForceSum>) {
-        let n = g.pos.len();
-        let (lo, hi) = Cube::bounds(&g.pos);
-        let cube = Cube::of_bounds(&lo, &hi);
-        let mut by_key: Vec<usize> = (0..n).collect();
-        by_key.sort_by_key(|&i| cube.key(&g.pos[i]));
-        let ranks = cuts.len() + 1;
-        let bounds: Vec<usize> =
-            std::iter::once(0).chain(cuts.iter().map(|c| (c * n as f64) as usize)).chain([n]).collect();
-        let h0 = initial_h(&g.pos, par);
-        let per_rank = run_local(ranks, |c| {
-            let mut mine = by_key[bounds[c.rank()]..bounds[c.rank() + 1]].to_vec();
-            mine.sort_unstable();
-            let pick = |v: &[f64]| mine.iter().map(|&i| v[i]).collect::<Vec<f64>>();
-            let pick3 = |v: &[[f64; 3]]| mine.iter().map(|&i| v[i]).collect::<Vec<_>>();
-            let (pos, vel, mass, hh, u) = (pick3(&g.pos), pick3(&g.vel), pick(&g.mass), pick(h_in), pick(&g.u));
-            let bin: Vec<u8> = mine.iter().map(|&i| g.bin[i]).collect();
-            let id: Vec<u64> = mine.iter().map(|&i| i as u64).collect();
-            let local_set: Vec<usize> = (0..mine.len()).filter(|&k| set.binary_search(&mine[k]).is_ok()).collect();
-            let own = OwnGas { id: &id, pos: &pos, vel: &vel, mass: &mass, h: &hh };
-            let d = density_across(c, par, &own, b, &local_set, h0);
-            let (h, rho) = updated(&hh, &local_set, &d);
-            let (zeros, omega) = (vec![0.0; mine.len()], vec![1.0; mine.len()]);
-            let state = GasState::compute(par, &u, &rho, &h, &zeros, &zeros);
-            let f = ForceInput {
-                pos: &pos,
-                vel: &vel,
-                mass: &mass,
-                h: &h,
-                rho: &rho,
-                u: &u,
-                omega: &omega,
-                state: &state,
-                bin: &bin,
-                hubble: 0.0,
-            };
-            let fs = force_across(c, par, &id, &f, b, &local_set);
-            let global: Vec<usize> = local_set.iter().map(|&k| mine[k]).collect();
-            (global, d, fs)
-        });
-        let mut out: Vec<(usize, DensityResult, ForceSum)> = per_rank
-            .into_iter()
-            .flat_map(|(g, d, f)| g.into_iter().zip(d).zip(f).map(|((g, d), f)| (g, d, f)))
-            .collect();
-        out.sort_by_key(|x| x.0);
-        assert_eq!(out.iter().map(|x| x.0).collect::<Vec<_>>(), set, "every target once");
-        out.into_iter().map(|(_, d, f)| (d, f)).unzip()
+/// `frozenflux selfcheck`: the SPH loops across the world's ranks against one rank, on a clumpy
+/// periodic sample of `n` gas particles (all active from unknown h, then two thirds active from
+/// known h). Collective.
+pub fn selfcheck(comm: &dyn Comm, n: usize, seed: u64) -> Result<String, String> {
+    let par = SphParams::from_config(&crate::config::SphConfig::default(), 3);
+    let b = Boundary::periodic([1.0; 3]);
+    let g = Sample::clumpy(n, b, seed);
+    let cuts: Vec<f64> = (1..comm.size()).map(|r| r as f64 / comm.size() as f64).collect();
+    let all: Vec<usize> = (0..n).collect();
+    let first = compare_with_one_rank(comm, &par, &g, &vec![0.0; n], &all, b, &cuts);
+    let h0 = super::density::initial_h(&g.pos, &par);
+    let h_prev: Vec<f64> = (0..n).map(|i| h0 * (0.8 + 0.4 * (i % 7) as f64 / 6.0)).collect();
+    let part: Vec<usize> = (0..n).filter(|i| i % 3 != 0).collect();
+    let second = compare_with_one_rank(comm, &par, &g, &h_prev, &part, b, &cuts);
+    let what = format!("SPH across domains, {n} gas particles on {} ranks", comm.size());
+    if first == [n, 0, 0] && second == [part.len(), 0, 0] {
+        Ok(format!("{what}: densities and hydro forces bit-identical to one rank (all active, then two thirds)"))
+    } else {
+        Err(format!("{what}: (targets, density differing, force differing) = {first:?} and {second:?}"))
     }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::SphConfig;
+    use crate::parallel::local::run_local;
 
     /// Density and forces on 1–4 thread ranks equal one rank's bit for bit: open and periodic,
-    /// every particle active (from unknown h) and a partial active set (from known h), with a
-    /// rank that holds no gas.
+    /// every particle active (from unknown h), a partial active set (from known h) and guesses
+    /// far too small (targets asked again), with a rank that holds no gas.
     #[test]
     fn sph_across_ranks_is_bit_identical_to_one_rank() {
         let par = SphParams::from_config(&SphConfig::default(), 3);
         let n = 3000;
         for b in [Boundary::open(), Boundary::periodic([1.0; 3])] {
-            let g = gas(n, b);
+            let g = Sample::clumpy(n, b, 3);
             let all: Vec<usize> = (0..n).collect();
-            let h_none = vec![0.0; n];
-            let (d_all, f_all) = one_rank(&par, &g, &h_none, &all, b);
+            let h0 = super::super::density::initial_h(&g.pos, &par);
+            let tree = Tree::build(&g.pos, &vec![0.0; n], None, b);
+            let inp = DensityInput { pos: &g.pos, vel: &g.vel, mass: &g.mass, h: &vec![0.0; n] };
+            let d_all = density(&par, &tree, &inp, &all, h0);
             assert!(d_all.iter().all(|r| r.converged));
-            let spread =
-                d_all.iter().map(|r| r.h).fold(0.0, f64::max) / d_all.iter().map(|r| r.h).fold(f64::MAX, f64::min);
+            let h: Vec<f64> = d_all.iter().map(|r| r.h).collect();
+            let spread = h.iter().fold(0.0, |m: f64, &x| m.max(x)) / h.iter().fold(f64::MAX, |m, &x| m.min(x));
             assert!(spread > 5.0, "h varies {spread}-fold");
-            // a later step: known h, a third of the gas inactive
-            let h_prev: Vec<f64> = d_all.iter().map(|r| r.h * 0.9).collect();
             let part: Vec<usize> = (0..n).filter(|i| i % 3 != 0).collect();
-            let (d_part, f_part) = one_rank(&par, &g, &h_prev, &part, b);
-            // guesses far too small: the first request covers too little, targets are asked again
-            let h_low: Vec<f64> = d_all.iter().map(|r| r.h * 0.3).collect();
-            let (d_low, f_low) = one_rank(&par, &g, &h_low, &part, b);
+            let cases = [
+                (vec![0.0; n], all.clone()),
+                (h.iter().map(|h| 0.9 * h).collect::<Vec<_>>(), part.clone()),
+                (h.iter().map(|h| 0.3 * h).collect(), part.clone()),
+            ];
             for cuts in [vec![], vec![0.5], vec![0.2, 0.7], vec![0.3, 0.3, 0.8]] {
-                let got = across(&par, &g, &h_none, &all, b, &cuts);
-                assert!(got.0 == d_all, "density, all active, cuts {cuts:?}, {b:?}");
-                assert!(got.1 == f_all, "forces, all active, cuts {cuts:?}, {b:?}");
-                let got = across(&par, &g, &h_prev, &part, b, &cuts);
-                assert!(got.0 == d_part && got.1 == f_part, "partial set, cuts {cuts:?}, {b:?}");
-                let got = across(&par, &g, &h_low, &part, b, &cuts);
-                assert!(got.0 == d_low && got.1 == f_low, "low guesses, cuts {cuts:?}, {b:?}");
+                for (h_in, set) in &cases {
+                    let got = run_local(cuts.len() + 1, |c| compare_with_one_rank(c, &par, &g, h_in, set, b, &cuts));
+                    assert!(got.iter().all(|&r| r == [set.len(), 0, 0]), "cuts {cuts:?}, {b:?}: {got:?}");
+                }
             }
         }
     }
