@@ -6,9 +6,9 @@
 //!   global ID (`tree::Ordering`). A rank's tree over its own gas and its ghosts, built in the
 //!   cube of all gas, therefore visits a target's neighbours in the one-rank tree's order, with
 //!   the same separations, so every sum is formed in the same order from the same numbers.
-//! - Ghosts are chosen by **request boxes**: a rank groups its targets in Morton order, at most
-//!   [`REQUEST_SIZE`] per group, and sends every other rank each group's tight box with the
-//!   group's largest search radius. The other rank returns its gas within that radius of the
+//! - Ghosts are chosen by **request boxes**: a rank groups its targets by the largest cells of
+//!   its own tree with at most [`REQUEST_SIZE`] particles, and sends every other rank each
+//!   group's tight box with the group's largest search radius. The other rank returns its gas within that radius of the
 //!   box — for the force loop, within max(radius, its own 2h) (the gather–scatter condition
 //!   |r_ab| < max(2h_a, 2h_b)). The distances are lower bounds, enlarged by 10⁻⁹, so
 //!   rounding can only add ghosts, never lose one.
@@ -30,15 +30,18 @@ use super::{GasState, SphParams};
 use crate::parallel::{gather_all, on_own_domain, Comm, Pack, Reduce};
 use crate::tree::{Boundary, Cube, Ordering, Tree};
 
-/// Targets per request box at most: smaller boxes import fewer ghosts and cost more walks.
-pub const REQUEST_SIZE: usize = 64;
+/// Particles per request cell at most: smaller boxes import fewer ghosts and cost more walks
+/// (16 against 64: the largest force import of the ghost_sizes table fell from 3.3× to 2.3× a
+/// rank's own gas).
+pub const REQUEST_SIZE: usize = 16;
 
 /// Relative enlargement of the request radii against rounding in the box distances.
 const MARGIN: f64 = 1e-9;
 
 /// The first density request covers this many times 1.2 × 2h of the guess (the iteration's
-/// first search): h rarely grows more in one step, and a target that does is asked again.
-pub const FIRST_MARGIN: f64 = 1.5;
+/// first search, which suffices unless h grows by more than 20%): a target whose search goes
+/// further is asked again, which happens mostly when h is not known yet (the first step).
+pub const FIRST_MARGIN: f64 = 1.05;
 
 /// A target asked again is covered to this many times the radius it searched.
 const RETRY_MARGIN: f64 = 1.25;
@@ -86,20 +89,21 @@ fn ordering<'a>(comm: &dyn Comm, pos: &[[f64; 3]], id: &'a [u64]) -> (Option<Ord
     (cube.map(|cube| Ordering { cube, id: Some(id) }), n[0] as usize)
 }
 
-/// Request boxes of `targets` (indices into `pos`), grouped in the order of `tree` (built over
-/// `pos`), each with its group's largest `radius(target)`.
+/// Request boxes of `targets` (indices into `pos`): one per node of `tree` (built over `pos`)
+/// of at most [`REQUEST_SIZE`] points that holds targets, the tight box of its targets with
+/// their largest `radius(target)`. Nodes are compact cells; consecutive targets in Morton order
+/// would not be (a group across one of the curve's jumps would span the domain).
 fn requests(tree: &Tree, pos: &[[f64; 3]], targets: &[usize], radius: impl Fn(usize) -> f64) -> Vec<Request> {
-    let mut place = vec![usize::MAX; pos.len()];
-    for (k, &i) in tree.order().iter().enumerate() {
-        place[i] = k;
-    }
-    let mut sorted = targets.to_vec();
-    sorted.sort_unstable_by_key(|&i| place[i]);
-    sorted
-        .chunks(REQUEST_SIZE)
-        .map(|g| {
-            let (lo, hi) = Cube::bounds(&g.iter().map(|&i| pos[i]).collect::<Vec<_>>());
-            Request { lo, hi, radius: g.iter().map(|&i| radius(i)).fold(0.0, f64::max) }
+    let mut wanted = vec![false; pos.len()];
+    targets.iter().for_each(|&i| wanted[i] = true);
+    tree.cells(REQUEST_SIZE)
+        .into_iter()
+        .filter_map(|cell| {
+            let g: Vec<usize> = tree.order()[cell].iter().copied().filter(|&i| wanted[i]).collect();
+            (!g.is_empty()).then(|| {
+                let (lo, hi) = Cube::bounds(&g.iter().map(|&i| pos[i]).collect::<Vec<_>>());
+                Request { lo, hi, radius: g.iter().map(|&i| radius(i)).fold(0.0, f64::max) }
+            })
         })
         .collect()
 }
@@ -143,6 +147,17 @@ fn trade<T: Pack>(comm: &dyn Comm, send: &[Vec<usize>], row: impl Fn(usize) -> T
         }
     }
     out
+}
+
+/// Results of a loop across ranks for this rank's targets, with what it cost in ghosts.
+#[derive(Debug, Clone, Default)]
+pub struct Across<T> {
+    /// One result per target, in the order of the targets.
+    pub results: Vec<T>,
+    /// Ghost particles this rank received (distinct).
+    pub ghosts: usize,
+    /// Request rounds (the density loop asks again for targets whose search outgrew the first).
+    pub rounds: usize,
 }
 
 /// A rank's gas followed by its ghosts: the arrays the loops index (the force loop's fields
@@ -204,10 +219,10 @@ pub fn density_across(
     boundary: Boundary,
     active: &[usize],
     h_guess_default: f64,
-) -> Vec<DensityResult> {
+) -> Across<DensityResult> {
     let n_own = gas.pos.len();
     let (order, total) = ordering(comm, gas.pos, gas.id);
-    let Some(order) = order else { return Vec::new() };
+    let Some(order) = order else { return Across::default() };
     let own_tree = Tree::build_ordered(gas.pos, &vec![0.0; n_own], None, boundary, Some(order));
     let guess = |i: usize| if gas.h[i] > 0.0 { gas.h[i] } else { h_guess_default };
     // the radius each own particle's request covers, and the targets still to solve
@@ -226,7 +241,7 @@ pub fn density_across(
         ..Cloud::default()
     };
     let mut known: std::collections::HashSet<u64> = gas.id.iter().copied().collect();
-    loop {
+    for rounds in 1.. {
         let targets: Vec<usize> = todo.iter().map(|&t| active[t]).collect();
         let reqs = requests(&own_tree, gas.pos, &targets, |i| covered[i]);
         let send = selection(comm, &own_tree, n_own, &reqs, false);
@@ -237,7 +252,8 @@ pub fn density_across(
         let res = on_own_domain(|| density(par, &tree, &inp, &targets, h_guess_default));
         let mut again = Vec::new();
         for ((&t, &i), r) in todo.iter().zip(&targets).zip(res) {
-            if r.searched > covered[i] {
+            // (the request radius is enlarged by MARGIN, which covers this slack)
+            if r.searched > covered[i] * (1.0 + 1e-12) {
                 covered[i] = RETRY_MARGIN * r.searched;
                 again.push(t);
             } else {
@@ -246,9 +262,10 @@ pub fn density_across(
         }
         todo = again;
         if !comm.any(!todo.is_empty()) {
-            return out;
+            return Across { results: out, ghosts: cloud.pos.len() - n_own, rounds };
         }
     }
+    unreachable!("the rounds never end")
 }
 
 /// The force loop for this rank's `active` gas (`f` holds this rank's gas, `ids` their global
@@ -260,10 +277,10 @@ pub fn force_across(
     f: &ForceInput,
     boundary: Boundary,
     active: &[usize],
-) -> Vec<ForceSum> {
+) -> Across<ForceSum> {
     let n_own = f.pos.len();
     let (order, _) = ordering(comm, f.pos, ids);
-    let Some(order) = order else { return Vec::new() };
+    let Some(order) = order else { return Across::default() };
     let support: Vec<f64> = f.h.iter().map(|h| 2.0 * h).collect();
     let own_tree = Tree::build_ordered(f.pos, &support, None, boundary, Some(order));
     let reqs = requests(&own_tree, f.pos, active, |i| support[i]);
@@ -301,7 +318,8 @@ pub fn force_across(
         bin: &c.bin,
         hubble: f.hubble,
     };
-    on_own_domain(|| force(par, &tree, &inp, active))
+    let results = on_own_domain(|| force(par, &tree, &inp, active));
+    Across { results, ghosts: c.pos.len() - n_own, rounds: 1 }
 }
 
 /// Gas for checking the loops across ranks: a uniform background with a dense clump across the
@@ -375,7 +393,7 @@ fn density_then_force(
         }
         Some(id) => {
             let own = OwnGas { id, pos: &g.pos, vel: &g.vel, mass: &g.mass, h: h_in };
-            density_across(comm, par, &own, b, set, h0)
+            density_across(comm, par, &own, b, set, h0).results
         }
     };
     let (h, rho) = updated(h_in, set, &d);
@@ -388,7 +406,7 @@ fn density_then_force(
             let tree = Tree::build(&g.pos, &h.iter().map(|h| 2.0 * h).collect::<Vec<_>>(), None, b);
             on_own_domain(|| force(par, &tree, &f, set))
         }
-        Some(id) => force_across(comm, par, id, &f, b, set),
+        Some(id) => force_across(comm, par, id, &f, b, set).results,
     };
     (d, fs)
 }
@@ -498,6 +516,102 @@ mod tests {
                     let got = run_local(cuts.len() + 1, |c| compare_with_one_rank(c, &par, &g, h_in, set, b, &cuts));
                     assert!(got.iter().all(|&r| r == [set.len(), 0, 0]), "cuts {cuts:?}, {b:?}: {got:?}");
                 }
+            }
+        }
+    }
+}
+
+/// Ghost counts for docs/PERFORMANCE.md (MPI, stage 2 part 3): `cargo test --release --lib
+/// ghost_sizes -- --ignored --nocapture`.
+#[cfg(test)]
+mod sizes {
+    use super::*;
+    use crate::config::SphConfig;
+    use crate::parallel::local::run_local;
+
+    #[test]
+    #[ignore = "a measurement, not a check"]
+    fn ghost_sizes() {
+        let par = SphParams::from_config(&SphConfig::default(), 3);
+        let n = 100_000;
+        println!("| gas | boundary | ranks | own per rank | density ghosts / own, h unknown | rounds | density ghosts / own, h known | rounds | force ghosts / own | force neighbours on other ranks / own |");
+        println!("|---|---|---|---|---|---|---|---|---|---|");
+        for (name, b) in [("open", Boundary::open()), ("periodic", Boundary::periodic([1.0; 3]))] {
+            let g = Sample::clumpy(n, b, 3);
+            let h0 = super::super::density::initial_h(&g.pos, &par);
+            let (lo, hi) = Cube::bounds(&g.pos);
+            let cube = Cube::of_bounds(&lo, &hi);
+            let mut by_key: Vec<usize> = (0..n).collect();
+            by_key.sort_by_key(|&i| cube.key(&g.pos[i]));
+            // the neighbours a rank's targets truly have on other ranks, from the one-rank tree
+            let all: Vec<usize> = (0..n).collect();
+            let tree = Tree::build(&g.pos, &vec![0.0; n], None, b);
+            let inp = DensityInput { pos: &g.pos, vel: &g.vel, mass: &g.mass, h: &vec![0.0; n] };
+            let h_all: Vec<f64> = density(&par, &tree, &inp, &all, h0).iter().map(|r| r.h).collect();
+            let tree = Tree::build(&g.pos, &h_all.iter().map(|h| 2.0 * h).collect::<Vec<_>>(), None, b);
+            for ranks in [2, 4, 8] {
+                let rows = run_local(ranks, |c| {
+                    let mut mine = by_key[c.rank() * n / ranks..(c.rank() + 1) * n / ranks].to_vec();
+                    mine.sort_unstable();
+                    let pick = |v: &[f64]| mine.iter().map(|&i| v[i]).collect::<Vec<f64>>();
+                    let pick3 = |v: &[[f64; 3]]| mine.iter().map(|&i| v[i]).collect::<Vec<_>>();
+                    let (pos, vel, mass, u) = (pick3(&g.pos), pick3(&g.vel), pick(&g.mass), pick(&g.u));
+                    let bin: Vec<u8> = mine.iter().map(|&i| g.bin[i]).collect();
+                    let id: Vec<u64> = mine.iter().map(|&i| i as u64).collect();
+                    let all: Vec<usize> = (0..mine.len()).collect();
+                    let zeros = vec![0.0; mine.len()];
+                    let own = OwnGas { id: &id, pos: &pos, vel: &vel, mass: &mass, h: &zeros };
+                    let first = density_across(c, &par, &own, b, &all, h0);
+                    let (h, _) = updated(&zeros, &all, &first.results);
+                    let own = OwnGas { h: &h, ..own };
+                    let d = density_across(c, &par, &own, b, &all, h0);
+                    let (h, rho) = updated(&h, &all, &d.results);
+                    let state = GasState::compute(&par, &u, &rho, &h, &zeros, &zeros);
+                    let omega = vec![1.0; mine.len()];
+                    let f = ForceInput {
+                        pos: &pos,
+                        vel: &vel,
+                        mass: &mass,
+                        h: &h,
+                        rho: &rho,
+                        u: &u,
+                        omega: &omega,
+                        state: &state,
+                        bin: &bin,
+                        hubble: 0.0,
+                    };
+                    let fs = force_across(c, &par, &id, &f, b, &all);
+                    let mut own_or_needed = vec![0u8; n];
+                    mine.iter().for_each(|&i| own_or_needed[i] = 1);
+                    for &a in &mine {
+                        tree.for_each_symmetric(g.pos[a], 2.0 * h_all[a], |hit| {
+                            if own_or_needed[hit.j] == 0 {
+                                own_or_needed[hit.j] = 2;
+                            }
+                        });
+                    }
+                    let needed = own_or_needed.iter().filter(|&&m| m == 2).count();
+                    (mine.len(), first.ghosts, first.rounds, d.ghosts, d.rounds, fs.ghosts, needed)
+                });
+                type Row = (usize, usize, usize, usize, usize, usize, usize);
+                let frac = |k: fn(&Row) -> usize| {
+                    let v: Vec<f64> = rows.iter().map(|r| k(r) as f64 / r.0 as f64).collect();
+                    format!(
+                        "{:.3}–{:.3}",
+                        v.iter().fold(f64::MAX, |a, &b| a.min(b)),
+                        v.iter().fold(0.0, |a: f64, &b| a.max(b))
+                    )
+                };
+                println!(
+                    "| {n} clumpy | {name} | {ranks} | {} | {} | {} | {} | {} | {} | {} |",
+                    n / ranks,
+                    frac(|r| r.1),
+                    rows.iter().map(|r| r.2).max().unwrap_or(0),
+                    frac(|r| r.3),
+                    rows.iter().map(|r| r.4).max().unwrap_or(0),
+                    frac(|r| r.5),
+                    frac(|r| r.6)
+                );
             }
         }
     }

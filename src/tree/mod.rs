@@ -198,6 +198,22 @@ impl Tree {
         self.total
     }
 
+    /// The point ranges (in tree order, see [`Tree::order`]) of the largest nodes holding at
+    /// most `max` points: compact cells that together hold every point once.
+    pub fn cells(&self, max: usize) -> Vec<std::ops::Range<usize>> {
+        let mut out = Vec::new();
+        let mut stack = if self.nodes.is_empty() { vec![] } else { vec![0] };
+        while let Some(id) = stack.pop() {
+            let n = &self.nodes[id];
+            if n.left == 0 || n.end - n.start <= max {
+                out.push(n.start..n.end);
+            } else {
+                stack.extend([n.right, n.left]);
+            }
+        }
+        out
+    }
+
     /// Indices of the points in the tree's (Morton) order.
     pub fn order(&self) -> &[usize] {
         &self.order
@@ -258,6 +274,36 @@ impl Tree {
         d2
     }
 
+    /// Depth-first over the nodes that `enter` accepts, left child first (the fixed order),
+    /// calling `point(k)` for every point k (tree order) of the accepted leaves.
+    #[inline(always)]
+    fn traverse(&self, enter: impl Fn(&Node) -> bool, mut point: impl FnMut(usize)) {
+        if self.nodes.is_empty() {
+            return;
+        }
+        let mut stack = [0usize; 128];
+        let mut sp = 1;
+        while sp > 0 {
+            sp -= 1;
+            let n = &self.nodes[stack[sp]];
+            if !enter(n) {
+                continue;
+            }
+            if n.left == 0 {
+                for k in n.start..n.end {
+                    point(k);
+                }
+            } else {
+                // push right first so the left child is visited first
+                stack[sp] = n.right;
+                stack[sp + 1] = n.left;
+                sp += 2;
+            }
+        }
+    }
+
+    /// The neighbour walk. It keeps its own copy of [`Tree::traverse`]'s loop: written through
+    /// it, gassphere's symmetric searches took 7% more instructions (callgrind).
     fn walk(&self, x: [f64; 3], r_own: f64, symmetric: bool, f: &mut impl FnMut(Hit)) {
         if self.nodes.is_empty() {
             return;
@@ -315,31 +361,16 @@ impl Tree {
     /// in that box may need as neighbours). The distances are lower bounds, so a point at
     /// exactly the limit may be included: callers must tolerate extra points.
     pub fn for_each_near_box(&self, lo: [f64; 3], hi: [f64; 3], r: f64, symmetric: bool, mut f: impl FnMut(usize)) {
-        if self.nodes.is_empty() {
-            return;
-        }
-        let mut stack = [0usize; 128];
-        let mut sp = 1;
-        while sp > 0 {
-            sp -= 1;
-            let n = &self.nodes[stack[sp]];
+        let enter = |n: &Node| {
             let reach = if symmetric { r.max(n.rmax) } else { r };
-            if self.box_gap2(&n.lo, &n.hi, &lo, &hi) >= reach * reach {
-                continue;
+            self.box_gap2(&n.lo, &n.hi, &lo, &hi) < reach * reach
+        };
+        self.traverse(enter, |k| {
+            let lim = if symmetric { r.max(self.radius[k]) } else { r };
+            if self.box_gap2(&self.pts[k], &self.pts[k], &lo, &hi) < lim * lim {
+                f(self.order[k]);
             }
-            if n.left == 0 {
-                for k in n.start..n.end {
-                    let lim = if symmetric { r.max(self.radius[k]) } else { r };
-                    if self.box_gap2(&self.pts[k], &self.pts[k], &lo, &hi) < lim * lim {
-                        f(self.order[k]);
-                    }
-                }
-            } else {
-                stack[sp] = n.right;
-                stack[sp + 1] = n.left;
-                sp += 2;
-            }
-        }
+        });
     }
 
     /// Every point within distance `< r` of `x` (gather), in tree order.
