@@ -6,12 +6,16 @@
 //!   global ID (`tree::Ordering`). A rank's tree over its own gas and its ghosts, built in the
 //!   cube of all gas, therefore visits a target's neighbours in the one-rank tree's order, with
 //!   the same separations, so every sum is formed in the same order from the same numbers.
-//! - Ghosts are chosen by **request boxes**: a rank groups its targets by the largest cells of
-//!   its own tree with at most [`REQUEST_SIZE`] particles, and sends every other rank each
-//!   group's tight box with the group's largest search radius. The other rank returns its gas within that radius of the
-//!   box — for the force loop, within max(radius, its own 2h) (the gather–scatter condition
-//!   |r_ab| < max(2h_a, 2h_b)). The distances are lower bounds, enlarged by 10⁻⁹, so
-//!   rounding can only add ghosts, never lose one.
+//! - Ghosts are chosen by **requests**: a rank groups its targets by the largest cells of its
+//!   own tree with at most [`REQUEST_SIZE`] particles, and sends every other rank each group's
+//!   targets (position, search radius) with their tight box. The other rank walks its tree with
+//!   the box and tests each particle it finds against the targets themselves, with the walks'
+//!   own separations: it returns exactly the particles within a target's radius — for the force
+//!   loop within max(radius, its own 2h), the gather–scatter condition |r_ab| < max(2h_a, 2h_b).
+//!   The limits are enlarged by 10⁻⁹, so rounding can only add a ghost, never lose one.
+//!   (Boxes alone, tested against the box's largest radius, imported up to 4× the needed set
+//!   next to a dense clump.) The requests are all-gathered: O(targets) words per rank, which is
+//!   fine for a few ranks; many ranks need them sent only to the ranks whose domain they reach.
 //! - **Density:** h is not known before the iteration. The first request uses 1.2 × 2h of the
 //!   guess, enlarged by [`FIRST_MARGIN`]; every result reports the largest radius it searched
 //!   (`DensityResult::searched`). A target that searched beyond what its box covered is solved
@@ -30,9 +34,9 @@ use super::{GasState, SphParams};
 use crate::parallel::{gather_all, on_own_domain, Comm, Pack, Reduce};
 use crate::tree::{Boundary, Cube, Ordering, Tree};
 
-/// Particles per request cell at most: smaller boxes import fewer ghosts and cost more walks
-/// (16 against 64: the largest force import of the ghost_sizes table fell from 3.3× to 2.3× a
-/// rank's own gas).
+/// Particles per request cell at most: the box prunes the other rank's tree before each
+/// candidate is tested against the cell's targets, so smaller cells mean fewer candidates and
+/// more boxes.
 pub const REQUEST_SIZE: usize = 16;
 
 /// Relative enlargement of the request radii against rounding in the box distances.
@@ -62,12 +66,15 @@ pub struct OwnGas<'a> {
     pub h: &'a [f64],
 }
 
-/// A request: the tight box of a group of targets and the radius around it they may search.
-#[derive(Debug, Clone, Copy)]
+/// A request: a group of targets (position, search radius), the tight box of their positions
+/// and their largest radius. The box prunes the other rank's tree; each candidate it finds is
+/// then tested against the targets themselves.
+#[derive(Debug, Clone)]
 struct Request {
     lo: [f64; 3],
     hi: [f64; 3],
     radius: f64,
+    targets: Vec<([f64; 3], f64)>,
 }
 
 impl Pack for Request {
@@ -75,9 +82,11 @@ impl Pack for Request {
         self.lo.pack(out);
         self.hi.pack(out);
         self.radius.pack(out);
+        self.targets.pack(out);
     }
     fn unpack(w: &mut &[f64]) -> Self {
-        Request { lo: <[f64; 3]>::unpack(w), hi: <[f64; 3]>::unpack(w), radius: f64::unpack(w) }
+        let (lo, hi, radius) = (<[f64; 3]>::unpack(w), <[f64; 3]>::unpack(w), f64::unpack(w));
+        Request { lo, hi, radius, targets: Vec::unpack(w) }
     }
 }
 
@@ -89,30 +98,48 @@ fn ordering<'a>(comm: &dyn Comm, pos: &[[f64; 3]], id: &'a [u64]) -> (Option<Ord
     (cube.map(|cube| Ordering { cube, id: Some(id) }), n[0] as usize)
 }
 
-/// Request boxes of `targets` (indices into `pos`): one per node of `tree` (built over `pos`)
-/// of at most [`REQUEST_SIZE`] points that holds targets, the tight box of its targets with
-/// their largest `radius(target)`. Nodes are compact cells; consecutive targets in Morton order
-/// would not be (a group across one of the curve's jumps would span the domain).
+/// Requests for `targets` (indices into `pos`): one per cell of `tree` (built over `pos`)
+/// that holds targets, with their positions and `radius(target)`. A cell is the largest node
+/// with at most [`REQUEST_SIZE`] particles: nodes are compact, where consecutive targets in
+/// Morton order would not be (a group across one of the curve's jumps spans the domain).
 fn requests(tree: &Tree, pos: &[[f64; 3]], targets: &[usize], radius: impl Fn(usize) -> f64) -> Vec<Request> {
     let mut wanted = vec![false; pos.len()];
     targets.iter().for_each(|&i| wanted[i] = true);
-    tree.cells(REQUEST_SIZE)
+    tree.cells(|cell| cell.len() <= REQUEST_SIZE)
         .into_iter()
         .filter_map(|cell| {
             let g: Vec<usize> = tree.order()[cell].iter().copied().filter(|&i| wanted[i]).collect();
             (!g.is_empty()).then(|| {
                 let (lo, hi) = Cube::bounds(&g.iter().map(|&i| pos[i]).collect::<Vec<_>>());
-                Request { lo, hi, radius: g.iter().map(|&i| radius(i)).fold(0.0, f64::max) }
+                let targets: Vec<([f64; 3], f64)> = g.iter().map(|&i| (pos[i], radius(i))).collect();
+                Request { lo, hi, radius: targets.iter().map(|t| t.1).fold(0.0, f64::max), targets }
             })
         })
         .collect()
 }
 
-/// For every other rank, the indices of this rank's gas (ascending) that its requests reach:
-/// `tree` is this rank's own gas, with its 2h as radii when `symmetric`.
-fn selection(comm: &dyn Comm, tree: &Tree, n_own: usize, mine: &[Request], symmetric: bool) -> Vec<Vec<usize>> {
+/// For every other rank, the indices of this rank's gas (ascending) that its requests need:
+/// every own particle b with |x_a − x_b| < r_a of a target a — or, when `symmetric`, below
+/// max(r_a, support_b), the force loop's condition. `tree` is this rank's own gas with
+/// `support` (2h) as radii when `symmetric`; separations are the walks' own (minimum image),
+/// and the limits are enlarged by 10⁻⁹, so rounding can only add a ghost.
+fn selection(
+    comm: &dyn Comm,
+    tree: &Tree,
+    pos: &[[f64; 3]],
+    support: &[f64],
+    mine: &[Request],
+    symmetric: bool,
+) -> Vec<Vec<usize>> {
     let all = gather_all(comm, mine);
-    let mut marks = vec![false; n_own];
+    let bound = tree.boundary();
+    let mut marks = vec![false; pos.len()];
+    let needed = |j: usize, q: &Request| {
+        q.targets.iter().any(|&(x, r)| {
+            let lim = if symmetric { r.max(support[j]) } else { r };
+            bound.separation(x, pos[j]).1 < lim * (1.0 + MARGIN)
+        })
+    };
     all.iter()
         .enumerate()
         .map(|(r, reqs)| {
@@ -121,9 +148,11 @@ fn selection(comm: &dyn Comm, tree: &Tree, n_own: usize, mine: &[Request], symme
             }
             marks.iter_mut().for_each(|m| *m = false);
             for q in reqs {
-                tree.for_each_near_box(q.lo, q.hi, q.radius * (1.0 + MARGIN), symmetric, |j| marks[j] = true);
+                tree.for_each_near_box(q.lo, q.hi, q.radius * (1.0 + MARGIN), symmetric, |j| {
+                    marks[j] = marks[j] || needed(j, q);
+                });
             }
-            (0..n_own).filter(|&j| marks[j]).collect()
+            (0..pos.len()).filter(|&j| marks[j]).collect()
         })
         .collect()
 }
@@ -244,7 +273,7 @@ pub fn density_across(
     for rounds in 1.. {
         let targets: Vec<usize> = todo.iter().map(|&t| active[t]).collect();
         let reqs = requests(&own_tree, gas.pos, &targets, |i| covered[i]);
-        let send = selection(comm, &own_tree, n_own, &reqs, false);
+        let send = selection(comm, &own_tree, gas.pos, &[], &reqs, false);
         let rows: Vec<DensityRow> = trade(comm, &send, |j| (gas.id[j], gas.pos[j], gas.vel[j], gas.mass[j]));
         rows.into_iter().filter(|r| known.insert(r.0)).for_each(|r| cloud.push_density(r));
         let tree = cloud.tree(&vec![0.0; cloud.pos.len()], boundary, order.cube).with_total(total);
@@ -284,7 +313,7 @@ pub fn force_across(
     let support: Vec<f64> = f.h.iter().map(|h| 2.0 * h).collect();
     let own_tree = Tree::build_ordered(f.pos, &support, None, boundary, Some(order));
     let reqs = requests(&own_tree, f.pos, active, |i| support[i]);
-    let send = selection(comm, &own_tree, n_own, &reqs, true);
+    let send = selection(comm, &own_tree, f.pos, &support, &reqs, true);
     let rows: Vec<ForceRow> = trade(comm, &send, |j| {
         let st = &f.state;
         let fields = ([f.mass[j], f.h[j], f.rho[j], f.u[j]], f.omega[j]);
