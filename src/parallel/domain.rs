@@ -237,14 +237,7 @@ pub fn migrate<T: Pack>(comm: &dyn Comm, items: Vec<T>, dest: impl Fn(&T) -> usi
     drop(items);
     let got = comm.all_to_all(&send);
     drop(send);
-    let mut out = Vec::new();
-    for words in got {
-        let mut w = &words[..];
-        while !w.is_empty() {
-            out.push(T::unpack(&mut w));
-        }
-    }
-    out
+    super::unpack_all(got)
 }
 
 #[cfg(test)]

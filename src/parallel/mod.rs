@@ -363,6 +363,19 @@ pub fn gather_all<T: Pack>(comm: &dyn Comm, items: &[T]) -> Vec<Vec<T>> {
         .collect()
 }
 
+/// The items in the words every rank sent (an all-to-all's result), in rank order and each
+/// rank's own order.
+pub fn unpack_all<T: Pack>(got: Vec<Vec<f64>>) -> Vec<T> {
+    let mut out = Vec::new();
+    for words in got {
+        let mut w = &words[..];
+        while !w.is_empty() {
+            out.push(T::unpack(&mut w));
+        }
+    }
+    out
+}
+
 /// Start of every rank's share of `n` items (and `n` at the end): contiguous, equal counts.
 pub fn equal_shares(n: usize, ranks: usize) -> Vec<usize> {
     (0..=ranks).map(|r| r * n / ranks).collect()

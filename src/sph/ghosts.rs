@@ -31,7 +31,7 @@
 use super::density::{density, DensityInput, DensityResult};
 use super::force::{force, ForceInput, ForceSum};
 use super::{GasState, SphParams};
-use crate::parallel::{gather_all, on_own_domain, Comm, Pack, Reduce};
+use crate::parallel::{gather_all, on_own_domain, unpack_all, Comm, Pack, Reduce};
 use crate::tree::{Boundary, Cube, Ordering, Tree};
 
 /// Particles per request cell at most: the box prunes the other rank's tree before each
@@ -167,15 +167,7 @@ fn trade<T: Pack>(comm: &dyn Comm, send: &[Vec<usize>], row: impl Fn(usize) -> T
             w
         })
         .collect();
-    let got = comm.all_to_all(&words);
-    let mut out = Vec::new();
-    for w in got {
-        let mut r = &w[..];
-        while !r.is_empty() {
-            out.push(T::unpack(&mut r));
-        }
-    }
-    out
+    unpack_all(comm.all_to_all(&words))
 }
 
 /// Results of a loop across ranks for this rank's targets, with what it cost in ghosts.
@@ -390,6 +382,32 @@ impl Sample {
     }
 }
 
+impl Sample {
+    /// Indices of the particles in the Morton order of their bounding cube (what a cut into
+    /// domains follows).
+    pub fn morton_order(&self) -> Vec<usize> {
+        let (lo, hi) = Cube::bounds(&self.pos);
+        let cube = Cube::of_bounds(&lo, &hi);
+        let mut by_key: Vec<usize> = (0..self.pos.len()).collect();
+        by_key.sort_by_key(|&i| cube.key(&self.pos[i]));
+        by_key
+    }
+
+    /// The particles `mine` (ascending) as a rank's own gas, with their global IDs (indices).
+    pub fn share(&self, mine: &[usize]) -> (Sample, Vec<u64>) {
+        let pick = |v: &[f64]| mine.iter().map(|&i| v[i]).collect::<Vec<f64>>();
+        let pick3 = |v: &[[f64; 3]]| mine.iter().map(|&i| v[i]).collect::<Vec<_>>();
+        let own = Sample {
+            pos: pick3(&self.pos),
+            vel: pick3(&self.vel),
+            mass: pick(&self.mass),
+            u: pick(&self.u),
+            bin: mine.iter().map(|&i| self.bin[i]).collect(),
+        };
+        (own, mine.iter().map(|&i| i as u64).collect())
+    }
+}
+
 /// h and ρ after a density pass over `set` (results `d`) from `h_in`; ρ = 1 elsewhere.
 fn updated(h_in: &[f64], set: &[usize], d: &[DensityResult]) -> (Vec<f64>, Vec<f64>) {
     let (mut h, mut rho) = (h_in.to_vec(), vec![1.0; h_in.len()]);
@@ -455,10 +473,7 @@ pub fn compare_with_one_rank(
     cuts: &[f64],
 ) -> [usize; 3] {
     let n = g.pos.len();
-    let (lo, hi) = Cube::bounds(&g.pos);
-    let cube = Cube::of_bounds(&lo, &hi);
-    let mut by_key: Vec<usize> = (0..n).collect();
-    by_key.sort_by_key(|&i| cube.key(&g.pos[i]));
+    let by_key = g.morton_order();
     let bounds: Vec<usize> =
         std::iter::once(0).chain(cuts.iter().map(|c| (c * n as f64) as usize)).chain([n]).collect();
     assert_eq!(bounds.len(), comm.size() + 1, "one cut fewer than ranks");
@@ -466,18 +481,10 @@ pub fn compare_with_one_rank(
     let (d_one, f_one) = density_then_force(comm, par, g, None, h_in, set, b, h0);
     let mut mine = by_key[bounds[comm.rank()]..bounds[comm.rank() + 1]].to_vec();
     mine.sort_unstable();
-    let pick = |v: &[f64]| mine.iter().map(|&i| v[i]).collect::<Vec<f64>>();
-    let pick3 = |v: &[[f64; 3]]| mine.iter().map(|&i| v[i]).collect::<Vec<_>>();
-    let own = Sample {
-        pos: pick3(&g.pos),
-        vel: pick3(&g.vel),
-        mass: pick(&g.mass),
-        u: pick(&g.u),
-        bin: mine.iter().map(|&i| g.bin[i]).collect(),
-    };
-    let id: Vec<u64> = mine.iter().map(|&i| i as u64).collect();
+    let (own, id) = g.share(&mine);
     let local_set: Vec<usize> = (0..mine.len()).filter(|&k| set.binary_search(&mine[k]).is_ok()).collect();
-    let (d, f) = density_then_force(comm, par, &own, Some(&id), &pick(h_in), &local_set, b, h0);
+    let h_own: Vec<f64> = mine.iter().map(|&i| h_in[i]).collect();
+    let (d, f) = density_then_force(comm, par, &own, Some(&id), &h_own, &local_set, b, h0);
     let mut count = [local_set.len() as f64, 0.0, 0.0];
     for (k, &l) in local_set.iter().enumerate() {
         let t = set.binary_search(&mine[l]).expect("a target");
@@ -568,10 +575,7 @@ mod sizes {
         for (name, b) in [("open", Boundary::open()), ("periodic", Boundary::periodic([1.0; 3]))] {
             let g = Sample::clumpy(n, b, 3);
             let h0 = super::super::density::initial_h(&g.pos, &par);
-            let (lo, hi) = Cube::bounds(&g.pos);
-            let cube = Cube::of_bounds(&lo, &hi);
-            let mut by_key: Vec<usize> = (0..n).collect();
-            by_key.sort_by_key(|&i| cube.key(&g.pos[i]));
+            let by_key = g.morton_order();
             // the neighbours a rank's targets truly have on other ranks, from the one-rank tree
             let all: Vec<usize> = (0..n).collect();
             let tree = Tree::build(&g.pos, &vec![0.0; n], None, b);
@@ -582,11 +586,8 @@ mod sizes {
                 let rows = run_local(ranks, |c| {
                     let mut mine = by_key[c.rank() * n / ranks..(c.rank() + 1) * n / ranks].to_vec();
                     mine.sort_unstable();
-                    let pick = |v: &[f64]| mine.iter().map(|&i| v[i]).collect::<Vec<f64>>();
-                    let pick3 = |v: &[[f64; 3]]| mine.iter().map(|&i| v[i]).collect::<Vec<_>>();
-                    let (pos, vel, mass, u) = (pick3(&g.pos), pick3(&g.vel), pick(&g.mass), pick(&g.u));
-                    let bin: Vec<u8> = mine.iter().map(|&i| g.bin[i]).collect();
-                    let id: Vec<u64> = mine.iter().map(|&i| i as u64).collect();
+                    let (own, id) = g.share(&mine);
+                    let Sample { pos, vel, mass, u, bin } = own;
                     let all: Vec<usize> = (0..mine.len()).collect();
                     let zeros = vec![0.0; mine.len()];
                     let own = OwnGas { id: &id, pos: &pos, vel: &vel, mass: &mass, h: &zeros };
