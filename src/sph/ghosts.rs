@@ -105,7 +105,7 @@ fn ordering<'a>(comm: &dyn Comm, pos: &[[f64; 3]], id: &'a [u64]) -> (Option<Ord
 fn requests(tree: &Tree, pos: &[[f64; 3]], targets: &[usize], radius: impl Fn(usize) -> f64) -> Vec<Request> {
     let mut wanted = vec![false; pos.len()];
     targets.iter().for_each(|&i| wanted[i] = true);
-    tree.cells(|cell| cell.len() <= REQUEST_SIZE)
+    tree.cells(REQUEST_SIZE)
         .into_iter()
         .filter_map(|cell| {
             let g: Vec<usize> = tree.order()[cell].iter().copied().filter(|&i| wanted[i]).collect();

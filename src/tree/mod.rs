@@ -198,15 +198,14 @@ impl Tree {
         self.total
     }
 
-    /// The point ranges (in tree order, see [`Tree::order`]) of the largest nodes that are
-    /// leaves or that `accept` takes (given their range): cells that together hold every point
-    /// once, descending from the root.
-    pub fn cells(&self, accept: impl Fn(std::ops::Range<usize>) -> bool) -> Vec<std::ops::Range<usize>> {
+    /// The point ranges (in tree order, see [`Tree::order`]) of the largest nodes holding at
+    /// most `max` points (or leaves): compact cells that together hold every point once.
+    pub fn cells(&self, max: usize) -> Vec<std::ops::Range<usize>> {
         let mut out = Vec::new();
         let mut stack = if self.nodes.is_empty() { vec![] } else { vec![0] };
         while let Some(id) = stack.pop() {
             let n = &self.nodes[id];
-            if n.left == 0 || accept(n.start..n.end) {
+            if n.left == 0 || n.end - n.start <= max {
                 out.push(n.start..n.end);
             } else {
                 stack.extend([n.right, n.left]);
