@@ -133,7 +133,8 @@ enum Cmd {
     /// holding only its share of a Plummer sphere, must give forces bit-identical to the
     /// one-rank tree, the PM mesh in slabs (a 32³ mesh of a clustered periodic box) the
     /// one-rank mesh's long-range forces, and the SPH density and force loops with ghosts (a
-    /// clumpy periodic gas of at most 20,000 particles) the one-rank results.
+    /// clumpy periodic gas of at most 20,000 particles), pure hydro and with every MHD term, the
+    /// one-rank results.
     Selfcheck {
         /// Particles in the Plummer sphere.
         #[arg(long, default_value_t = 20000)]
@@ -325,8 +326,10 @@ fn dispatch(cmd: Cmd, quiet: bool) -> Result<()> {
                 .map_err(|e| anyhow::anyhow!("selfcheck failed: {e}"))?;
             let sph = frozenflux::sph::ghosts::selfcheck(world, n.min(20_000), seed)
                 .map_err(|e| anyhow::anyhow!("selfcheck failed: {e}"))?;
+            let mhd = frozenflux::mhd::hooks::selfcheck(world, n.min(20_000), seed)
+                .map_err(|e| anyhow::anyhow!("selfcheck failed: {e}"))?;
             if frozenflux::parallel::is_root() {
-                println!("{tree}\n{pm}\n{sph}");
+                println!("{tree}\n{pm}\n{sph}\n{mhd}");
             }
             Ok(())
         }

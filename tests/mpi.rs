@@ -129,7 +129,7 @@ fn periodic_treepm_box_on_two_ranks_is_bit_identical_to_one() {
 }
 
 /// The distributed gravity tree (MPI stage 2, `gravity::tree::dist`), the slab PM mesh and the
-/// SPH loops with ghosts (`sph::ghosts`) on two real MPI ranks, each holding only its share:
+/// SPH loops with ghosts (`sph::ghosts`, hydro and MHD) on two real MPI ranks, each holding only its share:
 /// results bit-identical to one rank's (`frozenflux selfcheck`).
 #[cfg(feature = "mpi")]
 #[test]
@@ -145,4 +145,5 @@ fn the_distributed_tree_on_two_ranks_gives_the_one_rank_forces() {
     assert!(text.contains("on 2 ranks: forces and potentials bit-identical"), "{text}");
     assert!(text.contains("on 2 ranks: long-range forces and potentials bit-identical"), "{text}");
     assert!(text.contains("on 2 ranks: densities and hydro forces bit-identical to one rank"), "{text}");
+    assert!(text.contains("on 2 ranks: ∇·B, dB/dt and magnetic forces bit-identical to one rank"), "{text}");
 }

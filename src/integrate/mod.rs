@@ -637,7 +637,7 @@ impl Integrator {
             let inp = DensityInput { pos: sph_pos, vel: sph_vel, mass: &self.p.mass[..ng], h: &self.p.gas.h };
             match &self.mhd {
                 Some(_) => {
-                    let hook = crate::mhd::hooks::DivB { b: &self.p.gas.b };
+                    let hook = crate::mhd::hooks::DivB { b: &self.p.gas.b[..] };
                     let res = density_with(&self.par, &tree, &inp, &hook, chunk, h_default);
                     self.store_density(chunk, &res, |&div_b| div_b);
                 }
@@ -725,7 +725,7 @@ impl Integrator {
             match self.mhd {
                 Some(m) => {
                     let g = &self.p.gas;
-                    let hook = crate::mhd::hooks::MhdForce { par: &m, b: &g.b, psi: &g.psi };
+                    let hook = crate::mhd::hooks::MhdForce { par: &m, b: &g.b[..], psi: &g.psi[..] };
                     let sums = force_with(&self.par, tree, &inp, &hook, chunk);
                     for (&a, s) in chunk.iter().zip(sums) {
                         let g = &mut self.p.gas;

@@ -117,7 +117,7 @@ impl MhdParams {
     /// Price & Monaghan 2005, or with `mhd.resistivity_signal = "shear"` Phantom's |v_ab × r̂|,
     /// which vanishes in 1D). `psi_a`, `psi_b` are the
     /// stored ψ̃ = ψ/c_h (read only with cleaning; ψ = ψ̃ × [`Side::c`]).
-    #[inline]
+    #[inline(always)] // (into the generic MhdForce hook: a call per pair cost 2% of a field-loop run)
     #[allow(clippy::too_many_arguments)]
     pub fn pair(
         &self,

@@ -416,7 +416,7 @@ mod tests {
             let tree = Tree::build(&p.pos, &vec![0.0; ng], None, Boundary::periodic(BOX));
             let inp = DensityInput { pos: &p.pos, vel: &p.vel, mass: &p.mass, h: &p.gas.h };
             let all: Vec<usize> = (0..ng).collect();
-            let hook = crate::mhd::hooks::DivB { b: &p.gas.b };
+            let hook = crate::mhd::hooks::DivB { b: &p.gas.b[..] };
             let d = crate::sph::density::density_with(&par, &tree, &inp, &hook, &all, 0.1);
             let b0 = A0 * (4.0 * PI).sqrt();
             d.iter().map(|r| r.h * r.extra.abs() / b0).fold(0.0, f64::max)

@@ -24,12 +24,19 @@
 //! - **Force:** one request with the final 2h; the ghosts bring their h, ρ, u, Ω, pressure,
 //!   wave speed, viscosity switch and time bin.
 //!
+//! - **Hooks:** a hook's per-particle inputs (MHD's B, and ψ̃ in the force loop) travel with the
+//!   ghosts as its [`Travels::row`], and the loops run with [`Travels::extended`], the hook over
+//!   own particles then ghosts (`density_across_with`, `force_across_with`).
+//!
 //! The loops inside run on the rank's own targets (`parallel::on_own_domain`), so this works on
-//! real MPI ranks too (`frozenflux selfcheck`). Not yet (docs/PERFORMANCE.md, MPI): the hooks'
-//! extra fields (MHD's B, ψ) do not travel, and the run's integrator does not hold domains.
+//! real MPI ranks too (`frozenflux selfcheck`). Not yet (docs/PERFORMANCE.md, MPI): the run's
+//! integrator does not hold domains.
 
-use super::density::{density, DensityInput, DensityResult};
-use super::force::{force, ForceInput, ForceSum};
+#[cfg(test)]
+use super::density::density;
+use super::density::{density_with, DensityInput, DensityResult};
+use super::force::{force_with, ForceInput, ForceSum};
+use super::hooks::{DensityHook, ForceHook, NoHook, Travels};
 use super::{GasState, SphParams};
 use crate::parallel::{gather_all, on_own_domain, unpack_all, Comm, Pack, Reduce};
 use crate::tree::{Boundary, Cube, Ordering, Tree};
@@ -231,8 +238,8 @@ impl Cloud {
 }
 
 /// The density loop for this rank's `active` gas (indices into `gas`), bit-identical to one
-/// rank's [`density`] over all ranks' gas with the same `h_guess_default`. Collective: every
-/// rank calls it, with or without targets.
+/// rank's [`density`](super::density::density) over all ranks' gas with the same `h_guess_default`. Collective: every
+/// rank calls it, with or without targets. Pure hydro: [`density_across_with`] and [`NoHook`].
 pub fn density_across(
     comm: &dyn Comm,
     par: &SphParams,
@@ -241,6 +248,24 @@ pub fn density_across(
     active: &[usize],
     h_guess_default: f64,
 ) -> Across<DensityResult> {
+    density_across_with(comm, par, gas, &NoHook, boundary, active, h_guess_default)
+}
+
+/// [`density_across`] with the sums of `hook` (over this rank's gas): the hook's rows travel
+/// with the density ghosts, and the result equals one rank's [`density_with`] bit for bit.
+pub fn density_across_with<H>(
+    comm: &dyn Comm,
+    par: &SphParams,
+    gas: &OwnGas,
+    hook: &H,
+    boundary: Boundary,
+    active: &[usize],
+    h_guess_default: f64,
+) -> Across<DensityResult<H::Sum>>
+where
+    H: DensityHook + Travels,
+    H::Extended: DensityHook<Sum = H::Sum>,
+{
     let n_own = gas.pos.len();
     let (order, total) = ordering(comm, gas.pos, gas.id);
     let Some(order) = order else { return Across::default() };
@@ -261,16 +286,22 @@ pub fn density_across(
         h: gas.h.to_vec(),
         ..Cloud::default()
     };
+    let mut hook_rows = Vec::new();
     let mut known: std::collections::HashSet<u64> = gas.id.iter().copied().collect();
     for rounds in 1.. {
         let targets: Vec<usize> = todo.iter().map(|&t| active[t]).collect();
         let reqs = requests(&own_tree, gas.pos, &targets, |i| covered[i]);
         let send = selection(comm, &own_tree, gas.pos, &[], &reqs, false);
-        let rows: Vec<DensityRow> = trade(comm, &send, |j| (gas.id[j], gas.pos[j], gas.vel[j], gas.mass[j]));
-        rows.into_iter().filter(|r| known.insert(r.0)).for_each(|r| cloud.push_density(r));
+        let rows: Vec<(DensityRow, H::Row)> =
+            trade(comm, &send, |j| ((gas.id[j], gas.pos[j], gas.vel[j], gas.mass[j]), hook.row(j)));
+        for (r, extra) in rows.into_iter().filter(|r| known.insert(r.0 .0)) {
+            cloud.push_density(r);
+            hook_rows.push(extra);
+        }
         let tree = cloud.tree(&vec![0.0; cloud.pos.len()], boundary, order.cube).with_total(total);
         let inp = DensityInput { pos: &cloud.pos, vel: &cloud.vel, mass: &cloud.mass, h: &cloud.h };
-        let res = on_own_domain(|| density(par, &tree, &inp, &targets, h_guess_default));
+        let over = hook.extended(hook_rows.clone());
+        let res = on_own_domain(|| density_with(par, &tree, &inp, &over, &targets, h_guess_default));
         let mut again = Vec::new();
         for ((&t, &i), r) in todo.iter().zip(&targets).zip(res) {
             // (the request radius is enlarged by MARGIN, which covers this slack)
@@ -290,7 +321,8 @@ pub fn density_across(
 }
 
 /// The force loop for this rank's `active` gas (`f` holds this rank's gas, `ids` their global
-/// IDs), bit-identical to one rank's [`force`] over all ranks' gas. Collective.
+/// IDs), bit-identical to one rank's [`force`](super::force::force) over all ranks' gas. Collective. Pure hydro:
+/// [`force_across_with`] and [`NoHook`].
 pub fn force_across(
     comm: &dyn Comm,
     par: &SphParams,
@@ -299,6 +331,24 @@ pub fn force_across(
     boundary: Boundary,
     active: &[usize],
 ) -> Across<ForceSum> {
+    force_across_with(comm, par, ids, f, &NoHook, boundary, active)
+}
+
+/// [`force_across`] with the terms of `hook` (over this rank's gas): the hook's rows travel with
+/// the force ghosts, and the sums equal one rank's [`force_with`] bit for bit.
+pub fn force_across_with<H>(
+    comm: &dyn Comm,
+    par: &SphParams,
+    ids: &[u64],
+    f: &ForceInput,
+    hook: &H,
+    boundary: Boundary,
+    active: &[usize],
+) -> Across<ForceSum<H::Sum>>
+where
+    H: ForceHook + Travels,
+    H::Extended: ForceHook<Sum = H::Sum>,
+{
     let n_own = f.pos.len();
     let (order, _) = ordering(comm, f.pos, ids);
     let Some(order) = order else { return Across::default() };
@@ -306,10 +356,10 @@ pub fn force_across(
     let own_tree = Tree::build_ordered(f.pos, &support, None, boundary, Some(order));
     let reqs = requests(&own_tree, f.pos, active, |i| support[i]);
     let send = selection(comm, &own_tree, f.pos, &support, &reqs, true);
-    let rows: Vec<ForceRow> = trade(comm, &send, |j| {
+    let rows: Vec<(ForceRow, H::Row)> = trade(comm, &send, |j| {
         let st = &f.state;
         let fields = ([f.mass[j], f.h[j], f.rho[j], f.u[j]], f.omega[j]);
-        (ids[j], f.pos[j], f.vel[j], fields, ([st.p[j], st.c[j], st.f_visc[j]], f.bin[j]))
+        ((ids[j], f.pos[j], f.vel[j], fields, ([st.p[j], st.c[j], st.f_visc[j]], f.bin[j])), hook.row(j))
     });
     let mut cloud = Cloud {
         id: ids.to_vec(),
@@ -323,7 +373,12 @@ pub fn force_across(
         bin: f.bin.to_vec(),
         state: f.state.clone(),
     };
-    rows.into_iter().for_each(|r| cloud.push_force(r));
+    let mut hook_rows = Vec::with_capacity(rows.len());
+    for (r, extra) in rows {
+        cloud.push_force(r);
+        hook_rows.push(extra);
+    }
+    let over = hook.extended(hook_rows);
     let support: Vec<f64> = cloud.h.iter().map(|h| 2.0 * h).collect();
     let tree = cloud.tree(&support, boundary, order.cube);
     let c = &cloud;
@@ -339,7 +394,7 @@ pub fn force_across(
         bin: &c.bin,
         hubble: f.hubble,
     };
-    let results = on_own_domain(|| force(par, &tree, &inp, active));
+    let results = on_own_domain(|| force_with(par, &tree, &inp, &over, active));
     Across { results, ghosts: c.pos.len() - n_own, rounds: 1 }
 }
 
@@ -409,7 +464,7 @@ impl Sample {
 }
 
 /// h and ρ after a density pass over `set` (results `d`) from `h_in`; ρ = 1 elsewhere.
-fn updated(h_in: &[f64], set: &[usize], d: &[DensityResult]) -> (Vec<f64>, Vec<f64>) {
+fn updated<E>(h_in: &[f64], set: &[usize], d: &[DensityResult<E>]) -> (Vec<f64>, Vec<f64>) {
     let (mut h, mut rho) = (h_in.to_vec(), vec![1.0; h_in.len()]);
     for (&i, r) in set.iter().zip(d) {
         (h[i], rho[i]) = (r.h, r.rho);
@@ -417,30 +472,66 @@ fn updated(h_in: &[f64], set: &[usize], d: &[DensityResult]) -> (Vec<f64>, Vec<f
     (h, rho)
 }
 
+/// The hooks of a check over the particles `idx` (indices into the whole sample, in the order
+/// the loops index them): what [`compare_with_one_rank_with`] builds for one rank (all of the
+/// sample) and for each rank's share.
+pub trait CheckHooks: Sync {
+    /// The density loop's hook.
+    type Density: DensityHook<Sum = <Self::DensityGhosted as DensityHook>::Sum>
+        + Travels<Extended = Self::DensityGhosted>;
+    /// [`Self::Density`] over own particles then ghosts.
+    type DensityGhosted: DensityHook;
+    /// The force loop's hook.
+    type Force: ForceHook<Sum = <Self::ForceGhosted as ForceHook>::Sum> + Travels<Extended = Self::ForceGhosted>;
+    /// [`Self::Force`] over own particles then ghosts.
+    type ForceGhosted: ForceHook;
+    /// The hooks over the sample's particles `idx`.
+    fn over(&self, idx: &[usize]) -> (Self::Density, Self::Force);
+}
+
+/// Pure hydrodynamics in a check.
+impl CheckHooks for NoHook {
+    type Density = NoHook;
+    type DensityGhosted = NoHook;
+    type Force = NoHook;
+    type ForceGhosted = NoHook;
+    fn over(&self, _: &[usize]) -> (NoHook, NoHook) {
+        (NoHook, NoHook)
+    }
+}
+
+/// One check's results: density and force loops for the targets.
+type Checked<C> = (
+    Vec<DensityResult<<<C as CheckHooks>::Density as DensityHook>::Sum>>,
+    Vec<ForceSum<<<C as CheckHooks>::Force as ForceHook>::Sum>>,
+);
+
 /// A density pass over `set` of `g` from `h_in`, then the force loop for `set` (with Ω = 1 and
-/// no ∇·v, ∇×v in the state): on one rank with `ids` None and all of `g`, or across ranks with
-/// `g` this rank's gas and `ids` their global IDs.
+/// no ∇·v, ∇×v in the state), with the hooks `hooks` over `idx` (the sample's indices of `g`):
+/// on one rank with `ids` None and all of `g`, or across ranks with `g` this rank's gas and
+/// `ids` their global IDs.
 #[allow(clippy::too_many_arguments)]
-fn density_then_force(
+fn density_then_force<C: CheckHooks>(
     comm: &dyn Comm,
     par: &SphParams,
-    g: &Sample,
+    (g, idx, hooks): (&Sample, &[usize], &C),
     ids: Option<&[u64]>,
     h_in: &[f64],
     set: &[usize],
     b: Boundary,
     h0: f64,
-) -> (Vec<DensityResult>, Vec<ForceSum>) {
+) -> Checked<C> {
     let n = g.pos.len();
+    let (dh, fh) = hooks.over(idx);
     let d = match ids {
         None => {
             let tree = Tree::build(&g.pos, &vec![0.0; n], None, b);
             let inp = DensityInput { pos: &g.pos, vel: &g.vel, mass: &g.mass, h: h_in };
-            on_own_domain(|| density(par, &tree, &inp, set, h0))
+            on_own_domain(|| density_with(par, &tree, &inp, &dh, set, h0))
         }
         Some(id) => {
             let own = OwnGas { id, pos: &g.pos, vel: &g.vel, mass: &g.mass, h: h_in };
-            density_across(comm, par, &own, b, set, h0).results
+            density_across_with(comm, par, &own, &dh, b, set, h0).results
         }
     };
     let (h, rho) = updated(h_in, set, &d);
@@ -451,9 +542,9 @@ fn density_then_force(
     let fs = match ids {
         None => {
             let tree = Tree::build(&g.pos, &h.iter().map(|h| 2.0 * h).collect::<Vec<_>>(), None, b);
-            on_own_domain(|| force(par, &tree, &f, set))
+            on_own_domain(|| force_with(par, &tree, &f, &fh, set))
         }
-        Some(id) => force_across(comm, par, id, &f, b, set).results,
+        Some(id) => force_across_with(comm, par, id, &f, &fh, b, set).results,
     };
     (d, fs)
 }
@@ -462,11 +553,26 @@ fn density_then_force(
 /// order (ranks cut at the fractions `cuts`, one fewer than the ranks), runs the loops across
 /// ranks for its targets in `set` and compares them with one rank's loops over all of `g`.
 /// Returns (targets compared, density results differing, force sums differing), summed over
-/// the ranks. Collective.
+/// the ranks. Pure hydro: [`compare_with_one_rank_with`] with [`NoHook`]. Collective.
 pub fn compare_with_one_rank(
     comm: &dyn Comm,
     par: &SphParams,
     g: &Sample,
+    h_in: &[f64],
+    set: &[usize],
+    b: Boundary,
+    cuts: &[f64],
+) -> [usize; 3] {
+    compare_with_one_rank_with(comm, par, g, &NoHook, h_in, set, b, cuts)
+}
+
+/// [`compare_with_one_rank`] with the hooks of `hooks` (their sums are compared too).
+#[allow(clippy::too_many_arguments)]
+pub fn compare_with_one_rank_with<C: CheckHooks>(
+    comm: &dyn Comm,
+    par: &SphParams,
+    g: &Sample,
+    hooks: &C,
     h_in: &[f64],
     set: &[usize],
     b: Boundary,
@@ -478,13 +584,14 @@ pub fn compare_with_one_rank(
         std::iter::once(0).chain(cuts.iter().map(|c| (c * n as f64) as usize)).chain([n]).collect();
     assert_eq!(bounds.len(), comm.size() + 1, "one cut fewer than ranks");
     let h0 = super::density::initial_h(&g.pos, par);
-    let (d_one, f_one) = density_then_force(comm, par, g, None, h_in, set, b, h0);
+    let all: Vec<usize> = (0..n).collect();
+    let (d_one, f_one) = density_then_force(comm, par, (g, &all, hooks), None, h_in, set, b, h0);
     let mut mine = by_key[bounds[comm.rank()]..bounds[comm.rank() + 1]].to_vec();
     mine.sort_unstable();
     let (own, id) = g.share(&mine);
     let local_set: Vec<usize> = (0..mine.len()).filter(|&k| set.binary_search(&mine[k]).is_ok()).collect();
     let h_own: Vec<f64> = mine.iter().map(|&i| h_in[i]).collect();
-    let (d, f) = density_then_force(comm, par, &own, Some(&id), &h_own, &local_set, b, h0);
+    let (d, f) = density_then_force(comm, par, (&own, &mine, hooks), Some(&id), &h_own, &local_set, b, h0);
     let mut count = [local_set.len() as f64, 0.0, 0.0];
     for (k, &l) in local_set.iter().enumerate() {
         let t = set.binary_search(&mine[l]).expect("a target");

@@ -4,7 +4,8 @@
 //!
 //! A hook owns whatever per-particle arrays it reads (the MHD field, ψ) and accumulates its own
 //! per-particle sum next to the hydro sums. [`NoHook`] is pure hydrodynamics; `crate::mhd`
-//! implements both traits for SPMHD (`mhd::hooks`).
+//! implements both traits for SPMHD (`mhd::hooks`). Across MPI domains ([`super::ghosts`]) a
+//! hook's per-particle inputs travel with the ghosts through [`Travels`].
 
 use super::pair::{PairGeometry, Side};
 
@@ -47,6 +48,21 @@ pub trait ForceHook: Sync {
     ) -> ([f64; 3], f64);
 }
 
+/// A hook whose per-particle inputs can travel with ghost particles (`sph::ghosts`): a rank sends
+/// [`Travels::row`] of each particle another rank needs, and runs the loop with
+/// [`Travels::extended`], the same hook over its own particles followed by the ghosts received.
+pub trait Travels {
+    /// One particle's inputs (e.g. B, or B and ψ̃).
+    type Row: crate::parallel::Pack + Clone;
+    /// The hook over own particles then ghosts (the same scheme on arrays it owns).
+    type Extended;
+    /// The inputs of particle `i`.
+    fn row(&self, i: usize) -> Self::Row;
+    /// This hook's arrays followed by `ghosts`, in the order the ghosts are indexed after the
+    /// rank's own particles.
+    fn extended(&self, ghosts: Vec<Self::Row>) -> Self::Extended;
+}
+
 /// Pure hydrodynamics: no extra terms.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct NoHook;
@@ -76,5 +92,15 @@ impl ForceHook for NoHook {
         _: f64,
     ) -> ([f64; 3], f64) {
         ([0.0; 3], 0.0)
+    }
+}
+
+impl Travels for NoHook {
+    type Row = ();
+    type Extended = NoHook;
+    #[inline(always)]
+    fn row(&self, _: usize) {}
+    fn extended(&self, _: Vec<()>) -> NoHook {
+        NoHook
     }
 }
