@@ -366,14 +366,20 @@ pub fn gather_all<T: Pack>(comm: &dyn Comm, items: &[T]) -> Vec<Vec<T>> {
 /// The items in the words every rank sent (an all-to-all's result), in rank order and each
 /// rank's own order.
 pub fn unpack_all<T: Pack>(got: Vec<Vec<f64>>) -> Vec<T> {
-    let mut out = Vec::new();
-    for words in got {
-        let mut w = &words[..];
-        while !w.is_empty() {
-            out.push(T::unpack(&mut w));
-        }
-    }
-    out
+    unpack_each(got).into_iter().flatten().collect()
+}
+
+/// [`unpack_all`] keeping the senders apart: the items each rank sent, indexed by sender.
+pub fn unpack_each<T: Pack>(got: Vec<Vec<f64>>) -> Vec<Vec<T>> {
+    got.into_iter()
+        .map(|words| {
+            let (mut w, mut items) = (&words[..], Vec::new());
+            while !w.is_empty() {
+                items.push(T::unpack(&mut w));
+            }
+            items
+        })
+        .collect()
 }
 
 /// Start of every rank's share of `n` items (and `n` at the end): contiguous, equal counts.

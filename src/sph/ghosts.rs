@@ -14,8 +14,9 @@
 //!   loop within max(radius, its own 2h), the gather–scatter condition |r_ab| < max(2h_a, 2h_b).
 //!   The limits are enlarged by 10⁻⁹, so rounding can only add a ghost, never lose one.
 //!   (Boxes alone, tested against the box's largest radius, imported up to 4× the needed set
-//!   next to a dense clump.) The requests are all-gathered: O(targets) words per rank, which is
-//!   fine for a few ranks; many ranks need them sent only to the ranks whose domain they reach.
+//!   next to a dense clump.) A request travels only to the ranks it can reach: every rank
+//!   publishes its gas as about [`PATCHES`] boxes with their largest 2h (all-gathered), and
+//!   requests go all-to-all to the ranks with a patch they reach.
 //! - **Density:** h is not known before the iteration. The first request uses 1.2 × 2h of the
 //!   guess, enlarged by [`FIRST_MARGIN`]; every result reports the largest radius it searched
 //!   (`DensityResult::searched`). A target that searched beyond what its box covered is solved
@@ -38,7 +39,7 @@ use super::density::{density_with, DensityInput, DensityResult};
 use super::force::{force_with, ForceInput, ForceSum};
 use super::hooks::{DensityHook, ForceHook, NoHook, Travels};
 use super::{GasState, SphParams};
-use crate::parallel::{gather_all, on_own_domain, unpack_all, Comm, Pack, Reduce};
+use crate::parallel::{gather_all, on_own_domain, unpack_all, unpack_each, Comm, Pack, Reduce};
 use crate::tree::{Boundary, Cube, Ordering, Tree};
 
 /// Particles per request cell at most: the box prunes the other rank's tree before each
@@ -125,11 +126,88 @@ fn requests(tree: &Tree, pos: &[[f64; 3]], targets: &[usize], radius: impl Fn(us
         .collect()
 }
 
-/// For every other rank, the indices of this rank's gas (ascending) that its requests need:
+/// A rank's gas in a few compact pieces, which tell the other ranks where to send requests:
+/// the tight box of a cell of its tree and the largest support (2h) in it.
+#[derive(Debug, Clone, Copy)]
+struct Patch {
+    lo: [f64; 3],
+    hi: [f64; 3],
+    rmax: f64,
+}
+
+impl Pack for Patch {
+    fn pack(&self, out: &mut Vec<f64>) {
+        (self.lo, self.hi, self.rmax).pack(out);
+    }
+    fn unpack(w: &mut &[f64]) -> Self {
+        let (lo, hi, rmax) = Pack::unpack(w);
+        Patch { lo, hi, rmax }
+    }
+}
+
+/// A rank's gas is summarised in about this many patches (cells of at least
+/// [`REQUEST_SIZE`] particles).
+pub const PATCHES: usize = 128;
+
+/// The patches of this rank's gas: the largest cells of `tree` (over `pos`) with at most
+/// max(n / [`PATCHES`], [`REQUEST_SIZE`]) particles, with their largest `support` (0 when
+/// `support` is empty).
+fn patches(tree: &Tree, pos: &[[f64; 3]], support: &[f64]) -> Vec<Patch> {
+    tree.cells((pos.len() / PATCHES).max(REQUEST_SIZE))
+        .into_iter()
+        .map(|cell| {
+            let idx = &tree.order()[cell];
+            let (lo, hi) = Cube::bounds(&idx.iter().map(|&i| pos[i]).collect::<Vec<_>>());
+            let rmax = idx.iter().map(|&i| support.get(i).copied().unwrap_or(0.0)).fold(0.0, f64::max);
+            Patch { lo, hi, rmax }
+        })
+        .collect()
+}
+
+/// Whether request `q` can need a particle of patch `p`: the boxes' gap is below q's radius,
+/// or with `symmetric` below max(radius, the patch's largest support). The limit is enlarged
+/// by twice the selection's margin, so routing never drops a request the selection would use.
+fn reaches(bound: &Boundary, q: &Request, p: &Patch, symmetric: bool) -> bool {
+    let lim = if symmetric { q.radius.max(p.rmax) } else { q.radius } * (1.0 + 2.0 * MARGIN);
+    bound.box_gap2(&q.lo, &q.hi, &p.lo, &p.hi) < lim * lim
+}
+
+/// Send each of this rank's requests `mine` only to the ranks with a patch it reaches; returns
+/// the requests every rank sent here, indexed by sender. Collective: the patches are
+/// all-gathered (7 words each), the requests exchanged all-to-all.
+fn route(
+    comm: &dyn Comm,
+    tree: &Tree,
+    pos: &[[f64; 3]],
+    support: &[f64],
+    mine: &[Request],
+    symmetric: bool,
+) -> Vec<Vec<Request>> {
+    let bound = tree.boundary();
+    let all_patches = gather_all(comm, &patches(tree, pos, support));
+    let send: Vec<Vec<f64>> = all_patches
+        .iter()
+        .enumerate()
+        .map(|(r, theirs)| {
+            let mut w = Vec::new();
+            if r != comm.rank() {
+                mine.iter()
+                    .filter(|q| theirs.iter().any(|p| reaches(&bound, q, p, symmetric)))
+                    .for_each(|q| q.pack(&mut w));
+            }
+            w
+        })
+        .collect();
+    unpack_each(comm.all_to_all(&send))
+}
+
+/// For every other rank, the indices of this rank's gas (ascending) that its requests need,
+/// and how many requests came in:
 /// every own particle b with |x_a − x_b| < r_a of a target a — or, when `symmetric`, below
 /// max(r_a, support_b), the force loop's condition. `tree` is this rank's own gas with
 /// `support` (2h) as radii when `symmetric`; separations are the walks' own (minimum image),
-/// and the limits are enlarged by 10⁻⁹, so rounding can only add a ghost.
+/// and the limits are enlarged by 10⁻⁹, so rounding can only add a ghost. Requests travel only
+/// to the ranks they can reach ([`route`]).
 fn selection(
     comm: &dyn Comm,
     tree: &Tree,
@@ -137,8 +215,9 @@ fn selection(
     support: &[f64],
     mine: &[Request],
     symmetric: bool,
-) -> Vec<Vec<usize>> {
-    let all = gather_all(comm, mine);
+) -> (Vec<Vec<usize>>, usize) {
+    let got = route(comm, tree, pos, support, mine, symmetric);
+    let received = got.iter().map(Vec::len).sum();
     let bound = tree.boundary();
     let mut marks = vec![false; pos.len()];
     let needed = |j: usize, q: &Request| {
@@ -147,12 +226,9 @@ fn selection(
             bound.separation(x, pos[j]).1 < lim * (1.0 + MARGIN)
         })
     };
-    all.iter()
-        .enumerate()
-        .map(|(r, reqs)| {
-            if r == comm.rank() {
-                return Vec::new();
-            }
+    let sel = got
+        .iter()
+        .map(|reqs| {
             marks.iter_mut().for_each(|m| *m = false);
             for q in reqs {
                 tree.for_each_near_box(q.lo, q.hi, q.radius * (1.0 + MARGIN), symmetric, |j| {
@@ -161,7 +237,8 @@ fn selection(
             }
             (0..pos.len()).filter(|&j| marks[j]).collect()
         })
-        .collect()
+        .collect();
+    (sel, received)
 }
 
 /// Send `row(j)` for the selected `j` of every rank; returns the rows received, in rank order.
@@ -186,6 +263,10 @@ pub struct Across<T> {
     pub ghosts: usize,
     /// Request rounds (the density loop asks again for targets whose search outgrew the first).
     pub rounds: usize,
+    /// Requests this rank made (over the rounds): an all-gather would send each to every rank.
+    pub requests_out: usize,
+    /// Requests this rank received from the others (over the rounds).
+    pub requests_in: usize,
 }
 
 /// A rank's gas followed by its ghosts: the arrays the loops index (the force loop's fields
@@ -288,10 +369,12 @@ where
     };
     let mut hook_rows = Vec::new();
     let mut known: std::collections::HashSet<u64> = gas.id.iter().copied().collect();
+    let (mut requests_out, mut requests_in) = (0, 0);
     for rounds in 1.. {
         let targets: Vec<usize> = todo.iter().map(|&t| active[t]).collect();
         let reqs = requests(&own_tree, gas.pos, &targets, |i| covered[i]);
-        let send = selection(comm, &own_tree, gas.pos, &[], &reqs, false);
+        let (send, received) = selection(comm, &own_tree, gas.pos, &[], &reqs, false);
+        (requests_out, requests_in) = (requests_out + reqs.len(), requests_in + received);
         let rows: Vec<(DensityRow, H::Row)> =
             trade(comm, &send, |j| ((gas.id[j], gas.pos[j], gas.vel[j], gas.mass[j]), hook.row(j)));
         for (r, extra) in rows.into_iter().filter(|r| known.insert(r.0 .0)) {
@@ -314,7 +397,7 @@ where
         }
         todo = again;
         if !comm.any(!todo.is_empty()) {
-            return Across { results: out, ghosts: cloud.pos.len() - n_own, rounds };
+            return Across { results: out, ghosts: cloud.pos.len() - n_own, rounds, requests_out, requests_in };
         }
     }
     unreachable!("the rounds never end")
@@ -355,7 +438,7 @@ where
     let support: Vec<f64> = f.h.iter().map(|h| 2.0 * h).collect();
     let own_tree = Tree::build_ordered(f.pos, &support, None, boundary, Some(order));
     let reqs = requests(&own_tree, f.pos, active, |i| support[i]);
-    let send = selection(comm, &own_tree, f.pos, &support, &reqs, true);
+    let (send, requests_in) = selection(comm, &own_tree, f.pos, &support, &reqs, true);
     let rows: Vec<(ForceRow, H::Row)> = trade(comm, &send, |j| {
         let st = &f.state;
         let fields = ([f.mass[j], f.h[j], f.rho[j], f.u[j]], f.omega[j]);
@@ -395,7 +478,7 @@ where
         hubble: f.hubble,
     };
     let results = on_own_domain(|| force_with(par, &tree, &inp, &over, active));
-    Across { results, ghosts: c.pos.len() - n_own, rounds: 1 }
+    Across { results, ghosts: c.pos.len() - n_own, rounds: 1, requests_out: reqs.len(), requests_in }
 }
 
 /// Gas for checking the loops across ranks: a uniform background with a dense clump across the
@@ -664,6 +747,51 @@ mod tests {
     }
 }
 
+#[cfg(test)]
+mod routing {
+    use super::*;
+    use crate::config::SphConfig;
+    use crate::parallel::local::run_local;
+
+    /// A dense clump on one rank and a few sparse particles, whose 2h covers the clump, on the
+    /// other: the clump's force loop needs the sparse particles through their own 2h (the
+    /// gather–scatter condition), although its requests' radii are tiny. Routing must send
+    /// those requests by the patches' largest 2h; routing by the requests' radii alone makes
+    /// the clump's forces differ from one rank's.
+    #[test]
+    fn requests_reach_the_ranks_whose_particles_reach_back() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+        let (clump, sparse) = (1000, 20);
+        let n = clump + sparse;
+        // the clump fills [0, 0.04]³, the first octant of the cube of all points; the sparse
+        // particles fill x in [0.55, 1] (later octants), so few that 2h reaches the clump
+        let pos: Vec<[f64; 3]> = (0..n)
+            .map(|i| {
+                let x: [f64; 3] = std::array::from_fn(|_| rng.random::<f64>());
+                if i < clump {
+                    x.map(|c| 0.04 * c)
+                } else {
+                    [0.55 + 0.45 * x[0], x[1], x[2]]
+                }
+            })
+            .collect();
+        let g = Sample {
+            pos,
+            vel: (0..n).map(|_| std::array::from_fn(|_| rng.random::<f64>() - 0.5)).collect(),
+            mass: vec![1.0; n],
+            u: vec![1.0; n],
+            bin: vec![0; n],
+        };
+        let par = SphParams::from_config(&SphConfig::default(), 3);
+        let all: Vec<usize> = (0..n).collect();
+        let cut = (clump as f64 + 0.5) / n as f64;
+        assert!(g.morton_order()[..clump].iter().all(|&i| i < clump), "the cut puts the clump on rank 0 alone");
+        let got = run_local(2, |c| compare_with_one_rank(c, &par, &g, &vec![0.0; n], &all, Boundary::open(), &[cut]));
+        assert!(got.iter().all(|&r| r == [n, 0, 0]), "{got:?}");
+    }
+}
+
 /// Ghost counts for docs/PERFORMANCE.md (MPI, stage 2 part 3): `cargo test --release --lib
 /// ghost_sizes -- --ignored --nocapture`.
 #[cfg(test)]
@@ -677,8 +805,8 @@ mod sizes {
     fn ghost_sizes() {
         let par = SphParams::from_config(&SphConfig::default(), 3);
         let n = 100_000;
-        println!("| gas | boundary | ranks | own per rank | density ghosts / own, h unknown | rounds | density ghosts / own, h known | rounds | force ghosts / own | force neighbours on other ranks / own |");
-        println!("|---|---|---|---|---|---|---|---|---|---|");
+        println!("| gas | boundary | ranks | own per rank | density ghosts / own, h unknown | rounds | density ghosts / own, h known | rounds | force ghosts / own | force neighbours on other ranks / own | density requests received / all-gathered, h known | force requests received / all-gathered |");
+        println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
         for (name, b) in [("open", Boundary::open()), ("periodic", Boundary::periodic([1.0; 3]))] {
             let g = Sample::clumpy(n, b, 3);
             let h0 = super::super::density::initial_h(&g.pos, &par);
@@ -728,8 +856,22 @@ mod sizes {
                         });
                     }
                     let needed = own_or_needed.iter().filter(|&&m| m == 2).count();
-                    (mine.len(), first.ghosts, first.rounds, d.ghosts, d.rounds, fs.ghosts, needed)
+                    // what an all-gather of the requests would have brought: every other rank's
+                    let mut made = [d.requests_out as f64, fs.requests_out as f64];
+                    c.all_reduce(&mut made, crate::parallel::Reduce::Sum);
+                    let share = |got: usize, made: f64, own: usize| got as f64 / (made - own as f64).max(1.0);
+                    let traffic = [
+                        share(d.requests_in, made[0], d.requests_out),
+                        share(fs.requests_in, made[1], fs.requests_out),
+                    ];
+                    ((mine.len(), first.ghosts, first.rounds, d.ghosts, d.rounds, fs.ghosts, needed), traffic)
                 });
+                let traffic: Vec<[f64; 2]> = rows.iter().map(|r| r.1).collect();
+                let rows: Vec<_> = rows.into_iter().map(|r| r.0).collect();
+                let span = |k: usize| {
+                    let v = traffic.iter().map(|t| t[k]);
+                    format!("{:.3}–{:.3}", v.clone().fold(f64::MAX, f64::min), v.fold(0.0, f64::max))
+                };
                 type Row = (usize, usize, usize, usize, usize, usize, usize);
                 let frac = |k: fn(&Row) -> usize| {
                     let v: Vec<f64> = rows.iter().map(|r| k(r) as f64 / r.0 as f64).collect();
@@ -740,14 +882,16 @@ mod sizes {
                     )
                 };
                 println!(
-                    "| {n} clumpy | {name} | {ranks} | {} | {} | {} | {} | {} | {} | {} |",
+                    "| {n} clumpy | {name} | {ranks} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
                     n / ranks,
                     frac(|r| r.1),
                     rows.iter().map(|r| r.2).max().unwrap_or(0),
                     frac(|r| r.3),
                     rows.iter().map(|r| r.4).max().unwrap_or(0),
                     frac(|r| r.5),
-                    frac(|r| r.6)
+                    frac(|r| r.6),
+                    span(0),
+                    span(1)
                 );
             }
         }

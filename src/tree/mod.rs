@@ -82,6 +82,27 @@ impl Boundary {
         let dx = self.min_image([a[0] - b[0], a[1] - b[1], a[2] - b[2]]);
         (dx, (dx[0] * dx[0] + dx[1] * dx[1] + dx[2] * dx[2]).sqrt())
     }
+
+    /// Lower bound of the distance between the boxes `[lo, hi]` and `[lo2, hi2]` (minimum image
+    /// on periodic axes), squared.
+    #[inline]
+    pub fn box_gap2(&self, lo: &[f64; 3], hi: &[f64; 3], lo2: &[f64; 3], hi2: &[f64; 3]) -> f64 {
+        let mut d2 = 0.0;
+        for c in 0..3 {
+            let d = match self.period[c] {
+                Some(l) => {
+                    let mut dx = (0.5 * (lo[c] + hi[c]) - 0.5 * (lo2[c] + hi2[c])).abs();
+                    if dx > 0.5 * l {
+                        dx = (l - dx).abs();
+                    }
+                    (dx - 0.5 * (hi[c] - lo[c]) - 0.5 * (hi2[c] - lo2[c])).max(0.0)
+                }
+                None => (lo[c] - hi2[c]).max(lo2[c] - hi[c]).max(0.0),
+            };
+            d2 += d * d;
+        }
+        d2
+    }
 }
 
 const LEAF: usize = 8;
@@ -335,27 +356,6 @@ impl Tree {
         }
     }
 
-    /// Lower bound of the distance between the boxes `[lo, hi]` and `[lo2, hi2]` (minimum image
-    /// on periodic axes), squared.
-    #[inline]
-    fn box_gap2(&self, lo: &[f64; 3], hi: &[f64; 3], lo2: &[f64; 3], hi2: &[f64; 3]) -> f64 {
-        let mut d2 = 0.0;
-        for c in 0..3 {
-            let d = match self.boundary.period[c] {
-                Some(l) => {
-                    let mut dx = (0.5 * (lo[c] + hi[c]) - 0.5 * (lo2[c] + hi2[c])).abs();
-                    if dx > 0.5 * l {
-                        dx = (l - dx).abs();
-                    }
-                    (dx - 0.5 * (hi[c] - lo[c]) - 0.5 * (hi2[c] - lo2[c])).max(0.0)
-                }
-                None => (lo[c] - hi2[c]).max(lo2[c] - hi[c]).max(0.0),
-            };
-            d2 += d * d;
-        }
-        d2
-    }
-
     /// Every point b whose distance from the box `[lo, hi]` is below `r` — or, when
     /// `symmetric`, below max(r, radius_b) — in tree order (the points another rank's targets
     /// in that box may need as neighbours). The distances are lower bounds, so a point at
@@ -363,11 +363,11 @@ impl Tree {
     pub fn for_each_near_box(&self, lo: [f64; 3], hi: [f64; 3], r: f64, symmetric: bool, mut f: impl FnMut(usize)) {
         let enter = |n: &Node| {
             let reach = if symmetric { r.max(n.rmax) } else { r };
-            self.box_gap2(&n.lo, &n.hi, &lo, &hi) < reach * reach
+            self.boundary.box_gap2(&n.lo, &n.hi, &lo, &hi) < reach * reach
         };
         self.traverse(enter, |k| {
             let lim = if symmetric { r.max(self.radius[k]) } else { r };
-            if self.box_gap2(&self.pts[k], &self.pts[k], &lo, &hi) < lim * lim {
+            if self.boundary.box_gap2(&self.pts[k], &self.pts[k], &lo, &hi) < lim * lim {
                 f(self.order[k]);
             }
         });
