@@ -47,8 +47,10 @@ def gadget(gdir, name):
     env = dict(os.environ, OMPI_MCA_mpi_yield_when_idle="1")
     cmd = ["mpirun", "--allow-run-as-root", "--oversubscribe", "-np", "1", "./Gadget2", f"{name}.param"]
     text, wall, user, rss = timed(cmd, run_dir, env)
-    steps = len(re.findall(r"^Begin Step", text, re.M))
-    return wall, user, rss, steps or None
+    # "Begin Step 0" (Systemstep 0) only computes the initial forces, as frozenflux's start-up
+    # does; every later "Begin Step" advances the time, so the steps are one fewer than the lines
+    steps = len(re.findall(r"^Begin Step", text, re.M)) - 1
+    return wall, user, rss, steps if steps > 0 else None
 
 
 def main():

@@ -94,10 +94,12 @@ def paper_row(log):
 
 
 def x8_row(logs):
-    """The 8x run from its logs in order (the first run, then each `run --restart`): particle
-    counts from the first, progress from the last; the wall time is summed over the logs, so it
-    includes the steps redone after each restart from the latest checkpoint."""
-    texts = [Path(log).read_text() for log in logs]
+    """The 8x run from its logs in order (the first run, then each `run --restart`, in their own
+    logs or appended to one): particle counts from the first, progress from the last; the wall
+    time is summed over the sittings, so it includes the steps redone after each restart from
+    the latest checkpoint."""
+    # a log that `run --restart` appended to holds several sittings, each from its restart line
+    texts = [part for log in logs for part in re.split(r"(?m)^(?=.*restarting from t = )", Path(log).read_text()) if part.strip()]
     parts = re.search(r"particles: gas (\d+), dark matter (\d+), boundary (\d+)", texts[0])
     n = sum(int(x) for x in parts.groups()) if parts else None
     elapsed = 0.0
@@ -106,7 +108,7 @@ def x8_row(logs):
         last = re.findall(r"elapsed (\d+) s", t)
         elapsed += wall if wall else (int(last[-1]) if last else 0)
     steps, _, _, _ = time_log_stats(texts[-1])
-    sessions = f"{len(logs)} sittings, " if len(logs) > 1 else ""
+    sessions = f"{len(texts)} sittings, " if len(texts) > 1 else ""
     if steps is not None and "Exit status: 0" in texts[-1]:
         measured, status = f"z = 0 reached: {steps} steps, {sessions}{elapsed / 3600:.2f} h wall", "met"
     else:
