@@ -191,6 +191,7 @@ impl Tree {
         });
         let id = |i: usize| order.and_then(|o| o.id).map_or(i as u64, |d| d[i]);
         let mut keyed: Vec<(u64, u64, usize)> = idx.par_iter().map(|&i| (cube.key(&pos[i]), id(i), i)).collect();
+        drop(idx);
         keyed.par_sort_unstable();
         let keys: Vec<u64> = keyed.iter().map(|k| k.0).collect();
         let order: Vec<usize> = keyed.iter().map(|k| k.2).collect();
@@ -460,27 +461,55 @@ fn build_serial(s: &Sorted, start: usize, end: usize, nodes: &mut Vec<Node>) -> 
     id
 }
 
-/// The subtree over `start..end` in pre-order, its root first; the halves of large nodes are
-/// built in parallel and joined, which gives the serial build's tree node for node.
-fn build_range(s: &Sorted, start: usize, end: usize) -> Vec<Node> {
-    if end - start < PAR_BUILD {
-        let mut nodes = Vec::with_capacity(2 * (end - start) / LEAF + 1);
-        build_serial(s, start, end, &mut nodes);
-        return nodes;
+/// Nodes of the subtree over `start..end`: the splits of the build, without building.
+fn count(s: &Sorted, start: usize, end: usize) -> usize {
+    if end - start <= LEAF {
+        return 1;
     }
     let mid = split_point(s, start, end);
-    let (l, r) = rayon::join(|| build_range(s, start, mid), || build_range(s, mid, end));
-    let (left, right) = (1, 1 + l.len());
-    let mut nodes = Vec::with_capacity(1 + l.len() + r.len());
-    nodes.push(parent(&l[0], &r[0], left, right));
-    for (sub, off) in [(l, left), (r, right)] {
-        nodes.extend(sub.into_iter().map(|mut n| {
+    if end - start < PAR_BUILD {
+        1 + count(s, start, mid) + count(s, mid, end)
+    } else {
+        let (l, r) = rayon::join(|| count(s, start, mid), || count(s, mid, end));
+        1 + l + r
+    }
+}
+
+/// The subtree over `start..end` written in pre-order into `out` (exactly its nodes, the first
+/// at index `base` of the whole array). The halves of large nodes are filled in parallel into
+/// their own parts of `out`, which gives the serial build's tree node for node with one node
+/// array alive (joining the halves' own vectors held twice the array at the root).
+fn fill(s: &Sorted, start: usize, end: usize, out: &mut [Node], base: usize) {
+    if end - start < PAR_BUILD {
+        let mut sub = Vec::with_capacity(out.len());
+        build_serial(s, start, end, &mut sub);
+        for (o, mut n) in out.iter_mut().zip(sub) {
             if n.left != 0 {
-                n.left += off;
-                n.right += off;
+                n.left += base;
+                n.right += base;
             }
-            n
-        }));
+            *o = n;
+        }
+        return;
+    }
+    let mid = split_point(s, start, end);
+    let (head, rest) = out.split_at_mut(1);
+    let (l, r) = rest.split_at_mut(count(s, start, mid));
+    let (left, right) = (base + 1, base + 1 + l.len());
+    rayon::join(|| fill(s, start, mid, l, left), || fill(s, mid, end, r, right));
+    head[0] = parent(&l[0], &r[0], left, right);
+}
+
+/// The tree over `start..end` in pre-order, its root first: small trees serially, large ones
+/// counted first and then filled in parallel.
+fn build_range(s: &Sorted, start: usize, end: usize) -> Vec<Node> {
+    let mut nodes = Vec::new();
+    if end - start < PAR_BUILD {
+        nodes.reserve(2 * (end - start) / LEAF + 1);
+        build_serial(s, start, end, &mut nodes);
+    } else {
+        nodes.resize(count(s, start, end), Node::default());
+        fill(s, start, end, &mut nodes, 0);
     }
     nodes
 }
@@ -506,6 +535,13 @@ mod tests {
         };
         let (one, two) = (build(1), build(2));
         assert!(one.nodes == two.nodes && one.order == two.order);
+        let (lo, hi) = Cube::bounds(&pos);
+        let cube = Cube::of_bounds(&lo, &hi);
+        let keys: Vec<u64> = one.order.iter().map(|&i| cube.key(&pos[i])).collect();
+        let mut serial = Vec::new();
+        let sorted = Sorted { keys: &keys, pts: &one.pts, radius: &one.radius };
+        build_serial(&sorted, 0, n, &mut serial);
+        assert!(serial == one.nodes, "the parallel fill is the serial build");
         // every node is the range of its children, the leaves hold at most LEAF points
         for nd in &one.nodes {
             if nd.left == 0 {
