@@ -24,7 +24,6 @@
 //!   result then depends on nothing it lacked.
 //! - **Force:** one request with the final 2h; the ghosts bring their h, ρ, u, Ω, pressure,
 //!   wave speed, viscosity switch and time bin.
-//!
 //! - **Hooks:** a hook's per-particle inputs (MHD's B, and ψ̃ in the force loop) travel with the
 //!   ghosts as its [`Travels::row`], and the loops run with [`Travels::extended`], the hook over
 //!   own particles then ghosts (`density_across_with`, `force_across_with`).
@@ -145,8 +144,8 @@ impl Pack for Patch {
     }
 }
 
-/// A rank's gas is summarised in about this many patches (cells of at least
-/// [`REQUEST_SIZE`] particles).
+/// A rank's gas is summarised in this many patches or somewhat more: cells of at most
+/// max(n / `PATCHES`, [`REQUEST_SIZE`]) particles.
 pub const PATCHES: usize = 128;
 
 /// The patches of this rank's gas: the largest cells of `tree` (over `pos`) with at most
