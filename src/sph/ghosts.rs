@@ -171,19 +171,21 @@ fn reaches(bound: &Boundary, q: &Request, p: &Patch, symmetric: bool) -> bool {
     bound.box_gap2(&q.lo, &q.hi, &p.lo, &p.hi) < lim * lim
 }
 
+/// A rank's own gas as the ghost exchange reads it: its tree, the positions the tree was built
+/// over, and (force loop) the supports 2h, empty for the density loop.
+#[derive(Debug, Clone, Copy)]
+struct Home<'a> {
+    tree: &'a Tree,
+    pos: &'a [[f64; 3]],
+    support: &'a [f64],
+}
+
 /// Send each of this rank's requests `mine` only to the ranks with a patch it reaches; returns
 /// the requests every rank sent here, indexed by sender. Collective: the patches are
 /// all-gathered (7 words each), the requests exchanged all-to-all.
-fn route(
-    comm: &dyn Comm,
-    tree: &Tree,
-    pos: &[[f64; 3]],
-    support: &[f64],
-    mine: &[Request],
-    symmetric: bool,
-) -> Vec<Vec<Request>> {
-    let bound = tree.boundary();
-    let all_patches = gather_all(comm, &patches(tree, pos, support));
+fn route(comm: &dyn Comm, home: Home, mine: &[Request], symmetric: bool) -> Vec<Vec<Request>> {
+    let bound = home.tree.boundary();
+    let all_patches = gather_all(comm, &patches(home.tree, home.pos, home.support));
     let send: Vec<Vec<f64>> = all_patches
         .iter()
         .enumerate()
@@ -203,19 +205,13 @@ fn route(
 /// For every other rank, the indices of this rank's gas (ascending) that its requests need,
 /// and how many requests came in:
 /// every own particle b with |x_a − x_b| < r_a of a target a — or, when `symmetric`, below
-/// max(r_a, support_b), the force loop's condition. `tree` is this rank's own gas with
-/// `support` (2h) as radii when `symmetric`; separations are the walks' own (minimum image),
+/// max(r_a, support_b), the force loop's condition. `home.tree` is this rank's own gas with
+/// `home.support` (2h) as radii when `symmetric`; separations are the walks' own (minimum image),
 /// and the limits are enlarged by 10⁻⁹, so rounding can only add a ghost. Requests travel only
 /// to the ranks they can reach ([`route`]).
-fn selection(
-    comm: &dyn Comm,
-    tree: &Tree,
-    pos: &[[f64; 3]],
-    support: &[f64],
-    mine: &[Request],
-    symmetric: bool,
-) -> (Vec<Vec<usize>>, usize) {
-    let got = route(comm, tree, pos, support, mine, symmetric);
+fn selection(comm: &dyn Comm, home: Home, mine: &[Request], symmetric: bool) -> (Vec<Vec<usize>>, usize) {
+    let Home { tree, pos, support } = home;
+    let got = route(comm, home, mine, symmetric);
     let received = got.iter().map(Vec::len).sum();
     let bound = tree.boundary();
     let mut marks = vec![false; pos.len()];
@@ -372,7 +368,8 @@ where
     for rounds in 1.. {
         let targets: Vec<usize> = todo.iter().map(|&t| active[t]).collect();
         let reqs = requests(&own_tree, gas.pos, &targets, |i| covered[i]);
-        let (send, received) = selection(comm, &own_tree, gas.pos, &[], &reqs, false);
+        let home = Home { tree: &own_tree, pos: gas.pos, support: &[] };
+        let (send, received) = selection(comm, home, &reqs, false);
         (requests_out, requests_in) = (requests_out + reqs.len(), requests_in + received);
         let rows: Vec<(DensityRow, H::Row)> =
             trade(comm, &send, |j| ((gas.id[j], gas.pos[j], gas.vel[j], gas.mass[j]), hook.row(j)));
@@ -437,7 +434,8 @@ where
     let support: Vec<f64> = f.h.iter().map(|h| 2.0 * h).collect();
     let own_tree = Tree::build_ordered(f.pos, &support, None, boundary, Some(order));
     let reqs = requests(&own_tree, f.pos, active, |i| support[i]);
-    let (send, requests_in) = selection(comm, &own_tree, f.pos, &support, &reqs, true);
+    let home = Home { tree: &own_tree, pos: f.pos, support: &support };
+    let (send, requests_in) = selection(comm, home, &reqs, true);
     let rows: Vec<(ForceRow, H::Row)> = trade(comm, &send, |j| {
         let st = &f.state;
         let fields = ([f.mass[j], f.h[j], f.rho[j], f.u[j]], f.omega[j]);
