@@ -52,14 +52,18 @@
 use crate::config::{Config, TimestepConfig};
 use crate::gravity::GravitySolver;
 use crate::particles::{Kind, ParticleError, Particles};
-use crate::sph::density::{density, density_with, DensityInput, DensityResult};
-use crate::sph::force::{for_each_neighbour, force, force_with, ForceInput, ForceSum};
+use crate::sph::density::{DensityInput, DensityResult};
+use crate::sph::force::{for_each_neighbour, ForceInput, ForceSum};
+use crate::sph::hooks::NoHook;
 use crate::sph::{GasState, SphParams};
 pub use crate::tree::Boundary;
 use frame::SphView;
 pub use frame::{Comoving, HubbleFlow};
 
+mod domains;
 mod frame;
+mod loops;
+use loops::Loops;
 
 /// The energy ledger of the particles at one time (a row of `energies.csv`).
 #[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
@@ -123,6 +127,14 @@ pub enum IntegrateError {
     /// `run.max_steps` reached.
     #[error("stopped after run.max_steps = {0} steps at t = {1}")]
     StepLimit(u64, f64),
+    /// Another rank (the particles cut among ranks) stopped with an error of its own.
+    #[error("step {step} (t = {time}): another rank stopped with an error (its log says which)")]
+    Elsewhere {
+        /// Step number.
+        step: u64,
+        /// Simulation time.
+        time: f64,
+    },
 }
 
 /// Summary of one (sub)step.
@@ -212,6 +224,10 @@ pub struct Integrator {
     h_floor: f64,
     /// Per step: how many bins each [`Limit`] set (debug log).
     why_count: [u64; 7],
+    /// Particles the bin limiter has woken since the start, on this rank (diagnostic).
+    woken: u64,
+    /// This rank's share when the particles are cut among ranks ([`Integrator::on_domains`]).
+    domains: Option<Box<domains::Domains>>,
 }
 
 /// What set a particle's new bin (the debug log's per-step census).
@@ -232,6 +248,9 @@ enum Limit {
     /// Woken by an active neighbour that dropped to a short bin.
     Woken,
 }
+
+/// A bin-limiter waker's search: its position, h, and the largest bin it allows its neighbours.
+type Reach = ([f64; 3], f64, u8);
 
 #[inline]
 fn norm(a: [f64; 3]) -> f64 {
@@ -305,6 +324,8 @@ impl Integrator {
             h_min: cfg.sph.h_min,
             h_floor,
             why_count: [0; 7],
+            woken: 0,
+            domains: None,
             p: particles,
             par,
             ts: cfg.timestep.clone(),
@@ -429,7 +450,8 @@ impl Integrator {
     }
 
     /// The particles, with velocities, u and B at the current time (comoving mode: comoving
-    /// positions and canonical momenta w = a v; see [`Integrator::physical_particles`]).
+    /// positions and canonical momenta w = a v; see [`Integrator::physical_particles`]). Cut
+    /// among ranks, this rank's particles only ([`Integrator::whole`] has all).
     pub fn particles(&self) -> &Particles {
         &self.p
     }
@@ -499,8 +521,10 @@ impl Integrator {
     }
 
     /// Gas pressure P = (γ−1)uρ at the current time, per gas particle.
+    /// Cut among ranks: of all ranks' gas in the one-rank order (collective).
     pub fn pressure(&self) -> Vec<f64> {
-        let g = &self.p.gas;
+        let p = self.whole();
+        let g = &p.gas;
         (0..g.len()).map(|i| crate::sph::pressure(self.par.gamma, g.u[i], g.rho[i])).collect()
     }
 
@@ -515,8 +539,10 @@ impl Integrator {
     }
 
     /// Kinetic, thermal, potential and magnetic energy at the current time.
+    /// Cut among ranks: of all ranks' particles, summed in the one-rank order (collective).
     pub fn energies(&self) -> EnergyRow {
-        let p = &self.p;
+        let whole = self.whole();
+        let p = &*whole;
         let g = &p.gas;
         let mut e = EnergyRow { t: self.t, ..Default::default() };
         let vs = 1.0 / self.scale_factor();
@@ -537,12 +563,14 @@ impl Integrator {
     }
 
     /// Total momentum Σ m v (peculiar velocities in comoving mode).
+    /// Cut among ranks: of all ranks' particles, summed in the one-rank order (collective).
     pub fn momentum(&self) -> [f64; 3] {
+        let p = self.whole();
         let mut m = [0.0; 3];
         let vs = 1.0 / self.scale_factor();
-        for i in 0..self.p.len() {
+        for i in 0..p.len() {
             for (c, mc) in m.iter_mut().enumerate() {
-                *mc += self.p.mass[i] * self.p.vel[i][c] * vs;
+                *mc += p.mass[i] * p.vel[i][c] * vs;
             }
         }
         m
@@ -589,7 +617,7 @@ impl Integrator {
 
     /// Density, hydro forces and gravity for the `active` particles at the current positions.
     fn compute_forces(&mut self, active: &[usize]) -> Result<(), IntegrateError> {
-        self.force_evaluations += active.len() as u64;
+        self.force_evaluations += self.sum_over_ranks(active.len() as u64);
         let ng = self.p.n_gas();
         let gas_active: Vec<usize> = active.iter().copied().filter(|&i| i < ng && !self.fixed[i]).collect();
         if ng > 0 {
@@ -608,7 +636,7 @@ impl Integrator {
                 }
             }
         }
-        self.check_finite(active)
+        self.agree(self.check_finite(active))
     }
 
     /// The SPH (and MHD) part of a force computation: density loop, gas state, force loop, the
@@ -625,31 +653,38 @@ impl Integrator {
         let vel = view.vel.unwrap_or_else(|| std::mem::take(&mut self.p.vel));
         let (sph_pos, sph_vel) = (&pos[..ng], &vel[..ng]);
         self.sph_tree = None; // the previous step's tree goes before this one is built
-        let mut tree = Tree::build(sph_pos, &vec![0.0; ng], None, boundary);
         let mut dens_set = gas_active.to_vec();
         if !self.initialised {
             // fixed particles without a given density get it once, from the initial lattice
             dens_set.extend((0..ng).filter(|&i| self.fixed[i] && (self.p.gas.rho[i] <= 0.0 || self.p.gas.h[i] <= 0.0)));
         }
-        let h_default = self.default_h(sph_pos, &dens_set);
+        let (mut loops, h_default) = match self.domains.take() {
+            Some(d) => {
+                let h_default = self.cut_default_h(&d, sph_pos, &dens_set);
+                (Loops::Across(d, boundary), h_default)
+            }
+            None => {
+                (Loops::Here(Tree::build(sph_pos, &vec![0.0; ng], None, boundary)), self.default_h(sph_pos, &dens_set))
+            }
+        };
         // (a particle's density reads only its own h, as the starting guess: chunks are free)
-        for chunk in dens_set.chunks(self.loop_chunk) {
+        for chunk in loops.chunks(&dens_set, self.loop_chunk) {
             let inp = DensityInput { pos: sph_pos, vel: sph_vel, mass: &self.p.mass[..ng], h: &self.p.gas.h };
             match &self.mhd {
                 Some(_) => {
                     let hook = crate::mhd::hooks::DivB { b: &self.p.gas.b[..] };
-                    let res = density_with(&self.par, &tree, &inp, &hook, chunk, h_default);
+                    let res = loops.density(&self.par, &inp, &hook, chunk, h_default);
                     self.store_density(chunk, &res, |&div_b| div_b);
                 }
                 None => {
-                    let res = density(&self.par, &tree, &inp, chunk, h_default);
+                    let res = loops.density(&self.par, &inp, &NoHook, chunk, h_default);
                     self.store_density(chunk, &res, |_| 0.0);
                 }
             }
         }
         self.update_gas_state();
-        tree.set_radius(&self.gas_support());
-        self.sph_forces(&tree, sph_pos, sph_vel, view.hubble, gas_active);
+        loops.set_support(&self.gas_support());
+        self.sph_forces(&loops, sph_pos, sph_vel, view.hubble, gas_active);
         if lent_pos {
             self.p.pos = pos;
         }
@@ -657,7 +692,10 @@ impl Integrator {
             self.p.vel = vel;
         }
         self.add_frame_terms(gas_active, view.hubble);
-        self.sph_tree = Some(tree);
+        match loops {
+            Loops::Here(tree) => self.sph_tree = Some(tree),
+            Loops::Across(d, _) => self.domains = Some(d),
+        }
     }
 
     /// The kernel supports 2h of all gas (the SPH tree's search radii).
@@ -719,14 +757,14 @@ impl Integrator {
 
     /// The force loop over `gas_active` (hydro, plus the MHD hook when there is a field), one
     /// chunk at a time.
-    fn sph_forces(&mut self, tree: &Tree, pos: &[[f64; 3]], vel: &[[f64; 3]], hubble: f64, gas_active: &[usize]) {
-        for chunk in gas_active.chunks(self.loop_chunk) {
+    fn sph_forces(&mut self, loops: &Loops, pos: &[[f64; 3]], vel: &[[f64; 3]], hubble: f64, gas_active: &[usize]) {
+        for chunk in loops.chunks(gas_active, self.loop_chunk) {
             let inp = self.force_input(pos, vel, hubble);
             match self.mhd {
                 Some(m) => {
                     let g = &self.p.gas;
                     let hook = crate::mhd::hooks::MhdForce { par: &m, b: &g.b[..], psi: &g.psi[..] };
-                    let sums = force_with(&self.par, tree, &inp, &hook, chunk);
+                    let sums = loops.force(&self.par, &inp, &hook, chunk);
                     for (&a, s) in chunk.iter().zip(sums) {
                         let g = &mut self.p.gas;
                         g.db_dt[a] = s.extra.db_dt;
@@ -737,7 +775,7 @@ impl Integrator {
                     }
                 }
                 None => {
-                    let sums = force(&self.par, tree, &inp, chunk);
+                    let sums = loops.force(&self.par, &inp, &NoHook, chunk);
                     for (&a, s) in chunk.iter().zip(sums) {
                         self.p.gas.db_dt[a] = [0.0; 3];
                         self.store_force(a, s);
@@ -799,10 +837,16 @@ impl Integrator {
     /// Gravity (comoving: dw/dt = g_x / a, physical peculiar potential Φ_x / a) added to the
     /// accelerations of `active`.
     fn add_gravity(&mut self, active: &[usize]) {
-        let Some(grav) = self.gravity.as_mut() else { return };
-        let mut acc = vec![[0.0; 3]; active.len()];
-        let mut pot = vec![0.0; active.len()];
-        grav.compute(&self.p, active, &mut acc, &mut pot);
+        let (acc, pot) = match (self.cut_gravity(active), self.gravity.as_mut()) {
+            (Some(f), _) => f,
+            (None, Some(grav)) => {
+                let mut acc = vec![[0.0; 3]; active.len()];
+                let mut pot = vec![0.0; active.len()];
+                grav.compute(&self.p, active, &mut acc, &mut pot);
+                (acc, pot)
+            }
+            (None, None) => return,
+        };
         let ia = 1.0 / self.a_now;
         for (k, &i) in active.iter().enumerate() {
             for c in 0..3 {
@@ -873,7 +917,11 @@ impl Integrator {
     }
 
     fn initialise(&mut self) -> Result<(), IntegrateError> {
-        self.check_overlaps()?;
+        if self.is_cut() {
+            self.recut_if_due(true); // (the overlaps were checked on the whole set)
+        } else {
+            self.check_overlaps()?;
+        }
         let all: Vec<usize> = (0..self.p.len()).filter(|&i| !self.fixed[i]).collect();
         self.compute_forces(&all)?;
         self.initialised = true;
@@ -976,6 +1024,7 @@ impl Integrator {
     fn wake_neighbours(&mut self, active: &[usize], blk: &Block, kick: bool) -> Vec<usize> {
         let wake = self.wake_list(active, blk, kick);
         self.why_count[Limit::Woken as usize] += wake.len() as u64;
+        self.woken += wake.len() as u64;
         for &(b, k) in &wake {
             if kick {
                 // mid-block: shorten the running step and correct its opening kick
@@ -1005,13 +1054,17 @@ impl Integrator {
         let ng = self.p.n_gas();
         let lim = self.ts.bin_limiter as u32;
         let allowed = |a: usize| (self.bin[a] as u32 + lim).min(self.levels) as u8;
-        let top = (0..ng).filter(|&b| !self.fixed[b]).map(|b| self.bin[b]).max().unwrap_or(0);
+        let top = (0..ng).filter(|&b| !self.fixed[b]).map(|b| self.bin[b] as u64).max().unwrap_or(0);
+        let top = self.max_over_ranks(top) as u8;
         let wakers: Vec<usize> = active
             .iter()
             .copied()
             .filter(|&a| a < ng && allowed(a) < top && (!kick || self.max_nb_bin[a] > allowed(a)))
             .collect();
-        if wakers.is_empty() {
+        // cut among ranks, the wakers of the others look for neighbours here too
+        let reach: Vec<Reach> = wakers.iter().map(|&a| (self.sph_position(a), self.p.gas.h[a], allowed(a))).collect();
+        let remote = self.wakers_of_other_ranks(&reach);
+        if wakers.is_empty() && remote.is_empty() {
             return Vec::new();
         }
         if self.sph_tree.is_none() {
@@ -1019,12 +1072,13 @@ impl Integrator {
         }
         let tree = self.sph_tree.as_ref().expect("tree set above");
         let wakeable = |b: usize, k: u8| !self.fixed[b] && self.bin[b] > k && (!kick || self.ti_begin[b] != blk.ti);
-        let mut wake: Vec<(usize, u8)> = wakers
+        let searches: Vec<(usize, &Reach)> =
+            wakers.iter().copied().zip(&reach).chain(remote.iter().map(|r| (usize::MAX, r))).collect();
+        let mut wake: Vec<(usize, u8)> = searches
             .par_iter()
-            .flat_map_iter(|&a| {
-                let k = allowed(a);
+            .flat_map_iter(|&(a, &(x, h, k))| {
                 let mut found = Vec::new();
-                for_each_neighbour(tree, a, self.sph_position(a), self.p.gas.h[a], |hit| {
+                for_each_neighbour(tree, a, x, h, |hit| {
                     if wakeable(hit.j, k) {
                         found.push((hit.j, k));
                     }
@@ -1040,6 +1094,8 @@ impl Integrator {
     fn start_block(&mut self, target: f64) -> Result<(), IntegrateError> {
         if !self.initialised {
             self.initialise()?;
+        } else {
+            self.recut_if_due(true);
         }
         // a target within rounding of one cap away is one block, not a cap and a sliver
         let (cap, rest) = (self.max_block(self.t), target - self.t);
@@ -1090,9 +1146,10 @@ impl Integrator {
         let mut blk = self.block.expect("block started");
         let ti_next =
             self.ti_end.iter().zip(&self.fixed).filter(|(_, &f)| !f).map(|(&e, _)| e).min().unwrap_or(blk.len);
-        let ti_next = ti_next.min(blk.len);
+        let ti_next = self.min_over_ranks(ti_next.min(blk.len));
         let dt = (ti_next - blk.ti) as f64 * blk.tick;
         self.drift(dt);
+        self.recut_if_due(false);
         blk.ti = ti_next;
         self.t = if ti_next == blk.len { blk.t0 + blk.dt } else { blk.t0 + ti_next as f64 * blk.tick };
         if let Some(cm) = self.comoving {
@@ -1107,8 +1164,13 @@ impl Integrator {
             self.sync(i);
         }
         self.steps += 1;
-        let min_bin = active.iter().map(|&i| self.bin[i]).min().unwrap_or(0);
-        let info = StepInfo { time: self.t, active: active.len(), min_bin, block_dt: blk.dt };
+        let min_bin = active.iter().map(|&i| self.bin[i] as u64).min().unwrap_or(u8::MAX as u64);
+        let min_bin = match self.min_over_ranks(min_bin) {
+            b if b >= u8::MAX as u64 => 0, // nothing active
+            b => b as u8,
+        };
+        let active_all = self.sum_over_ranks(active.len() as u64) as usize;
+        let info = StepInfo { time: self.t, active: active_all, min_bin, block_dt: blk.dt };
         if ti_next == blk.len {
             self.block = None;
             self.log_step(&info, true);

@@ -17,6 +17,7 @@ fn setup(e: String) -> IntegrateError {
 impl Integrator {
     /// The complete dynamical state (see the module docs).
     pub fn save_state(&self) -> Record<'_> {
+        assert!(!self.is_cut(), "checkpoints of particles cut among ranks are not written yet");
         let mut r = Record::new();
         r.put_record("particles", particles_record(&self.p));
         r.put_u64("comoving", self.comoving.is_some() as u64);

@@ -62,11 +62,17 @@ impl Cube {
     /// The root cube of every rank's positions together (the one rank would build), or None
     /// when no rank has a particle. Collective.
     pub fn global(comm: &dyn Comm, pos: &[[f64; 3]]) -> Option<Cube> {
+        let (lo, hi) = Self::global_bounds(comm, pos);
+        (lo[0] <= hi[0]).then(|| Self::of_bounds(&lo, &hi))
+    }
+
+    /// [`Cube::bounds`] of every rank's positions together (exact: a minimum does not depend
+    /// on the order it is taken in). Collective.
+    pub fn global_bounds(comm: &dyn Comm, pos: &[[f64; 3]]) -> ([f64; 3], [f64; 3]) {
         let (lo, hi) = Self::bounds(pos);
         let mut w = [lo[0], lo[1], lo[2], -hi[0], -hi[1], -hi[2]];
         comm.all_reduce(&mut w, Reduce::Min);
-        let (lo, hi) = ([w[0], w[1], w[2]], [-w[3], -w[4], -w[5]]);
-        (lo[0] <= hi[0]).then(|| Self::of_bounds(&lo, &hi))
+        ([w[0], w[1], w[2]], [-w[3], -w[4], -w[5]])
     }
 
     /// Morton key of `x`: the octants of the [`KEY_LEVELS`] cells containing it, root first.

@@ -4,7 +4,7 @@
 //! collectives (every rank must call the same exchanges in the same order).
 
 use super::Comm;
-use std::sync::{Condvar, Mutex};
+use std::sync::{Arc, Condvar, Mutex};
 
 /// A barrier that a panicking rank breaks: the others then panic too instead of waiting for
 /// ever (std's `Barrier` cannot be broken).
@@ -54,13 +54,14 @@ struct Shared {
 }
 
 /// One thread's rank in a [`run_local`] group.
-pub struct LocalComm<'a> {
+#[derive(Clone)]
+pub struct LocalComm {
     rank: usize,
     size: usize,
-    shared: &'a Shared,
+    shared: Arc<Shared>,
 }
 
-impl LocalComm<'_> {
+impl LocalComm {
     /// Post `send[to]` for every `to`, then collect what every rank posted for this one.
     fn trade(&self, send: Vec<Vec<f64>>) -> Vec<Vec<f64>> {
         self.shared.slots.lock().unwrap_or_else(|e| e.into_inner())[self.rank] = send;
@@ -75,7 +76,7 @@ impl LocalComm<'_> {
     }
 }
 
-impl Comm for LocalComm<'_> {
+impl Comm for LocalComm {
     fn rank(&self) -> usize {
         self.rank
     }
@@ -95,6 +96,9 @@ impl Comm for LocalComm<'_> {
     fn abort(&self, code: i32) -> ! {
         panic!("rank {} aborted with code {code}", self.rank)
     }
+    fn handle(&self) -> Arc<dyn Comm> {
+        Arc::new(self.clone())
+    }
 }
 
 /// Run `f` on `ranks` threads, each with its own [`LocalComm`], and return their results in rank
@@ -103,14 +107,14 @@ impl Comm for LocalComm<'_> {
 pub fn run_local<R: Send>(ranks: usize, f: impl Fn(&dyn Comm) -> R + Sync) -> Vec<R> {
     assert!(ranks >= 1, "at least one rank");
     let barrier = Gate { state: Mutex::new((0, 0, false)), cv: Condvar::new(), ranks };
-    let shared = Shared { barrier, slots: Mutex::new(vec![Vec::new(); ranks]) };
+    let shared = Arc::new(Shared { barrier, slots: Mutex::new(vec![Vec::new(); ranks]) });
     std::thread::scope(|s| {
         let handles: Vec<_> = (0..ranks)
             .map(|rank| {
-                let (shared, f) = (&shared, &f);
+                let (shared, f) = (Arc::clone(&shared), &f);
                 s.spawn(move || {
                     let _guard = FailOnPanic(&shared.barrier);
-                    f(&LocalComm { rank, size: ranks, shared })
+                    f(&LocalComm { rank, size: ranks, shared: Arc::clone(&shared) })
                 })
             })
             .collect();

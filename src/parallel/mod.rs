@@ -49,6 +49,9 @@ pub trait Comm: Send + Sync {
     fn abort(&self, code: i32) -> ! {
         std::process::exit(code)
     }
+    /// A handle to this communicator that can be kept (e.g. by an integrator whose particles
+    /// are cut among the ranks), for as long as the holder likes.
+    fn handle(&self) -> std::sync::Arc<dyn Comm>;
 }
 
 /// One process: nothing to exchange.
@@ -71,6 +74,9 @@ impl Comm for Serial {
     fn all_to_all(&self, send: &[Vec<f64>]) -> Vec<Vec<f64>> {
         assert_eq!(send.len(), 1, "one rank: one destination");
         send.to_vec()
+    }
+    fn handle(&self) -> std::sync::Arc<dyn Comm> {
+        std::sync::Arc::new(Serial)
     }
 }
 

@@ -81,6 +81,10 @@ impl Comm for MpiWorld {
         all != 0
     }
 
+    fn handle(&self) -> std::sync::Arc<dyn Comm> {
+        std::sync::Arc::new(*self)
+    }
+
     fn abort(&self, code: i32) -> ! {
         comm().abort(code)
     }

@@ -13,8 +13,9 @@
 
 use super::output::{write_energies, write_final_csv, EnergyRow, Summary};
 use crate::config::Config;
+use crate::config::Solver;
 use crate::gravity::samples::evrard_sphere;
-use crate::gravity::{assign_softening, solver_from_config};
+use crate::gravity::{assign_softening, solver_from_config, TreeParams};
 use crate::integrate::{Boundary, Integrator};
 use anyhow::Context;
 
@@ -39,7 +40,9 @@ pub fn run(args: &super::ProblemArgs) -> anyhow::Result<Summary> {
     let n = p.len();
     let solver = solver_from_config(&cfg.gravity, 1.0).context("evrard needs gravity (gravity.solver)")?;
     log::info!("evrard: N = {n}, {}", solver.name());
-    let mut integ = Integrator::new(p, &cfg, Some(solver), Boundary::open())?;
+    let tree = (cfg.gravity.solver == Solver::Tree).then(|| TreeParams::from_config(&cfg.gravity, 1.0));
+    let integ = Integrator::new(p, &cfg, Some(solver), Boundary::open())?;
+    let mut integ = super::on_domains(integ, &cfg, tree)?;
     let n_out = (cfg.run.t_end / 0.01).round().max(1.0) as usize;
     let mut rows: Vec<EnergyRow> = Vec::with_capacity(n_out);
     for k in 1..=n_out {
@@ -48,7 +51,7 @@ pub fn run(args: &super::ProblemArgs) -> anyhow::Result<Summary> {
     }
     std::fs::create_dir_all(&args.out)?;
     write_energies(&args.out, &rows)?;
-    write_final_csv(&args.out, integ.particles(), &integ.pressure(), 1.0)?;
+    write_final_csv(&args.out, &integ.whole(), &integ.pressure(), 1.0)?;
     let series: Vec<(String, Vec<(f64, f64)>)> = [
         ("kinetic", rows.iter().map(|r| (r.t, r.kinetic)).collect::<Vec<_>>()),
         ("thermal", rows.iter().map(|r| (r.t, r.thermal)).collect()),

@@ -189,6 +189,22 @@ pub fn run_problem(name: &str, args: &ProblemArgs) -> anyhow::Result<output::Sum
     }
 }
 
+/// `integ` cut among the MPI ranks when there are several and `run.domains` is on (each rank
+/// then holds its domain's particles; self-gravity must be the tree, with parameters `tree`);
+/// unchanged otherwise. The results are the one-rank bits either way.
+pub fn on_domains(
+    integ: crate::integrate::Integrator,
+    cfg: &crate::config::Config,
+    tree: Option<crate::gravity::TreeParams>,
+) -> anyhow::Result<crate::integrate::Integrator> {
+    let comm = crate::parallel::world();
+    if !cfg.run.domains || comm.size() == 1 {
+        return Ok(integ);
+    }
+    log::info!("the particles are cut among {} ranks (run.domains)", comm.size());
+    Ok(integ.on_domains(comm, tree)?)
+}
+
 /// Advance `integ` to `t_end` in `n_out` equal pieces, recording the energies after each, then
 /// write `final.csv` (field scaled by `b_scale`) and `energies.csv` into `out`.
 pub fn evolve_and_write(
@@ -203,7 +219,7 @@ pub fn evolve_and_write(
         integ.advance_to(t_end * k as f64 / n_out as f64)?;
         rows.push(integ.energies());
     }
-    output::write_final_csv(out, integ.particles(), &integ.pressure(), b_scale)?;
+    output::write_final_csv(out, &integ.whole(), &integ.pressure(), b_scale)?;
     output::write_energies(out, &rows)?;
     Ok(rows)
 }

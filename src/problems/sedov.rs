@@ -95,12 +95,13 @@ pub fn run(args: &ProblemArgs) -> anyhow::Result<Summary> {
     drop(weights); // 8 bytes per particle, not needed during the run
     std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
     log::info!("sedov: {} particles, {}", p.len(), par.describe());
-    let mut integ = Integrator::new(p, &cfg, None, Boundary::periodic([1.0; 3]))?;
+    let integ = Integrator::new(p, &cfg, None, Boundary::periodic([1.0; 3]))?;
+    let mut integ = super::on_domains(integ, &cfg, None)?;
     let p0 = integ.momentum();
     let rows = super::evolve_and_write(&mut integ, t_end, 20, &args.out, 1.0)?;
     let p1 = integ.momentum();
     let pressure = integ.pressure();
-    let parts = integ.particles();
+    let parts = integ.whole();
 
     let exact = Sedov::new(gamma);
     let r_exact = exact.shock_radius(E_BLAST, RHO0, t_end);

@@ -140,13 +140,22 @@ fn density_in<K: KernelEval, H: DensityHook>(
 /// First guess of h for particles spread evenly over the bounding box of `pos` at the target
 /// neighbour number.
 pub fn initial_h(pos: &[[f64; 3]], par: &SphParams) -> f64 {
+    let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+    for c in 0..3 {
+        (lo[c], hi[c]) = pos.iter().fold((lo[c], hi[c]), |(l, h), x| (l.min(x[c]), h.max(x[c])));
+    }
+    initial_h_of_box(lo, hi, pos.len(), par)
+}
+
+/// [`initial_h`] of `n` particles whose positions span the box `lo`–`hi` (the box of several
+/// ranks' particles, gathered).
+pub fn initial_h_of_box(lo: [f64; 3], hi: [f64; 3], n: usize, par: &SphParams) -> f64 {
     let d = par.kernel.dim;
     let mut vol = 1.0;
     for c in 0..d {
-        let (lo, hi) = pos.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), x| (l.min(x[c]), h.max(x[c])));
-        vol *= (hi - lo).max(1e-30);
+        vol *= (hi[c] - lo[c]).max(1e-30);
     }
-    let dx = (vol / pos.len().max(1) as f64).powf(1.0 / d as f64);
+    let dx = (vol / n.max(1) as f64).powf(1.0 / d as f64);
     0.5 * (par.n_target / par.kernel.unit_ball()).powf(1.0 / d as f64) * dx
 }
 

@@ -1,0 +1,460 @@
+//! The integrator on domains (MPI stage 2): each rank holds only the particles of its part of
+//! space and advances them, and the run gives the one-rank run's particles **bit for bit**.
+//!
+//! What crosses the ranks, and why the bits do not change:
+//! - **SPH (and MHD)**: the density and force loops run over the rank's own gas with ghosts
+//!   from the others (`sph::ghosts`), whose sums equal one rank's bit for bit. The particles
+//!   are ordered there by their one-rank index, which serves as their ID.
+//! - **Gravity**: the distributed tree (`gravity::tree::dist`), kept and refreshed between
+//!   rebuilds as the one-rank tree is, with the relative criterion's |a_old| and each
+//!   particle's walk cost kept here.
+//! - **Time bins**: the next tick is the smallest step end of all ranks; the bin limiter's
+//!   wakers are all-gathered, and each rank wakes its own particles within their reach (the
+//!   force loop's neighbour condition, evaluated with the same separations as on one rank).
+//! - **Migration**: at each rebuild of the gravity tree (at each block start without gravity)
+//!   space is cut anew by the measured walk cost (`parallel::domain::redistribute`), and every
+//!   per-particle variable of the integrator travels with its particle
+//!   ([`Integrator::visit_columns`]); each rank keeps its particles in the one-rank order.
+//! - **Diagnostics**: energies and outputs are formed from the gathered particles in the
+//!   one-rank order ([`Integrator::whole`]), so their sums are one rank's too.
+//!
+//! Set up with [`Integrator::on_domains`] before the first step. Not on domains yet (the run
+//! driver stays on stage 1, replicated particles): the TreePM and PM solvers, checkpoints.
+
+use super::{IntegrateError, Integrator};
+use crate::gravity::tree::dist::DistTreeGravity;
+use crate::gravity::TreeParams;
+use crate::parallel::domain::{redistribute, Cube, Domain};
+use crate::parallel::{Comm, Pack, Reduce};
+use crate::particles::{Kind, Particles};
+use std::borrow::Cow;
+use std::sync::Arc;
+
+impl Pack for Kind {
+    fn pack(&self, out: &mut Vec<f64>) {
+        (*self as u8).pack(out);
+    }
+    fn unpack(w: &mut &[f64]) -> Self {
+        Kind::ALL[u8::unpack(w) as usize]
+    }
+}
+
+/// A rank's share of the particles and what the cut needs.
+pub(super) struct Domains {
+    pub(super) comm: Arc<dyn Comm>,
+    /// Particles and gas particles of all ranks.
+    n_total: usize,
+    ng_total: usize,
+    /// Per local particle: its index in the one-rank set (gas first), the ID the SPH loops
+    /// order by.
+    pub(super) idx: Vec<u64>,
+    /// Per local particle: its walk's interactions at its last force (the balance's cost).
+    cost: Vec<f64>,
+    gravity: Option<CutGravity>,
+    domain: Domain,
+}
+
+/// The distributed tree with the relative criterion's |a_old| of each local particle.
+struct CutGravity {
+    solver: DistTreeGravity,
+    prm: TreeParams,
+    a_old: Vec<f64>,
+}
+
+/// Visits every per-particle array once, in a fixed order, saying whether it holds the gas
+/// only (the first n_gas particles) or every particle.
+pub(super) trait Columns {
+    fn col<T: Pack>(&mut self, v: &mut Vec<T>, gas_only: bool);
+}
+
+/// Every column of the particle set.
+fn visit_particles<C: Columns>(p: &mut Particles, c: &mut C) {
+    c.col(&mut p.kind, false);
+    c.col(&mut p.id, false);
+    c.col(&mut p.mass, false);
+    c.col(&mut p.pos, false);
+    c.col(&mut p.vel, false);
+    c.col(&mut p.acc, false);
+    c.col(&mut p.pot, false);
+    c.col(&mut p.softening, false);
+    let g = &mut p.gas;
+    for v in [&mut g.u, &mut g.du_dt, &mut g.rho, &mut g.h, &mut g.div_b, &mut g.div_v, &mut g.curl_v, &mut g.psi] {
+        c.col(v, true);
+    }
+    c.col(&mut g.b, true);
+    c.col(&mut g.db_dt, true);
+}
+
+/// Moves each particle's entries of the visited columns into its row of words (the columns
+/// are left empty).
+struct Take {
+    rows: Vec<Vec<f64>>,
+}
+
+impl Columns for Take {
+    fn col<T: Pack>(&mut self, v: &mut Vec<T>, _gas_only: bool) {
+        for (x, row) in std::mem::take(v).iter().zip(&mut self.rows) {
+            x.pack(row);
+        }
+    }
+}
+
+/// Fills the visited columns from rows of words (particle k's row is `rows[k]`; the first
+/// `n_gas` rows are gas).
+struct Put<'a> {
+    rows: Vec<&'a [f64]>,
+    n_gas: usize,
+}
+
+impl Columns for Put<'_> {
+    fn col<T: Pack>(&mut self, v: &mut Vec<T>, gas_only: bool) {
+        let n = if gas_only { self.n_gas } else { self.rows.len() };
+        *v = self.rows[..n].iter_mut().map(|w| T::unpack(w)).collect();
+    }
+}
+
+/// A particle as it travels: its one-rank index, position and cost (for the cut) and the
+/// words of all its columns.
+struct Mover {
+    idx: u64,
+    pos: [f64; 3],
+    cost: f64,
+    words: Vec<f64>,
+}
+
+impl Pack for Mover {
+    fn pack(&self, out: &mut Vec<f64>) {
+        self.idx.pack(out);
+        self.pos.pack(out);
+        self.cost.pack(out);
+        self.words.pack(out);
+    }
+    fn unpack(w: &mut &[f64]) -> Self {
+        let (idx, pos, cost) = (u64::unpack(w), <[f64; 3]>::unpack(w), f64::unpack(w));
+        Mover { idx, pos, cost, words: Vec::unpack(w) }
+    }
+}
+
+/// Smallest cell the cut may split without gravity (any cut serves the SPH loops).
+const HYDRO_MIN_SPLIT: usize = 16;
+
+impl Integrator {
+    /// Cut the particles among the ranks of `comm` (a no-op on one rank): from here each rank
+    /// holds only its domain's particles, and the run gives the one-rank run's particles bit for
+    /// bit (module docs). Self-gravity must be the tree solver, with its parameters `tree`.
+    /// Call it before the first step, after the other set-up calls; every rank passes the same
+    /// particles. Collective.
+    pub fn on_domains(mut self, comm: &dyn Comm, tree: Option<TreeParams>) -> Result<Self, IntegrateError> {
+        if comm.size() == 1 {
+            return Ok(self);
+        }
+        let refuse = |why: &str| Err(IntegrateError::Setup(format!("the particles cannot be cut among ranks: {why}")));
+        if self.initialised || self.steps > 0 {
+            return refuse("the integrator has already stepped");
+        }
+        let gravity = match (self.gravity.is_some(), tree) {
+            (false, _) => None,
+            (true, Some(prm)) => {
+                Some(CutGravity { solver: DistTreeGravity::new(), prm, a_old: vec![0.0; self.p.len()] })
+            }
+            (true, None) => {
+                return refuse("on domains self-gravity must be the tree solver (gravity.solver = \"tree\")")
+            }
+        };
+        self.check_overlaps()?; // on the whole set, which every rank holds still
+        self.gravity = None;
+        let (n, ng) = (self.p.len(), self.p.n_gas());
+        let cube = Cube { center: [0.0; 3], half: 0.0 };
+        self.domains = Some(Box::new(Domains {
+            comm: comm.handle(),
+            n_total: n,
+            ng_total: ng,
+            idx: (0..n as u64).collect(),
+            cost: vec![1.0; n],
+            gravity,
+            domain: Domain { cube, cuts: Vec::new() },
+        }));
+        // each rank starts from every size-th particle; the first cut moves them to their owners
+        let (rank, size) = (comm.rank(), comm.size());
+        let movers = self.take_movers().into_iter().filter(|m| m.idx as usize % size == rank).collect();
+        self.install(movers);
+        Ok(self)
+    }
+
+    /// Whether the particles are cut among ranks ([`Integrator::on_domains`]).
+    pub fn is_cut(&self) -> bool {
+        self.domains.is_some()
+    }
+
+    /// Every per-particle variable of the integrator, in a fixed order: the particles' fields,
+    /// the leapfrog's kicked values, the loops' per-particle results and bins, and (cut) the
+    /// gravity's |a_old| and the walk costs.
+    pub(super) fn visit_columns<C: Columns>(&mut self, c: &mut C) {
+        visit_particles(&mut self.p, c);
+        c.col(&mut self.vel_kick, false);
+        c.col(&mut self.u_kick, true);
+        if let Some(k) = &mut self.mhd_kick {
+            c.col(&mut k.b, true);
+            c.col(&mut k.psi, true);
+            c.col(&mut k.dpsi_dt, true);
+        }
+        let s = &mut self.state;
+        for v in [&mut self.omega, &mut self.vsig, &mut s.p, &mut s.c, &mut s.f_visc] {
+            c.col(v, true);
+        }
+        c.col(&mut self.min_nb_bin, true);
+        c.col(&mut self.max_nb_bin, true);
+        c.col(&mut self.bin, false);
+        c.col(&mut self.ti_begin, false);
+        c.col(&mut self.ti_end, false);
+        c.col(&mut self.fixed, false);
+        if let Some(d) = &mut self.domains {
+            c.col(&mut d.idx, false);
+            c.col(&mut d.cost, false);
+            if let Some(g) = &mut d.gravity {
+                c.col(&mut g.a_old, false);
+            }
+        }
+    }
+
+    /// This rank's particles as movers (every column emptied).
+    fn take_movers(&mut self) -> Vec<Mover> {
+        let ng = self.p.n_gas();
+        // the gas state is sized before the first force loop: give it its rows now
+        for v in [&mut self.state.p, &mut self.state.c, &mut self.state.f_visc] {
+            v.resize(ng, 0.0);
+        }
+        let d = self.domains.as_ref().expect("cut");
+        let (idx, cost, pos) = (d.idx.clone(), d.cost.clone(), self.p.pos.clone());
+        let mut take = Take { rows: vec![Vec::new(); self.p.len()] };
+        self.visit_columns(&mut take);
+        let parts = idx.into_iter().zip(cost).zip(pos).zip(take.rows);
+        parts.map(|(((idx, cost), pos), words)| Mover { idx, pos, cost, words }).collect()
+    }
+
+    /// Cut space anew by the movers' costs, send them to their owners and store this rank's
+    /// in the one-rank order (collective).
+    fn install(&mut self, movers: Vec<Mover>) {
+        let d = self.domains.as_mut().expect("cut");
+        let min_split = d.gravity.as_ref().map_or(HYDRO_MIN_SPLIT, |g| g.prm.leaf_size.max(g.prm.group_size));
+        let comm = Arc::clone(&d.comm);
+        let mine = match redistribute(&*comm, movers, |m| m.pos, |m| m.cost, |m| m.idx, min_split) {
+            Ok((domain, mine)) => {
+                d.domain = domain;
+                mine
+            }
+            Err(none) => none,
+        };
+        let n_gas = mine.partition_point(|m| (m.idx as usize) < d.ng_total);
+        let mut put = Put { rows: mine.iter().map(|m| &m.words[..]).collect(), n_gas };
+        self.visit_columns(&mut put);
+        self.sph_tree = None;
+    }
+
+    /// Cut and migrate when due: before each rebuild of the gravity tree, or at `block_start`
+    /// without gravity (collective; every rank decides alike).
+    pub(super) fn recut_if_due(&mut self, block_start: bool) {
+        let Some(d) = &self.domains else { return };
+        let due = match &d.gravity {
+            Some(g) => g.solver.rebuild_due(&g.prm, d.n_total),
+            None => block_start,
+        };
+        if due {
+            let movers = self.take_movers();
+            self.install(movers);
+        }
+    }
+
+    /// Gravity of this rank's `active` particles on domains: (accelerations, potentials) in the
+    /// order of `active`, the |a_old| and walk costs kept. None when not cut or no gravity.
+    pub(super) fn cut_gravity(&mut self, active: &[usize]) -> Option<(Vec<[f64; 3]>, Vec<f64>)> {
+        let d = self.domains.as_mut()?;
+        let g = d.gravity.as_mut()?;
+        let f = g.solver.compute(&*d.comm, &d.domain, &self.p, active, &g.a_old, &g.prm);
+        for (k, &i) in active.iter().enumerate() {
+            g.a_old[i] = super::norm(f.acc[k]);
+            d.cost[i] = f.cost[k] as f64;
+        }
+        Some((f.acc, f.pot))
+    }
+
+    /// Every particle of all ranks in the one-rank order (the particles themselves when not
+    /// cut). Collective when cut.
+    pub fn whole(&self) -> Cow<'_, Particles> {
+        let Some(d) = &self.domains else { return Cow::Borrowed(&self.p) };
+        let mut q = self.p.clone();
+        let mut take = Take { rows: vec![Vec::new(); q.len()] };
+        visit_particles(&mut q, &mut take);
+        let rows: Vec<(u64, Vec<f64>)> = d.idx.iter().copied().zip(take.rows).collect();
+        let mut all: Vec<(u64, Vec<f64>)> = crate::parallel::gather_all(&*d.comm, &rows).concat();
+        all.sort_unstable_by_key(|r| r.0);
+        let mut p = Particles::new(self.p.dim);
+        let mut put = Put { rows: all.iter().map(|r| &r.1[..]).collect(), n_gas: d.ng_total };
+        visit_particles(&mut p, &mut put);
+        Cow::Owned(p)
+    }
+
+    /// [`crate::sph::density::initial_h`] over the gas of all ranks when some particle of `set`
+    /// on some rank has no h yet, else 0 (collective).
+    pub(super) fn cut_default_h(&self, d: &Domains, sph_pos: &[[f64; 3]], set: &[usize]) -> f64 {
+        let need = set.iter().any(|&i| self.p.gas.h[i] <= 0.0);
+        if !d.comm.any(need) {
+            return 0.0;
+        }
+        let (lo, hi) = Cube::global_bounds(&*d.comm, sph_pos);
+        let n = d.ng_total;
+        crate::sph::density::initial_h_of_box(lo, hi, n, &self.par)
+    }
+
+    /// The smallest of every rank's `x` (x itself when not cut; collective when cut).
+    pub(super) fn min_over_ranks(&self, x: u64) -> u64 {
+        self.reduce_u64(x, Reduce::Min)
+    }
+
+    /// The sum of every rank's `x` (x itself when not cut; collective when cut).
+    pub(super) fn sum_over_ranks(&self, x: u64) -> u64 {
+        self.reduce_u64(x, Reduce::Sum)
+    }
+
+    /// The largest of every rank's `x` (x itself when not cut; collective when cut).
+    pub(super) fn max_over_ranks(&self, x: u64) -> u64 {
+        self.reduce_u64(x, Reduce::Max)
+    }
+
+    fn reduce_u64(&self, x: u64, op: Reduce) -> u64 {
+        let Some(d) = &self.domains else { return x };
+        assert!(x < 1 << 53, "{x} does not travel exactly as a word");
+        let mut w = [x as f64];
+        d.comm.all_reduce(&mut w, op);
+        w[0] as u64
+    }
+
+    /// The bin limiter's wakers (position, h, the bin they allow) of every other rank (none when
+    /// not cut; collective when cut).
+    pub(super) fn wakers_of_other_ranks(&self, own: &[super::Reach]) -> Vec<super::Reach> {
+        let Some(d) = &self.domains else { return Vec::new() };
+        let mut all = crate::parallel::gather_all(&*d.comm, own);
+        all.remove(d.comm.rank());
+        all.concat()
+    }
+
+    /// Whether a rank's check failed: its own error, or (when another rank failed and this
+    /// one did not) one saying so (collective when cut).
+    pub(super) fn agree(&self, r: Result<(), IntegrateError>) -> Result<(), IntegrateError> {
+        let Some(d) = &self.domains else { return r };
+        match (d.comm.any(r.is_err()), r) {
+            (true, Ok(())) => Err(IntegrateError::Elsewhere { step: self.steps, time: self.t }),
+            (_, r) => r,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::Config;
+    use crate::gravity::samples::evrard_sphere;
+    use crate::gravity::{assign_softening, solver_from_config};
+    use crate::parallel::local::run_local;
+    use crate::tree::Boundary;
+
+    /// Every particle's state as bits, in the one-rank order.
+    fn bits(p: &Particles) -> Vec<Vec<u64>> {
+        (0..p.len())
+            .map(|i| {
+                let mut w = vec![p.id[i], p.pot[i].to_bits()];
+                w.extend(p.pos[i].iter().chain(&p.vel[i]).chain(&p.acc[i]).map(|x| x.to_bits()));
+                if i < p.n_gas() {
+                    let g = &p.gas;
+                    w.extend([g.u[i], g.rho[i], g.h[i], g.du_dt[i], g.div_v[i]].map(f64::to_bits));
+                }
+                w
+            })
+            .collect()
+    }
+
+    /// A small Evrard collapse (gas, tree gravity with the relative criterion, hierarchical
+    /// bins with the limiter) to `t_end` on `comm`, cut when `comm` has several ranks: the
+    /// particles' bits and the energies at the end.
+    fn evrard(comm: &dyn Comm, n: usize, t_end: f64) -> (Vec<Vec<u64>>, [u64; 4], u64) {
+        let defaults = "[run]\nunits = \"dimensionless\"\ncosmological = false\n[sph]\nn_neighbours = 50.0\n\
+            viscosity = \"signal-velocity\"\nalpha = 0.8\ngrad_h = true\n[gravity]\nsolver = \"tree\"\n\
+            softening_kernel = \"spline\"\nsoftening_gas = 0.004\ntree_rebuild_fraction = 0.3\n\
+            [timestep]\ncourant = 0.4\neta_acc = 0.05\nmax_dt = 0.05\n";
+        let cfg = Config::from_str_with(defaults, "<test>", &[]).expect("config");
+        let mut p = evrard_sphere(n, 0.0);
+        p.gas.u.iter_mut().for_each(|u| *u = 0.05);
+        assign_softening(&mut p, &cfg.gravity);
+        let solver = solver_from_config(&cfg.gravity, 1.0).expect("tree");
+        let tree = TreeParams::from_config(&cfg.gravity, 1.0);
+        let integ = Integrator::new(p, &cfg, Some(solver), Boundary::open()).expect("set up");
+        let mut integ = integ.on_domains(comm, Some(tree)).expect("cut");
+        assert_eq!(integ.is_cut(), comm.size() > 1);
+        integ.advance_to(t_end).expect("advance");
+        let e = integ.energies();
+        let p = integ.whole();
+        (bits(&p), [e.kinetic, e.thermal, e.potential, e.magnetic].map(f64::to_bits), integ.steps())
+    }
+
+    /// Cut among 2 and 3 ranks, the Evrard sphere goes through hierarchical steps, re-cuts and
+    /// migrations (the tree rebuilt every 0.3 N force evaluations) to exactly the one-rank bits.
+    #[test]
+    fn evrard_on_domains_is_bit_identical_to_one_rank() {
+        let (n, t_end) = (600, 0.4);
+        let want = evrard(&crate::parallel::Serial, n, t_end);
+        assert!(want.2 > 20, "the test should take hierarchical steps ({} taken)", want.2);
+        for ranks in [2, 3] {
+            for got in run_local(ranks, |comm| evrard(comm, n, t_end)) {
+                assert_eq!(got.2, want.2, "{ranks} ranks: steps");
+                let differ = got.0.iter().zip(&want.0).filter(|(a, b)| a != b).count();
+                assert_eq!(differ, 0, "{ranks} ranks: {differ} of {} particles differ", want.0.len());
+                assert_eq!(got.1, want.1, "{ranks} ranks: energies");
+            }
+        }
+    }
+
+    /// A magnetised blast in a periodic box (no gravity: re-cut at every block start), with
+    /// cleaning and resistivity: the particles' bits and energies after `t_end`, and how many
+    /// particles the bin limiter woke.
+    fn blast(comm: &dyn Comm, k: usize, t_end: f64) -> (Vec<Vec<u64>>, [u64; 4], u64) {
+        let text = "[run]\nunits = \"dimensionless\"\ncosmological = false\n[sph]\nn_neighbours = 40.0\n\
+            grad_h = true\n[mhd]\ncleaning = true\nresistivity = true\n[timestep]\ncourant = 0.3\nmax_dt = 0.02\n";
+        let cfg = Config::from_str_with(text, "<test>", &[]).expect("config");
+        let mut p = Particles::new(3);
+        let dx = 1.0 / k as f64;
+        for i in 0..k * k * k {
+            let c = [i % k, (i / k) % k, i / (k * k)];
+            // a lattice with a deterministic jitter: no two separations tie
+            let x = c.map(|c| (c as f64 + 0.5) * dx);
+            let j = [(i * 7919) % 101, (i * 104_729) % 103, (i * 1_299_709) % 107]
+                .map(|r| (r as f64 / 100.0 - 0.5) * 0.2 * dx);
+            p.push(Kind::Gas, i as u64 + 1, dx * dx * dx, [x[0] + j[0], x[1] + j[1], x[2] + j[2]], [0.0; 3]);
+            let r2: f64 = x.iter().map(|x| (x - 0.5) * (x - 0.5)).sum();
+            p.gas.u[i] = if r2 < (1.6 * dx) * (1.6 * dx) { 50.0 } else { 0.01 };
+            p.gas.b[i] = [0.3, 0.1, 0.0];
+        }
+        let integ = Integrator::new(p, &cfg, None, Boundary::periodic([1.0; 3])).expect("set up");
+        let mut integ = integ.on_domains(comm, None).expect("cut");
+        integ.advance_to(t_end).expect("advance");
+        let woken = integ.sum_over_ranks(integ.woken);
+        let e = integ.energies();
+        (bits(&integ.whole()), [e.kinetic, e.thermal, e.potential, e.magnetic].map(f64::to_bits), woken)
+    }
+
+    /// The blast on 2 and 3 ranks ends with the one-rank bits: MHD's B and ψ travel with the
+    /// particles and their ghosts, and the bin limiter wakes particles across the cuts.
+    #[test]
+    fn mhd_blast_on_domains_is_bit_identical_to_one_rank() {
+        let (k, t_end) = (11, 0.03);
+        let want = blast(&crate::parallel::Serial, k, t_end);
+        assert!(want.2 > 0, "the bin limiter should wake particles");
+        for ranks in [2, 3] {
+            for got in run_local(ranks, |comm| blast(comm, k, t_end)) {
+                let differ = got.0.iter().zip(&want.0).filter(|(a, b)| a != b).count();
+                assert_eq!(differ, 0, "{ranks} ranks: {differ} of {} particles differ", want.0.len());
+                assert_eq!(got.1, want.1, "{ranks} ranks: energies");
+                assert_eq!(got.2, want.2, "{ranks} ranks: woken");
+            }
+        }
+    }
+}
