@@ -1,6 +1,8 @@
 #!/usr/bin/env python3
-"""Strong scaling of MPI stage 1 on this machine: each case as 1 rank x 1 thread, 2 ranks x 1
-thread and 1 rank x 2 threads, with byte-identical outputs checked between the three.
+"""Strong scaling of MPI on this machine: each case as 1 rank x 1 thread, 2 ranks x 1 thread with
+the particles cut among the ranks (stage 2, `run.domains = true`: the test problems) and
+replicated on both (stage 1, `run.domains = false`; `frozenflux run` is always stage 1), and
+1 rank x 2 threads, with byte-identical outputs checked between them.
 
     cargo build --release --features mpi
     python3 validation/mpi_scaling.py [--bin target/release/frozenflux] [--quick] [--only NAME,...]
@@ -28,7 +30,8 @@ from pathlib import Path
 
 from results_io import ROOT, time_log_stats, write_results
 
-CONFIGS = [(1, 1), (2, 1), (1, 2)]  # (ranks, threads per rank)
+# (ranks, threads per rank, particle layout among the ranks: run.domains, or None for one rank)
+CONFIGS = [(1, 1, None), (2, 1, "domains"), (2, 1, "replicated"), (1, 2, None)]
 PAPER_PARTICLES = 50061 + 50061 + 20144
 
 
@@ -38,8 +41,9 @@ def cases(quick):
     evrard = ["problem", "evrard", "--n", "3000" if quick else "100000", "--t-end", "0.05" if quick else "0.25"]
     paper = ["run", str(ex / "dbl99-homogeneous.toml"), "--set", f"run.max_steps={2 if quick else 30}",
              "--set", "analysis.after_run=false"]
-    return [("evrard_1e5", evrard, ["final.csv", "energies.csv"]),
-            ("paper_size_30_steps", paper, ["energies.csv", "restart/checkpoint.bin"])]
+    # (name, arguments, compared files, layouts the driver has)
+    return [("evrard_1e5", evrard, ["final.csv", "energies.csv"], {"domains", "replicated"}),
+            ("paper_size_30_steps", paper, ["energies.csv", "restart/checkpoint.bin"], {"replicated"})]
 
 
 def digest(out, files):
@@ -53,7 +57,7 @@ def digest(out, files):
     return h.hexdigest()
 
 
-def run(binary, args, ranks, threads, d):
+def run(binary, args, ranks, threads, layout, d):
     """One timed run in directory d: (wall, user, rss, steps, kB per step or None, output dir)."""
     out = Path(d) / "out"
     cmd = ["/usr/bin/time", "-v"]
@@ -64,6 +68,8 @@ def run(binary, args, ranks, threads, d):
             cmd.insert(3, "--allow-run-as-root")
         env["OMPI_MCA_mpi_yield_when_idle"] = "1"
     cmd += [binary] + args + ["--out", str(out), "--set", f"run.threads={threads}"]
+    if layout is not None and args[0] == "problem":
+        cmd += ["--set", f"run.domains={'true' if layout == 'domains' else 'false'}"]
     p = subprocess.run(cmd, cwd=d, capture_output=True, text=True, env=env)
     text = p.stdout + p.stderr
     stopped = re.search(r"stopped after run.max_steps = (\d+) steps", text)
@@ -92,11 +98,11 @@ def projection(rows, n0):
     (nodes, particles, memory per rank GB, compute s/step, communication s/step, efficiency)."""
     one = next(r for r in rows if r[0].startswith("paper") and r[1] == 1 and r[2] == 1)
     two = next(r for r in rows if r[0].startswith("paper") and r[1] == 2 and r[2] == 1)
-    steps = one[6]
-    t1 = one[3] / steps  # s per step, one rank
-    serial = min(1.0, max(0.0, 2 * two[3] / one[3] - 1))  # the part every rank repeats (Amdahl)
-    bytes_pp = two[8] * 1e3 / (n0 / 2)  # bytes a rank receives per remote particle per step
-    mem_pp = one[7] * 2**20 / n0
+    steps = one[7]
+    t1 = one[4] / steps  # s per step, one rank
+    serial = min(1.0, max(0.0, 2 * two[4] / one[4] - 1))  # the part every rank repeats (Amdahl)
+    bytes_pp = two[9] * 1e3 / (n0 / 2)  # bytes a rank receives per remote particle per step
+    mem_pp = one[8] * 2**20 / n0
     out = []
     base = None
     for nodes in [1, 2, 64, 256, 1024]:
@@ -131,25 +137,27 @@ def main():
         return write_projection(json.loads((ROOT / "validation/results/mpi_scaling.json").read_text())["rows"])
     only = set(filter(None, a.only.split(",")))
     rows = []
-    print("| case | ranks | threads | wall [s] | user CPU [s] | speed-up vs 1x1 (wall) | steps | peak RSS per rank [MB] | exchanged per step, rank 0 [kB] | time inside exchanges per rank [s] | outputs identical to 1x1 |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
-    for name, args, files in cases(a.quick):
+    print("| case | ranks | threads | layout | wall [s] | user CPU [s] | speed-up vs 1x1 (wall) | steps | peak RSS per rank [MB] | exchanged per step, rank 0 [kB] | time inside exchanges per rank [s] | outputs identical to 1x1 |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for name, args, files, layouts in cases(a.quick):
         if only and name not in only:
             continue
         base_wall, base_digest = None, None
-        for ranks, threads in CONFIGS:
+        for ranks, threads, layout in CONFIGS:
+            if layout is not None and layout not in layouts:
+                continue
             with tempfile.TemporaryDirectory() as d:
-                wall, user, rss, steps, kb, waits, out = run(a.bin, args, ranks, threads, d)
+                wall, user, rss, steps, kb, waits, out = run(a.bin, args, ranks, threads, layout, d)
                 dig = digest(out, files)
             if base_wall is None:
                 base_wall, base_digest = wall, dig
             same = "yes" if dig is not None and dig == base_digest else "NO"
-            row = [name, ranks, threads, wall, user, base_wall / wall, steps, rss, kb, waits, same]
+            row = [name, ranks, threads, layout or "–", wall, user, base_wall / wall, steps, rss, kb, waits, same]
             rows.append(row)
             cells = ["–" if v is None else (f"{v:.2f}" if isinstance(v, float) else str(v)) for v in row]
             print("| " + " | ".join(cells) + " |", flush=True)
     if a.results:
-        cols = [("case", ""), ("ranks", "d"), ("threads", "d"), ("wall [s]", ".1f"), ("user CPU [s]", ".1f"),
+        cols = [("case", ""), ("ranks", "d"), ("threads", "d"), ("layout", ""), ("wall [s]", ".1f"), ("user CPU [s]", ".1f"),
                 ("speed-up vs 1x1 (wall)", ".2f"), ("steps", "d"), ("peak RSS per rank [MB]", ".0f"),
                 ("exchanged per step, rank 0 [kB]", ".0f"), ("time inside exchanges per rank [s]", ""),
                 ("outputs identical to 1 rank x 1 thread", "")]

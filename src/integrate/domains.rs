@@ -24,7 +24,7 @@
 use super::{IntegrateError, Integrator};
 use crate::gravity::tree::dist::DistTreeGravity;
 use crate::gravity::TreeParams;
-use crate::parallel::domain::{redistribute, Cube, Domain};
+use crate::parallel::domain::{Cube, Domain};
 use crate::parallel::{Comm, Pack, Reduce};
 use crate::particles::{Kind, Particles};
 use std::borrow::Cow;
@@ -64,7 +64,7 @@ struct CutGravity {
 /// Visits every per-particle array once, in a fixed order, saying whether it holds the gas
 /// only (the first n_gas particles) or every particle.
 pub(super) trait Columns {
-    fn col<T: Pack>(&mut self, v: &mut Vec<T>, gas_only: bool);
+    fn col<T: Pack + Copy>(&mut self, v: &mut Vec<T>, gas_only: bool);
 }
 
 /// Every column of the particle set.
@@ -85,53 +85,96 @@ fn visit_particles<C: Columns>(p: &mut Particles, c: &mut C) {
     c.col(&mut g.db_dt, true);
 }
 
-/// Moves each particle's entries of the visited columns into its row of words (the columns
-/// are left empty).
-struct Take {
-    rows: Vec<Vec<f64>>,
+/// Where a particle of a new order comes from: this rank's particle i, or particle j of the
+/// block from rank r.
+#[derive(Debug, Clone, Copy)]
+enum Src {
+    Own(usize),
+    Got(usize, usize),
 }
 
-impl Columns for Take {
-    fn col<T: Pack>(&mut self, v: &mut Vec<T>, _gas_only: bool) {
-        for (x, row) in std::mem::take(v).iter().zip(&mut self.rows) {
-            x.pack(row);
+/// Packs, for each destination, the entries of its selected particles (ascending indices, so
+/// that the gas comes first), column after column. A block is `[n, n_gas, the n one-rank
+/// indices, then each column's n (gas columns: n_gas) entries]`.
+struct Pick<'a> {
+    sel: &'a [Vec<usize>],
+    n_gas: usize,
+    out: Vec<Vec<f64>>,
+}
+
+impl<'a> Pick<'a> {
+    /// The blocks' headers for `sel`, with the one-rank indices `idx`.
+    fn new(sel: &'a [Vec<usize>], n_gas: usize, idx: &[u64]) -> Self {
+        let head = |s: &Vec<usize>| {
+            let mut w = Vec::new();
+            s.len().pack(&mut w);
+            s.partition_point(|&i| i < n_gas).pack(&mut w);
+            s.iter().for_each(|&i| idx[i].pack(&mut w));
+            w
+        };
+        Pick { sel, n_gas, out: sel.iter().map(head).collect() }
+    }
+}
+
+impl Columns for Pick<'_> {
+    fn col<T: Pack + Copy>(&mut self, v: &mut Vec<T>, gas_only: bool) {
+        for (sel, out) in self.sel.iter().zip(&mut self.out) {
+            let n = if gas_only { sel.partition_point(|&i| i < self.n_gas) } else { sel.len() };
+            sel[..n].iter().for_each(|&i| v[i].pack(out));
         }
     }
 }
 
-/// Fills the visited columns from rows of words (particle k's row is `rows[k]`; the first
-/// `n_gas` rows are gas).
-struct Put<'a> {
-    rows: Vec<&'a [f64]>,
+/// A received block's particle count, gas count, and the rest of its words (the columns).
+struct Block<'a> {
+    n: usize,
     n_gas: usize,
+    words: &'a [f64],
 }
 
-impl Columns for Put<'_> {
-    fn col<T: Pack>(&mut self, v: &mut Vec<T>, gas_only: bool) {
-        let n = if gas_only { self.n_gas } else { self.rows.len() };
-        *v = self.rows[..n].iter_mut().map(|w| T::unpack(w)).collect();
+/// Split the blocks received from each rank into their one-rank indices and columns.
+fn open_blocks(got: &[Vec<f64>]) -> (Vec<Block<'_>>, Vec<Vec<u64>>) {
+    got.iter()
+        .map(|b| {
+            let mut w = &b[..];
+            let (n, n_gas) = (usize::unpack(&mut w), usize::unpack(&mut w));
+            let idx = (0..n).map(|_| u64::unpack(&mut w)).collect();
+            (Block { n, n_gas, words: w }, idx)
+        })
+        .unzip()
+}
+
+/// Rebuilds each visited column in a new order (`src`, the first `n_gas` gas), from this
+/// rank's entries and the received blocks.
+struct Rebuild<'a> {
+    src: Vec<Src>,
+    n_gas: usize,
+    blocks: Vec<Block<'a>>,
+}
+
+impl Rebuild<'_> {
+    /// The order of the particles with one-rank indices `own` (this rank's, by index) and of
+    /// the blocks' (`got`), kept if `keep` says so, sorted by one-rank index.
+    fn order(own: &[u64], keep: impl Fn(usize) -> bool, got: &[Vec<u64>]) -> Vec<(u64, Src)> {
+        let mine = own.iter().enumerate().filter(|&(i, _)| keep(i)).map(|(i, &x)| (x, Src::Own(i)));
+        let theirs = got.iter().enumerate().flat_map(|(r, g)| g.iter().enumerate().map(move |(j, &x)| (x, Src::Got(r, j))));
+        let mut all: Vec<(u64, Src)> = mine.chain(theirs).collect();
+        all.sort_unstable_by_key(|e| e.0);
+        all
     }
 }
 
-/// A particle as it travels: its one-rank index, position and cost (for the cut) and the
-/// words of all its columns.
-struct Mover {
-    idx: u64,
-    pos: [f64; 3],
-    cost: f64,
-    words: Vec<f64>,
-}
-
-impl Pack for Mover {
-    fn pack(&self, out: &mut Vec<f64>) {
-        self.idx.pack(out);
-        self.pos.pack(out);
-        self.cost.pack(out);
-        self.words.pack(out);
-    }
-    fn unpack(w: &mut &[f64]) -> Self {
-        let (idx, pos, cost) = (u64::unpack(w), <[f64; 3]>::unpack(w), f64::unpack(w));
-        Mover { idx, pos, cost, words: Vec::unpack(w) }
+impl Columns for Rebuild<'_> {
+    fn col<T: Pack + Copy>(&mut self, v: &mut Vec<T>, gas_only: bool) {
+        let got: Vec<Vec<T>> = (self.blocks.iter_mut())
+            .map(|b| (0..if gas_only { b.n_gas } else { b.n }).map(|_| T::unpack(&mut b.words)).collect())
+            .collect();
+        let n = if gas_only { self.n_gas } else { self.src.len() };
+        let new = self.src[..n].iter().map(|s| match *s {
+            Src::Own(i) => v[i],
+            Src::Got(r, j) => got[r][j],
+        });
+        *v = new.collect();
     }
 }
 
@@ -176,8 +219,11 @@ impl Integrator {
         }));
         // each rank starts from every size-th particle; the first cut moves them to their owners
         let (rank, size) = (comm.rank(), comm.size());
-        let movers = self.take_movers().into_iter().filter(|m| m.idx as usize % size == rank).collect();
-        self.install(movers);
+        self.size_gas_state();
+        let own: Vec<u64> = (0..n as u64).collect();
+        let src = Rebuild::order(&own, |i| i % size == rank, &[]);
+        self.rebuild(src, Vec::new());
+        self.recut();
         Ok(self)
     }
 
@@ -188,7 +234,8 @@ impl Integrator {
 
     /// Every per-particle variable of the integrator, in a fixed order: the particles' fields,
     /// the leapfrog's kicked values, the loops' per-particle results and bins, and (cut) the
-    /// gravity's |a_old| and the walk costs.
+    /// gravity's |a_old| and the walk costs. (The one-rank indices are reordered with them by
+    /// [`Integrator::rebuild`].)
     pub(super) fn visit_columns<C: Columns>(&mut self, c: &mut C) {
         visit_particles(&mut self.p, c);
         c.col(&mut self.vel_kick, false);
@@ -209,7 +256,6 @@ impl Integrator {
         c.col(&mut self.ti_end, false);
         c.col(&mut self.fixed, false);
         if let Some(d) = &mut self.domains {
-            c.col(&mut d.idx, false);
             c.col(&mut d.cost, false);
             if let Some(g) = &mut d.gravity {
                 c.col(&mut g.a_old, false);
@@ -217,38 +263,52 @@ impl Integrator {
         }
     }
 
-    /// This rank's particles as movers (every column emptied).
-    fn take_movers(&mut self) -> Vec<Mover> {
+    /// The gas state is sized by the first force loop; a cut before it gives it its rows.
+    fn size_gas_state(&mut self) {
         let ng = self.p.n_gas();
-        // the gas state is sized before the first force loop: give it its rows now
         for v in [&mut self.state.p, &mut self.state.c, &mut self.state.f_visc] {
             v.resize(ng, 0.0);
         }
-        let d = self.domains.as_ref().expect("cut");
-        let (idx, cost, pos) = (d.idx.clone(), d.cost.clone(), self.p.pos.clone());
-        let mut take = Take { rows: vec![Vec::new(); self.p.len()] };
-        self.visit_columns(&mut take);
-        let parts = idx.into_iter().zip(cost).zip(pos).zip(take.rows);
-        parts.map(|(((idx, cost), pos), words)| Mover { idx, pos, cost, words }).collect()
     }
 
-    /// Cut space anew by the movers' costs, send them to their owners and store this rank's
-    /// in the one-rank order (collective).
-    fn install(&mut self, movers: Vec<Mover>) {
+    /// Put this rank's particles in the order `src` (sorted by one-rank index), from its own
+    /// and the received `blocks` ([`Pick`]).
+    fn rebuild(&mut self, src: Vec<(u64, Src)>, got: Vec<Vec<f64>>) {
+        let d = self.domains.as_mut().expect("cut");
+        let n_gas = src.partition_point(|e| (e.0 as usize) < d.ng_total);
+        d.idx = src.iter().map(|e| e.0).collect();
+        let (blocks, _) = open_blocks(&got);
+        let mut rebuild = Rebuild { src: src.into_iter().map(|e| e.1).collect(), n_gas, blocks };
+        self.visit_columns(&mut rebuild);
+        self.sph_tree = None;
+    }
+
+    /// Cut space anew by the measured costs and move the particles to their owners, each rank's
+    /// kept in the one-rank order; only the particles that change rank travel (collective).
+    fn recut(&mut self) {
         let d = self.domains.as_mut().expect("cut");
         let min_split = d.gravity.as_ref().map_or(HYDRO_MIN_SPLIT, |g| g.prm.leaf_size.max(g.prm.group_size));
         let comm = Arc::clone(&d.comm);
-        let mine = match redistribute(&*comm, movers, |m| m.pos, |m| m.cost, |m| m.idx, min_split) {
-            Ok((domain, mine)) => {
-                d.domain = domain;
-                mine
-            }
-            Err(none) => none,
-        };
-        let n_gas = mine.partition_point(|m| (m.idx as usize) < d.ng_total);
-        let mut put = Put { rows: mine.iter().map(|m| &m.words[..]).collect(), n_gas };
-        self.visit_columns(&mut put);
-        self.sph_tree = None;
+        let Some(cube) = Cube::global(&*comm, &self.p.pos) else { return };
+        let keys: Vec<u64> = self.p.pos.iter().map(|x| cube.key(x)).collect();
+        let mut by_key: Vec<(u64, f64)> = keys.iter().copied().zip(d.cost.iter().copied()).collect();
+        by_key.sort_unstable_by(|a, b| a.0.cmp(&b.0));
+        let (k, c): (Vec<u64>, Vec<f64>) = by_key.into_iter().unzip();
+        d.domain = Domain::balanced(&*comm, cube, &k, &c, min_split);
+        let (me, ranks) = (comm.rank(), comm.size());
+        let dest: Vec<usize> = keys.iter().map(|&k| d.domain.owner(k)).collect();
+        let mut sel = vec![Vec::new(); ranks];
+        dest.iter().enumerate().filter(|&(_, &r)| r != me).for_each(|(i, &r)| sel[r].push(i));
+        self.size_gas_state();
+        let d = self.domains.as_ref().expect("cut");
+        let mut pick = Pick::new(&sel, self.p.n_gas(), &d.idx);
+        self.visit_columns(&mut pick);
+        let got = comm.all_to_all(&pick.out);
+        drop(pick);
+        let d = self.domains.as_ref().expect("cut");
+        let got_idx = open_blocks(&got).1;
+        let src = Rebuild::order(&d.idx, |i| dest[i] == me, &got_idx);
+        self.rebuild(src, got);
     }
 
     /// Cut and migrate when due: before each rebuild of the gravity tree, or at `block_start`
@@ -260,8 +320,7 @@ impl Integrator {
             None => block_start,
         };
         if due {
-            let movers = self.take_movers();
-            self.install(movers);
+            self.recut();
         }
     }
 
@@ -282,16 +341,39 @@ impl Integrator {
     /// cut). Collective when cut.
     pub fn whole(&self) -> Cow<'_, Particles> {
         let Some(d) = &self.domains else { return Cow::Borrowed(&self.p) };
-        let mut q = self.p.clone();
-        let mut take = Take { rows: vec![Vec::new(); q.len()] };
-        visit_particles(&mut q, &mut take);
-        let rows: Vec<(u64, Vec<f64>)> = d.idx.iter().copied().zip(take.rows).collect();
-        let mut all: Vec<(u64, Vec<f64>)> = crate::parallel::gather_all(&*d.comm, &rows).concat();
-        all.sort_unstable_by_key(|r| r.0);
+        let everyone = [(0..self.p.len()).collect::<Vec<usize>>()];
+        let mut pick = Pick::new(&everyone, self.p.n_gas(), &d.idx);
+        visit_particles(&mut self.p.clone(), &mut pick);
+        let got = crate::parallel::gather_all(&*d.comm, &pick.out[0]);
+        drop(pick);
+        let (blocks, got_idx) = open_blocks(&got);
+        let src = Rebuild::order(&[], |_| false, &got_idx);
+        let mut rebuild = Rebuild { src: src.into_iter().map(|e| e.1).collect(), n_gas: d.ng_total, blocks };
         let mut p = Particles::new(self.p.dim);
-        let mut put = Put { rows: all.iter().map(|r| &r.1[..]).collect(), n_gas: d.ng_total };
-        visit_particles(&mut p, &mut put);
+        visit_particles(&mut p, &mut rebuild);
         Cow::Owned(p)
+    }
+
+    /// Σ `term(i)` over the particles, added in the one-rank order: here, or (cut) over all
+    /// ranks' particles, their terms gathered (collective). Terms of 0 change no sum, so a term
+    /// that only some particles have (the gas's) may be 0 for the others.
+    pub(super) fn sum_in_one_rank_order<const K: usize>(&self, term: impl Fn(usize) -> [f64; K]) -> [f64; K] {
+        let mut sum = [0.0; K];
+        let mut add = |t: &[f64]| sum.iter_mut().zip(t).for_each(|(s, t)| *s += t);
+        let Some(d) = &self.domains else {
+            (0..self.p.len()).for_each(|i| add(&term(i)));
+            return sum;
+        };
+        let mut w = Vec::with_capacity((K + 1) * self.p.len());
+        for (i, x) in d.idx.iter().enumerate() {
+            x.pack(&mut w);
+            w.extend(term(i));
+        }
+        let all = d.comm.all_gather(&w);
+        let mut rows: Vec<&[f64]> = all.chunks_exact(K + 1).collect();
+        rows.sort_unstable_by_key(|r| r[0].to_bits()); // (the index travels as its bits)
+        rows.iter().for_each(|r| add(&r[1..]));
+        sum
     }
 
     /// [`crate::sph::density::initial_h`] over the gas of all ranks when some particle of `set`

@@ -538,42 +538,32 @@ impl Integrator {
         self.block.is_none()
     }
 
-    /// Kinetic, thermal, potential and magnetic energy at the current time.
-    /// Cut among ranks: of all ranks' particles, summed in the one-rank order (collective).
+    /// Kinetic, thermal, potential and magnetic energy at the current time. Cut among ranks:
+    /// of all ranks' particles, summed in the one-rank order (collective).
     pub fn energies(&self) -> EnergyRow {
-        let whole = self.whole();
-        let p = &*whole;
-        let g = &p.gas;
-        let mut e = EnergyRow { t: self.t, ..Default::default() };
-        let vs = 1.0 / self.scale_factor();
-        for i in 0..p.len() {
+        let (p, vs) = (&self.p, 1.0 / self.scale_factor());
+        let ng = p.n_gas();
+        let [kinetic, potential, thermal, magnetic] = self.sum_in_one_rank_order(|i| {
             let v = [p.vel[i][0] * vs, p.vel[i][1] * vs, p.vel[i][2] * vs];
-            e.kinetic += 0.5 * p.mass[i] * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
-            e.potential += 0.5 * p.mass[i] * p.pot[i];
-        }
-        for i in 0..g.len() {
-            e.thermal += p.mass[i] * g.u[i];
-            let b = g.b[i];
-            if g.rho[i] > 0.0 {
-                e.magnetic +=
-                    p.mass[i] / g.rho[i] * (b[0] * b[0] + b[1] * b[1] + b[2] * b[2]) / (8.0 * std::f64::consts::PI);
+            let (g, m) = (&p.gas, p.mass[i]);
+            let (mut thermal, mut magnetic) = (0.0, 0.0);
+            if i < ng {
+                thermal = m * g.u[i];
+                let b = g.b[i];
+                if g.rho[i] > 0.0 {
+                    magnetic = m / g.rho[i] * (b[0] * b[0] + b[1] * b[1] + b[2] * b[2]) / (8.0 * std::f64::consts::PI);
+                }
             }
-        }
-        e
+            [0.5 * m * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]), 0.5 * m * p.pot[i], thermal, magnetic]
+        });
+        EnergyRow { t: self.t, kinetic, potential, thermal, magnetic }
     }
 
-    /// Total momentum Σ m v (peculiar velocities in comoving mode).
-    /// Cut among ranks: of all ranks' particles, summed in the one-rank order (collective).
+    /// Total momentum Σ m v (peculiar velocities in comoving mode). Cut among ranks: of all
+    /// ranks' particles, summed in the one-rank order (collective).
     pub fn momentum(&self) -> [f64; 3] {
-        let p = self.whole();
-        let mut m = [0.0; 3];
-        let vs = 1.0 / self.scale_factor();
-        for i in 0..p.len() {
-            for (c, mc) in m.iter_mut().enumerate() {
-                *mc += p.mass[i] * p.vel[i][c] * vs;
-            }
-        }
-        m
+        let (p, vs) = (&self.p, 1.0 / self.scale_factor());
+        self.sum_in_one_rank_order(|i| [0, 1, 2].map(|c| p.mass[i] * p.vel[i][c] * vs))
     }
 
     /// What the SPH loops see (see [`frame`]): comoving mode: physical positions a·x in a box of

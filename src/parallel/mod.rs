@@ -119,6 +119,7 @@ static WORLD: OnceLock<Box<dyn Comm>> = OnceLock::new();
 
 /// Exchanges made, words this rank received in them, and nanoseconds it spent inside them (the
 /// communication and imbalance diagnostics: a rank that finishes its share early waits there).
+/// Counted by the MPI world in every collective ([`count_exchange`]), stage 1's and stage 2's.
 static TRAFFIC: [std::sync::atomic::AtomicU64; 3] =
     [std::sync::atomic::AtomicU64::new(0), std::sync::atomic::AtomicU64::new(0), std::sync::atomic::AtomicU64::new(0)];
 
@@ -150,15 +151,14 @@ pub fn traffic_report(steps: u64) -> Option<String> {
     })
 }
 
-/// Every rank's words, counted in [`traffic`].
-fn gather_counted(w: &dyn Comm, local: &[f64]) -> Vec<f64> {
+/// Count one exchange of the MPI world in [`traffic`]: `received` words from the other ranks,
+/// and the time since `start` spent inside it.
+#[cfg_attr(not(feature = "mpi"), allow(dead_code))]
+pub(crate) fn count_exchange(received: usize, start: std::time::Instant) {
     use std::sync::atomic::Ordering::Relaxed;
-    let t0 = std::time::Instant::now();
-    let all = w.all_gather(local);
-    TRAFFIC[2].fetch_add(t0.elapsed().as_nanos() as u64, Relaxed);
+    TRAFFIC[2].fetch_add(start.elapsed().as_nanos() as u64, Relaxed);
     TRAFFIC[0].fetch_add(1, Relaxed);
-    TRAFFIC[1].fetch_add((all.len() - local.len()) as u64, Relaxed);
-    all
+    TRAFFIC[1].fetch_add(received as u64, Relaxed);
 }
 
 /// The world the run shares its work with ([`Serial`] unless [`set_world`] was called).
@@ -435,7 +435,7 @@ pub fn exchange<T: Send>(
     let me = w.rank();
     let mut local = Vec::new();
     items[bounds[me]..bounds[me + 1]].iter().for_each(|x| pack(x, &mut local));
-    let all = gather_counted(w, &local);
+    let all = w.all_gather(&local);
     // Every share is read back, ours too: a pack/unpack round trip is exact, so ours is unchanged.
     let mut words = &all[..];
     for x in items[..bounds[w.size()]].iter_mut() {
@@ -485,7 +485,7 @@ pub fn map_shared_init<T: Sync, S, R: Pack + Default + Send>(
     let local: Vec<R> = mine.par_iter().map_init(init, f).collect();
     let mut words = Vec::new();
     local.iter().for_each(|r| r.pack(&mut words));
-    let all = gather_counted(w, &words);
+    let all = w.all_gather(&words);
     let mut rd = &all[..];
     let out: Vec<R> = (0..items.len()).map(|_| R::unpack(&mut rd)).collect();
     assert!(rd.is_empty(), "{} words left over after the exchange", rd.len());

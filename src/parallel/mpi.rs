@@ -42,6 +42,7 @@ impl Comm for MpiWorld {
     }
 
     fn all_gather(&self, local: &[f64]) -> Vec<f64> {
+        let t0 = std::time::Instant::now();
         let w = comm();
         let n = Count::try_from(local.len()).expect("a rank's share exceeds 2^31 words");
         let mut counts = vec![0 as Count; self.size];
@@ -53,11 +54,13 @@ impl Comm for MpiWorld {
             let mut part = PartitionMut::new(&mut buf[..], counts, &displs[..]);
             w.all_gather_varcount_into(local, &mut part);
         }
+        super::count_exchange(total - local.len(), t0);
         buf
     }
 
     fn all_to_all(&self, send: &[Vec<f64>]) -> Vec<Vec<f64>> {
         assert_eq!(send.len(), self.size, "one buffer per destination rank");
+        let t0 = std::time::Instant::now();
         let w = comm();
         let counts: Vec<Count> =
             send.iter().map(|b| Count::try_from(b.len()).expect("a message exceeds 2^31 words")).collect();
@@ -72,12 +75,15 @@ impl Comm for MpiWorld {
             let mut rpart = PartitionMut::new(&mut buf[..], &recv_counts[..], &rd[..]);
             w.all_to_all_varcount_into(&part, &mut rpart);
         }
+        super::count_exchange(total - recv_counts[self.rank] as usize, t0);
         rd.iter().zip(&recv_counts).map(|(&d, &c)| buf[d as usize..(d + c) as usize].to_vec()).collect()
     }
 
     fn any(&self, flag: bool) -> bool {
+        let t0 = std::time::Instant::now();
         let (mine, mut all) = (flag as i32, 0i32);
         comm().all_reduce_into(&mine, &mut all, SystemOperation::max());
+        super::count_exchange(0, t0);
         all != 0
     }
 
