@@ -133,10 +133,9 @@ struct Block<'a> {
 }
 
 /// Split the blocks received from each rank into their one-rank indices and columns.
-fn open_blocks(got: &[Vec<f64>]) -> (Vec<Block<'_>>, Vec<Vec<u64>>) {
-    got.iter()
-        .map(|b| {
-            let mut w = &b[..];
+fn open_blocks<'a>(got: impl Iterator<Item = &'a [f64]>) -> (Vec<Block<'a>>, Vec<Vec<u64>>) {
+    got.map(|b| {
+            let mut w = b;
             let (n, n_gas) = (usize::unpack(&mut w), usize::unpack(&mut w));
             let idx = (0..n).map(|_| u64::unpack(&mut w)).collect();
             (Block { n, n_gas, words: w }, idx)
@@ -277,7 +276,7 @@ impl Integrator {
         let d = self.domains.as_mut().expect("cut");
         let n_gas = src.partition_point(|e| (e.0 as usize) < d.ng_total);
         d.idx = src.iter().map(|e| e.0).collect();
-        let (blocks, _) = open_blocks(&got);
+        let (blocks, _) = open_blocks(got.iter().map(|b| &b[..]));
         let mut rebuild = Rebuild { src: src.into_iter().map(|e| e.1).collect(), n_gas, blocks };
         self.visit_columns(&mut rebuild);
         self.sph_tree = None;
@@ -306,7 +305,7 @@ impl Integrator {
         let got = comm.all_to_all(&pick.out);
         drop(pick);
         let d = self.domains.as_ref().expect("cut");
-        let got_idx = open_blocks(&got).1;
+        let got_idx = open_blocks(got.iter().map(|b| &b[..])).1;
         let src = Rebuild::order(&d.idx, |i| dest[i] == me, &got_idx);
         self.rebuild(src, got);
     }
@@ -344,9 +343,19 @@ impl Integrator {
         let everyone = [(0..self.p.len()).collect::<Vec<usize>>()];
         let mut pick = Pick::new(&everyone, self.p.n_gas(), &d.idx);
         visit_particles(&mut self.p.clone(), &mut pick);
-        let got = crate::parallel::gather_all(&*d.comm, &pick.out[0]);
+        let mine = pick.out.pop().expect("one block");
         drop(pick);
-        let (blocks, got_idx) = open_blocks(&got);
+        // every rank's block after its length, in one buffer (read in place)
+        let got = d.comm.all_gather(&[&[f64::from_bits(mine.len() as u64)], &mine[..]].concat());
+        drop(mine);
+        let mut rest = &got[..];
+        let blocks = std::iter::from_fn(|| {
+            let (len, tail) = rest.split_first()?;
+            let (block, tail) = tail.split_at(len.to_bits() as usize);
+            rest = tail;
+            Some(block)
+        });
+        let (blocks, got_idx) = open_blocks(blocks);
         let src = Rebuild::order(&[], |_| false, &got_idx);
         let mut rebuild = Rebuild { src: src.into_iter().map(|e| e.1).collect(), n_gas: d.ng_total, blocks };
         let mut p = Particles::new(self.p.dim);

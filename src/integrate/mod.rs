@@ -523,7 +523,11 @@ impl Integrator {
     /// Gas pressure P = (γ−1)uρ at the current time, per gas particle.
     /// Cut among ranks: of all ranks' gas in the one-rank order (collective).
     pub fn pressure(&self) -> Vec<f64> {
-        let p = self.whole();
+        self.pressure_of(&self.whole())
+    }
+
+    /// Gas pressure P = (γ−1)uρ of the gas of `p` (e.g. [`Integrator::whole`]'s).
+    pub fn pressure_of(&self, p: &Particles) -> Vec<f64> {
         let g = &p.gas;
         (0..g.len()).map(|i| crate::sph::pressure(self.par.gamma, g.u[i], g.rho[i])).collect()
     }

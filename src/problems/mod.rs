@@ -219,7 +219,8 @@ pub fn evolve_and_write(
         integ.advance_to(t_end * k as f64 / n_out as f64)?;
         rows.push(integ.energies());
     }
-    output::write_final_csv(out, &integ.whole(), &integ.pressure(), b_scale)?;
+    let whole = integ.whole();
+    output::write_final_csv(out, &whole, &integ.pressure_of(&whole), b_scale)?;
     output::write_energies(out, &rows)?;
     Ok(rows)
 }

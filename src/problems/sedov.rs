@@ -100,8 +100,8 @@ pub fn run(args: &ProblemArgs) -> anyhow::Result<Summary> {
     let p0 = integ.momentum();
     let rows = super::evolve_and_write(&mut integ, t_end, 20, &args.out, 1.0)?;
     let p1 = integ.momentum();
-    let pressure = integ.pressure();
     let parts = integ.whole();
+    let pressure = integ.pressure_of(&parts);
 
     let exact = Sedov::new(gamma);
     let r_exact = exact.shock_radius(E_BLAST, RHO0, t_end);
