@@ -23,9 +23,10 @@ fn a_build_without_mpi_started_by_mpirun_says_how_to_build_one() {
     assert!(err.contains("built without MPI") && err.contains("--features mpi"), "{err}");
 }
 
-/// `frozenflux ARGS` on `ranks` MPI ranks of one thread each, writing into `out`.
+/// `frozenflux ARGS` on `ranks` MPI ranks of one thread each, writing into `out`; returns the
+/// log (standard error).
 #[cfg(feature = "mpi")]
-fn run_ranks(ranks: usize, args: &[&str], out: &Path) {
+fn run_ranks(ranks: usize, args: &[&str], out: &Path) -> String {
     let exe = env!("CARGO_BIN_EXE_frozenflux");
     let mut cmd = if ranks == 1 {
         Command::new(exe)
@@ -44,6 +45,7 @@ fn run_ranks(ranks: usize, args: &[&str], out: &Path) {
         String::from_utf8_lossy(&res.stdout),
         String::from_utf8_lossy(&res.stderr)
     );
+    String::from_utf8_lossy(&res.stderr).into_owned()
 }
 
 /// Every file of `a` (top level) has a byte-identical twin in `b`, except those named in `skip`.
@@ -69,8 +71,28 @@ fn evrard_on_two_ranks_is_bit_identical_to_one() {
     let dir = tempfile::tempdir().unwrap();
     let args = ["problem", "evrard", "--n", "2000", "--t-end", "0.3"];
     run_ranks(1, &args, &dir.path().join("one"));
-    run_ranks(2, &args, &dir.path().join("two"));
-    // summary.json holds the wall time
+    // the particles cut among the ranks (stage 2, the default), then replicated (stage 1)
+    for (layout, cut) in [("true", true), ("false", false)] {
+        let two = dir.path().join(format!("two-{layout}"));
+        let set = format!("run.domains={layout}");
+        let log = run_ranks(2, &[&args[..], &["--set", &set]].concat(), &two);
+        assert_eq!(log.contains("the particles are cut among 2 ranks"), cut, "run.domains = {layout}:\n{log}");
+        // summary.json holds the wall time
+        let n = assert_same_files(&dir.path().join("one"), &two, &["summary.json"]);
+        assert!(n >= 2, "final.csv and energies.csv compared");
+    }
+}
+
+/// Stage 2 without gravity: a Sedov blast in a periodic box, the particles re-cut at every
+/// block start, the files those of one rank.
+#[cfg(feature = "mpi")]
+#[test]
+fn sedov_cut_among_two_ranks_is_bit_identical_to_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let args = ["problem", "sedov", "--n", "14", "--t-end", "0.01"];
+    run_ranks(1, &args, &dir.path().join("one"));
+    let log = run_ranks(2, &args, &dir.path().join("two"));
+    assert!(log.contains("the particles are cut among 2 ranks"), "{log}");
     let n = assert_same_files(&dir.path().join("one"), &dir.path().join("two"), &["summary.json"]);
     assert!(n >= 2, "final.csv and energies.csv compared");
 }
