@@ -33,6 +33,7 @@ from results_io import ROOT, time_log_stats, write_results
 # (ranks, threads per rank, particle layout among the ranks: run.domains, or None for one rank)
 CONFIGS = [(1, 1, None), (2, 1, "domains"), (2, 1, "replicated"), (1, 2, None)]
 PAPER_PARTICLES = 50061 + 50061 + 20144
+EVRARD_PARTICLES = 1e5  # `problem evrard --n 100000`: the stretched lattice holds about that many
 
 
 def cases(quick):
@@ -164,16 +165,60 @@ def main():
         shown = [x for x in sys.argv[1:] if x not in ("--results", a.results, "--note", a.note)]
         notes = "quick mode: not a benchmark. " if a.quick else ""
         write_results(a.results, "python3 validation/mpi_scaling.py " + " ".join(shown), cols, rows, notes + a.note)
-        if any(r[0].startswith("paper") for r in rows):
+        if any(r[0].startswith("paper") for r in rows) or any(r[3] == "domains" for r in rows):
             write_projection(rows)
 
 
+# Stage 2's projection: collectives per step (measured on Evrard 10^5 on 2 ranks: 4,770 in 50
+# steps with the binary of this table, `MPI: ... exchanges` in its log), and the domain's halo
+# as a cube's: 6 faces once there are 8 or more ranks (2 ranks share one face).
+COLLECTIVES_PER_STEP = 95
+
+
+def projection_stage2(rows, n0):
+    """Weak-scaling projection of stage 2 from the Evrard rows (1x1, 2x1 with domains): rows of
+    (nodes, particles, compute s/step, communication s/step, efficiency) and the notes."""
+    one = next(r for r in rows if r[0].startswith("evrard") and r[1] == 1 and r[2] == 1)
+    cut = next(r for r in rows if r[0].startswith("evrard") and r[1] == 2 and r[3] == "domains")
+    t_pp = one[4] / one[7] / n0  # s per particle per step, one rank
+    waits = [float(w) for w in str(cut[10]).split()]
+    idle = max(waits) / cut[4]  # the waiting share of the slower rank's time (imbalance)
+    bytes_pp = cut[9] * 1e3 / (n0 / 2)  # bytes received per own particle per step, one face
+    out, base = [], None
+    for nodes in [1, 2, 64, 256, 1024]:
+        faces = 0 if nodes == 1 else (1 if nodes == 2 else 6)
+        # the halo of a domain of PER_NODE particles against the measured one of n0/2
+        halo = faces * (n0 / 2 / PER_NODE) ** (1 / 3)
+        comp = t_pp * PER_NODE / (1 - idle if nodes > 1 else 1)
+        comm = 0.0 if nodes == 1 else halo * bytes_pp * PER_NODE / BANDWIDTH + COLLECTIVES_PER_STEP * nodes * LATENCY
+        total = comp + comm
+        base = base or total
+        out.append([nodes, PER_NODE * nodes, comp, comm, base / total])
+    notes = (f"Stage 2 projected from the Evrard rows above: {t_pp * 1e6:.1f} us per particle per step on one rank, "
+             f"{bytes_pp:.0f} bytes received per own particle per step across one cut (2 ranks of {n0 / 2:,.0f}), "
+             f"the slower rank waiting {idle:.0%} of its time (imbalance, kept at every size). Assumed: 10^6 particles "
+             f"per node, a domain's halo scaling as a cube's surface (6 faces from 8 ranks on, its thickness "
+             f"fixed by 2h: bytes per particle x faces x (N_measured / N_domain)^(1/3)), {COLLECTIVES_PER_STEP} "
+             f"collectives per step (measured), each costing ranks x {LATENCY * 1e6:.0f} us (dense all-to-all), "
+             f"{BANDWIDTH / 1e9:.0f} GB/s per node. Not in the model: the outputs and the energies, which gather "
+             "every particle (or its 4 energy terms) onto every rank, and the bin limiter's wakers, all-gathered.")
+    return out, notes
+
+
 def write_projection(rows):
-    """validation/results/mpi_projection.json from the measured rows."""
-    table, notes = projection(rows, PAPER_PARTICLES)
-    cols = [("nodes", "d"), ("particles", ".3g"), ("memory per rank [GB]", ".1f"), ("fits a node", ""),
-            ("compute per step [s]", ".3g"), ("communication per step [s]", ".3g"), ("weak-scaling efficiency", ".3f")]
-    write_results("mpi_projection", "python3 validation/mpi_scaling.py --project-only", cols, table, notes)
+    """validation/results/mpi_projection.json (stage 1, from the paper-size rows) and
+    mpi_projection_domains.json (stage 2, from the Evrard rows) from the measured rows."""
+    if any(r[0].startswith("paper") and r[1] == 2 for r in rows):
+        table, notes = projection(rows, PAPER_PARTICLES)
+        cols = [("nodes", "d"), ("particles", ".3g"), ("memory per rank [GB]", ".1f"), ("fits a node", ""),
+                ("compute per step [s]", ".3g"), ("communication per step [s]", ".3g"),
+                ("weak-scaling efficiency", ".3f")]
+        write_results("mpi_projection", "python3 validation/mpi_scaling.py --project-only", cols, table, notes)
+    if any(r[0].startswith("evrard") and r[3] == "domains" for r in rows):
+        table, notes = projection_stage2(rows, EVRARD_PARTICLES)
+        cols = [("nodes", "d"), ("particles", ".3g"), ("compute per step [s]", ".3g"),
+                ("communication per step [s]", ".3g"), ("weak-scaling efficiency", ".3f")]
+        write_results("mpi_projection_domains", "python3 validation/mpi_scaling.py --project-only", cols, table, notes)
 
 
 if __name__ == "__main__":

@@ -75,11 +75,11 @@ def bench_rows():
 def mpi_rows():
     rows, src = table("mpi_scaling")
     out = []
-    for case in sorted({r["case"] for r in rows}):
-        two = next((r for r in rows if r["case"] == case and r["ranks"] == 2 and r["threads"] == 1), None)
-        if two:
-            s = two["speed-up vs 1x1 (wall)"]
-            out.append([f"{case}: 2 MPI ranks vs 1 (wall, issue 13)", "≥ 1.8", f"{s:.2f}", verdict(s, 1.8), src])
+    for two in sorted((r for r in rows if r["ranks"] == 2 and r["threads"] == 1), key=lambda r: r["case"]):
+        s = two["speed-up vs 1x1 (wall)"]
+        layout = f", {two['layout']}" if two.get("layout", "–") != "–" else ""
+        what = f"{two['case']}: 2 MPI ranks vs 1 (wall{layout}, issue 13)"
+        out.append([what, "≥ 1.8", f"{s:.2f}", verdict(s, 1.8), src])
     return out
 
 

@@ -135,12 +135,12 @@ struct Block<'a> {
 /// Split the blocks received from each rank into their one-rank indices and columns.
 fn open_blocks<'a>(got: impl Iterator<Item = &'a [f64]>) -> (Vec<Block<'a>>, Vec<Vec<u64>>) {
     got.map(|b| {
-            let mut w = b;
-            let (n, n_gas) = (usize::unpack(&mut w), usize::unpack(&mut w));
-            let idx = (0..n).map(|_| u64::unpack(&mut w)).collect();
-            (Block { n, n_gas, words: w }, idx)
-        })
-        .unzip()
+        let mut w = b;
+        let (n, n_gas) = (usize::unpack(&mut w), usize::unpack(&mut w));
+        let idx = (0..n).map(|_| u64::unpack(&mut w)).collect();
+        (Block { n, n_gas, words: w }, idx)
+    })
+    .unzip()
 }
 
 /// Rebuilds each visited column in a new order (`src`, the first `n_gas` gas), from this
@@ -156,7 +156,8 @@ impl Rebuild<'_> {
     /// the blocks' (`got`), kept if `keep` says so, sorted by one-rank index.
     fn order(own: &[u64], keep: impl Fn(usize) -> bool, got: &[Vec<u64>]) -> Vec<(u64, Src)> {
         let mine = own.iter().enumerate().filter(|&(i, _)| keep(i)).map(|(i, &x)| (x, Src::Own(i)));
-        let theirs = got.iter().enumerate().flat_map(|(r, g)| g.iter().enumerate().map(move |(j, &x)| (x, Src::Got(r, j))));
+        let theirs =
+            got.iter().enumerate().flat_map(|(r, g)| g.iter().enumerate().map(move |(j, &x)| (x, Src::Got(r, j))));
         let mut all: Vec<(u64, Src)> = mine.chain(theirs).collect();
         all.sort_unstable_by_key(|e| e.0);
         all
@@ -291,7 +292,7 @@ impl Integrator {
         let Some(cube) = Cube::global(&*comm, &self.p.pos) else { return };
         let keys: Vec<u64> = self.p.pos.iter().map(|x| cube.key(x)).collect();
         let mut by_key: Vec<(u64, f64)> = keys.iter().copied().zip(d.cost.iter().copied()).collect();
-        by_key.sort_unstable_by(|a, b| a.0.cmp(&b.0));
+        by_key.sort_unstable_by_key(|e| e.0);
         let (k, c): (Vec<u64>, Vec<f64>) = by_key.into_iter().unzip();
         d.domain = Domain::balanced(&*comm, cube, &k, &c, min_split);
         let (me, ranks) = (comm.rank(), comm.size());
