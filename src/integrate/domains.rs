@@ -48,7 +48,8 @@ pub(super) struct Domains {
     /// Per local particle: its index in the one-rank set (gas first), the ID the SPH loops
     /// order by.
     pub(super) idx: Vec<u64>,
-    /// Per local particle: its walk's interactions at its last force (the balance's cost).
+    /// Per local particle: the measured seconds of its last force computation (its share of
+    /// the SPH step and of the gravity walk); the cut balances them per tick of its step.
     cost: Vec<f64>,
     gravity: Option<CutGravity>,
     domain: Domain,
@@ -291,7 +292,9 @@ impl Integrator {
         let comm = Arc::clone(&d.comm);
         let Some(cube) = Cube::global(&*comm, &self.p.pos) else { return };
         let keys: Vec<u64> = self.p.pos.iter().map(|x| cube.key(x)).collect();
-        let mut by_key: Vec<(u64, f64)> = keys.iter().copied().zip(d.cost.iter().copied()).collect();
+        // a particle's cost per tick: its last force computation's, spread over its step
+        let rate = |i: usize| d.cost[i] / (1u64 << self.bin[i]) as f64;
+        let mut by_key: Vec<(u64, f64)> = keys.iter().enumerate().map(|(i, &k)| (k, rate(i))).collect();
         by_key.sort_unstable_by_key(|e| e.0);
         let (k, c): (Vec<u64>, Vec<f64>) = by_key.into_iter().unzip();
         d.domain = Domain::balanced(&*comm, cube, &k, &c, min_split);
@@ -329,12 +332,24 @@ impl Integrator {
     pub(super) fn cut_gravity(&mut self, active: &[usize]) -> Option<(Vec<[f64; 3]>, Vec<f64>)> {
         let d = self.domains.as_mut()?;
         let g = d.gravity.as_mut()?;
+        let start = std::time::Instant::now();
         let f = g.solver.compute(&*d.comm, &d.domain, &self.p, active, &g.a_old, &g.prm);
+        // the call's time shared by the walks' interactions
+        let per_interaction = start.elapsed().as_secs_f64() / f.cost.iter().sum::<u64>().max(1) as f64;
         for (k, &i) in active.iter().enumerate() {
             g.a_old[i] = super::norm(f.acc[k]);
-            d.cost[i] = f.cost[k] as f64;
+            d.cost[i] += f.cost[k] as f64 * per_interaction;
         }
         Some((f.acc, f.pot))
+    }
+
+    /// Start the measured cost of the `active` particles' force computation (cut): the SPH
+    /// step's `seconds` shared equally by the active gas (the gravity walk adds its share).
+    pub(super) fn note_sph_cost(&mut self, active: &[usize], gas_active: &[usize], seconds: f64) {
+        let Some(d) = &mut self.domains else { return };
+        active.iter().for_each(|&i| d.cost[i] = 0.0);
+        let each = seconds / gas_active.len().max(1) as f64;
+        gas_active.iter().for_each(|&i| d.cost[i] = each);
     }
 
     /// Every particle of all ranks in the one-rank order (the particles themselves when not
