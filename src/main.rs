@@ -282,7 +282,10 @@ fn main() {
     };
     env_logger::Builder::from_env(env_logger::Env::default().default_filter_or(level)).format_timestamp_secs().init();
     if ranks > 1 {
-        log::info!("{ranks} MPI ranks share the work (replicated particles; rank 0 writes)");
+        log::info!(
+            "{ranks} MPI ranks share the work (rank 0 writes; `run` replicates the particles, the test problems \
+             evrard, sedov and plummer cut them among the ranks unless run.domains = false)"
+        );
     }
     if let Err(e) = dispatch(cli.cmd, cli.quiet || rank > 0) {
         // a run stopped by a signal or run.max_steps wrote a checkpoint: not a failure to report as one
