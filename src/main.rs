@@ -331,8 +331,10 @@ fn dispatch(cmd: Cmd, quiet: bool) -> Result<()> {
                 .map_err(|e| anyhow::anyhow!("selfcheck failed: {e}"))?;
             let mhd = frozenflux::mhd::hooks::selfcheck(world, n.min(20_000), seed)
                 .map_err(|e| anyhow::anyhow!("selfcheck failed: {e}"))?;
+            let integ = frozenflux::integrate::selfcheck_domains(world, n)
+                .map_err(|e| anyhow::anyhow!("selfcheck failed: {e}"))?;
             if frozenflux::parallel::is_root() {
-                println!("{tree}\n{pm}\n{sph}\n{mhd}");
+                println!("{tree}\n{pm}\n{sph}\n{mhd}\n{integ}");
             }
             Ok(())
         }

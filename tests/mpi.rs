@@ -168,4 +168,5 @@ fn the_distributed_tree_on_two_ranks_gives_the_one_rank_forces() {
     assert!(text.contains("on 2 ranks: long-range forces and potentials bit-identical"), "{text}");
     assert!(text.contains("on 2 ranks: densities and hydro forces bit-identical to one rank"), "{text}");
     assert!(text.contains("on 2 ranks: ∇·B, dB/dt and magnetic forces bit-identical to one rank"), "{text}");
+    assert!(text.contains("on 2 ranks: every particle and the energies bit-identical to one rank"), "{text}");
 }

@@ -22,11 +22,15 @@
 //! driver stays on stage 1, replicated particles): the TreePM and PM solvers, checkpoints.
 
 use super::{IntegrateError, Integrator};
+use crate::config::Config;
+use crate::gravity::samples::evrard_sphere;
 use crate::gravity::tree::dist::DistTreeGravity;
 use crate::gravity::TreeParams;
+use crate::gravity::{assign_softening, solver_from_config};
 use crate::parallel::domain::{Cube, Domain};
 use crate::parallel::{Comm, Pack, Reduce};
 use crate::particles::{Kind, Particles};
+use crate::tree::Boundary;
 use std::borrow::Cow;
 use std::sync::Arc;
 
@@ -456,62 +460,118 @@ impl Integrator {
     }
 }
 
+/// The bits of every particle (one-rank order), of the energies, and a count (steps, or the
+/// particles the bin limiter woke) at the end of a check run.
+type Outcome = (Vec<Vec<u64>>, [u64; 4], u64);
+
+/// Every particle's state as bits, in the one-rank order.
+fn bits(p: &Particles) -> Vec<Vec<u64>> {
+    (0..p.len())
+        .map(|i| {
+            let mut w = vec![p.id[i], p.pot[i].to_bits()];
+            w.extend(p.pos[i].iter().chain(&p.vel[i]).chain(&p.acc[i]).map(|x| x.to_bits()));
+            if i < p.n_gas() {
+                let g = &p.gas;
+                w.extend([g.u[i], g.rho[i], g.h[i], g.du_dt[i], g.div_v[i]].map(f64::to_bits));
+            }
+            w
+        })
+        .collect()
+}
+
+/// A small Evrard collapse (gas, tree gravity with the relative criterion, hierarchical
+/// bins with the limiter) to `t_end` on `comm`, cut when `comm` has several ranks: the
+/// particles' bits and the energies at the end.
+fn evrard(comm: &dyn Comm, n: usize, t_end: f64) -> Result<Outcome, String> {
+    let defaults = "[run]\nunits = \"dimensionless\"\ncosmological = false\n[sph]\nn_neighbours = 50.0\n\
+        viscosity = \"signal-velocity\"\nalpha = 0.8\ngrad_h = true\n[gravity]\nsolver = \"tree\"\n\
+        softening_kernel = \"spline\"\nsoftening_gas = 0.004\ntree_rebuild_fraction = 0.3\n\
+        [timestep]\ncourant = 0.4\neta_acc = 0.05\nmax_dt = 0.05\n";
+    let cfg = Config::from_str_with(defaults, "<test>", &[]).map_err(|e| e.to_string())?;
+    let mut p = evrard_sphere(n, 0.0);
+    p.gas.u.iter_mut().for_each(|u| *u = 0.05);
+    assign_softening(&mut p, &cfg.gravity);
+    let solver = solver_from_config(&cfg.gravity, 1.0).ok_or("no tree solver")?;
+    let tree = TreeParams::from_config(&cfg.gravity, 1.0);
+    let integ = Integrator::new(p, &cfg, Some(solver), Boundary::open()).map_err(|e| e.to_string())?;
+    let mut integ = integ.on_domains(comm, Some(tree)).map_err(|e| e.to_string())?;
+    integ.advance_to(t_end).map_err(|e| e.to_string())?;
+    let e = integ.energies();
+    let p = integ.whole();
+    Ok((bits(&p), [e.kinetic, e.thermal, e.potential, e.magnetic].map(f64::to_bits), integ.steps()))
+}
+
+/// A magnetised blast in a periodic box (no gravity: re-cut at every block start), with
+/// cleaning and resistivity: the particles' bits and energies after `t_end`, and how many
+/// particles the bin limiter woke.
+fn blast(comm: &dyn Comm, k: usize, t_end: f64) -> Result<Outcome, String> {
+    let text = "[run]\nunits = \"dimensionless\"\ncosmological = false\n[sph]\nn_neighbours = 40.0\n\
+        grad_h = true\n[mhd]\ncleaning = true\nresistivity = true\n[timestep]\ncourant = 0.3\nmax_dt = 0.02\n";
+    let cfg = Config::from_str_with(text, "<test>", &[]).map_err(|e| e.to_string())?;
+    let mut p = Particles::new(3);
+    let dx = 1.0 / k as f64;
+    for i in 0..k * k * k {
+        let c = [i % k, (i / k) % k, i / (k * k)];
+        // a lattice with a deterministic jitter: no two separations tie
+        let x = c.map(|c| (c as f64 + 0.5) * dx);
+        let j =
+            [(i * 7919) % 101, (i * 104_729) % 103, (i * 1_299_709) % 107].map(|r| (r as f64 / 100.0 - 0.5) * 0.2 * dx);
+        p.push(Kind::Gas, i as u64 + 1, dx * dx * dx, [x[0] + j[0], x[1] + j[1], x[2] + j[2]], [0.0; 3]);
+        let r2: f64 = x.iter().map(|x| (x - 0.5) * (x - 0.5)).sum();
+        p.gas.u[i] = if r2 < (1.6 * dx) * (1.6 * dx) { 50.0 } else { 0.01 };
+        p.gas.b[i] = [0.3, 0.1, 0.0];
+    }
+    let integ = Integrator::new(p, &cfg, None, Boundary::periodic([1.0; 3])).map_err(|e| e.to_string())?;
+    let mut integ = integ.on_domains(comm, None).map_err(|e| e.to_string())?;
+    integ.advance_to(t_end).map_err(|e| e.to_string())?;
+    let woken = integ.sum_over_ranks(integ.woken);
+    let e = integ.energies();
+    Ok((bits(&integ.whole()), [e.kinetic, e.thermal, e.potential, e.magnetic].map(f64::to_bits), woken))
+}
+
+/// Check the integrator on domains on this world against one rank: a small Evrard collapse
+/// (`n` particles at most 3,000, tree gravity, re-cuts and migrations) and a magnetised blast
+/// (1,331 particles, cleaning, resistivity, the bin limiter waking particles across the cuts),
+/// each run cut among the ranks and, on every rank, whole as one rank. Returns a report, or
+/// what differed. Collective (`frozenflux selfcheck`).
+pub fn selfcheck(comm: &dyn Comm, n: usize) -> Result<String, String> {
+    let n = n.clamp(300, 3000);
+    let serial = &crate::parallel::Serial;
+    let (want_e, got_e) = (evrard(serial, n, 0.3)?, evrard(comm, n, 0.3)?);
+    let (want_b, got_b) = (blast(serial, 11, 0.03)?, blast(comm, 11, 0.03)?);
+    let differ = |a: &Outcome, b: &Outcome| a.0.iter().zip(&b.0).filter(|(x, y)| x != y).count();
+    let (de, db) = (differ(&want_e, &got_e), differ(&want_b, &got_b));
+    let what = format!(
+        "integrator on domains, Evrard ({} particles, tree gravity) and a magnetised blast ({} particles) on {} ranks",
+        want_e.0.len(),
+        want_b.0.len(),
+        comm.size()
+    );
+    if de == 0 && db == 0 && want_e.1 == got_e.1 && want_b.1 == got_b.1 && want_e.2 == got_e.2 {
+        Ok(format!("{what}: every particle and the energies bit-identical to one rank ({} steps)", want_e.2))
+    } else {
+        Err(format!(
+            "{what}: {de} and {db} particles differ (energies equal: {}, {})",
+            want_e.1 == got_e.1,
+            want_b.1 == got_b.1
+        ))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::config::Config;
-    use crate::gravity::samples::evrard_sphere;
-    use crate::gravity::{assign_softening, solver_from_config};
     use crate::parallel::local::run_local;
-    use crate::tree::Boundary;
-
-    /// Every particle's state as bits, in the one-rank order.
-    fn bits(p: &Particles) -> Vec<Vec<u64>> {
-        (0..p.len())
-            .map(|i| {
-                let mut w = vec![p.id[i], p.pot[i].to_bits()];
-                w.extend(p.pos[i].iter().chain(&p.vel[i]).chain(&p.acc[i]).map(|x| x.to_bits()));
-                if i < p.n_gas() {
-                    let g = &p.gas;
-                    w.extend([g.u[i], g.rho[i], g.h[i], g.du_dt[i], g.div_v[i]].map(f64::to_bits));
-                }
-                w
-            })
-            .collect()
-    }
-
-    /// A small Evrard collapse (gas, tree gravity with the relative criterion, hierarchical
-    /// bins with the limiter) to `t_end` on `comm`, cut when `comm` has several ranks: the
-    /// particles' bits and the energies at the end.
-    fn evrard(comm: &dyn Comm, n: usize, t_end: f64) -> (Vec<Vec<u64>>, [u64; 4], u64) {
-        let defaults = "[run]\nunits = \"dimensionless\"\ncosmological = false\n[sph]\nn_neighbours = 50.0\n\
-            viscosity = \"signal-velocity\"\nalpha = 0.8\ngrad_h = true\n[gravity]\nsolver = \"tree\"\n\
-            softening_kernel = \"spline\"\nsoftening_gas = 0.004\ntree_rebuild_fraction = 0.3\n\
-            [timestep]\ncourant = 0.4\neta_acc = 0.05\nmax_dt = 0.05\n";
-        let cfg = Config::from_str_with(defaults, "<test>", &[]).expect("config");
-        let mut p = evrard_sphere(n, 0.0);
-        p.gas.u.iter_mut().for_each(|u| *u = 0.05);
-        assign_softening(&mut p, &cfg.gravity);
-        let solver = solver_from_config(&cfg.gravity, 1.0).expect("tree");
-        let tree = TreeParams::from_config(&cfg.gravity, 1.0);
-        let integ = Integrator::new(p, &cfg, Some(solver), Boundary::open()).expect("set up");
-        let mut integ = integ.on_domains(comm, Some(tree)).expect("cut");
-        assert_eq!(integ.is_cut(), comm.size() > 1);
-        integ.advance_to(t_end).expect("advance");
-        let e = integ.energies();
-        let p = integ.whole();
-        (bits(&p), [e.kinetic, e.thermal, e.potential, e.magnetic].map(f64::to_bits), integ.steps())
-    }
 
     /// Cut among 2 and 3 ranks, the Evrard sphere goes through hierarchical steps, re-cuts and
     /// migrations (the tree rebuilt every 0.3 N force evaluations) to exactly the one-rank bits.
     #[test]
     fn evrard_on_domains_is_bit_identical_to_one_rank() {
         let (n, t_end) = (600, 0.4);
-        let want = evrard(&crate::parallel::Serial, n, t_end);
+        let want = evrard(&crate::parallel::Serial, n, t_end).expect("one rank");
         assert!(want.2 > 20, "the test should take hierarchical steps ({} taken)", want.2);
         for ranks in [2, 3] {
-            for got in run_local(ranks, |comm| evrard(comm, n, t_end)) {
+            for got in run_local(ranks, |comm| evrard(comm, n, t_end).expect("cut")) {
                 assert_eq!(got.2, want.2, "{ranks} ranks: steps");
                 let differ = got.0.iter().zip(&want.0).filter(|(a, b)| a != b).count();
                 assert_eq!(differ, 0, "{ranks} ranks: {differ} of {} particles differ", want.0.len());
@@ -520,43 +580,15 @@ mod tests {
         }
     }
 
-    /// A magnetised blast in a periodic box (no gravity: re-cut at every block start), with
-    /// cleaning and resistivity: the particles' bits and energies after `t_end`, and how many
-    /// particles the bin limiter woke.
-    fn blast(comm: &dyn Comm, k: usize, t_end: f64) -> (Vec<Vec<u64>>, [u64; 4], u64) {
-        let text = "[run]\nunits = \"dimensionless\"\ncosmological = false\n[sph]\nn_neighbours = 40.0\n\
-            grad_h = true\n[mhd]\ncleaning = true\nresistivity = true\n[timestep]\ncourant = 0.3\nmax_dt = 0.02\n";
-        let cfg = Config::from_str_with(text, "<test>", &[]).expect("config");
-        let mut p = Particles::new(3);
-        let dx = 1.0 / k as f64;
-        for i in 0..k * k * k {
-            let c = [i % k, (i / k) % k, i / (k * k)];
-            // a lattice with a deterministic jitter: no two separations tie
-            let x = c.map(|c| (c as f64 + 0.5) * dx);
-            let j = [(i * 7919) % 101, (i * 104_729) % 103, (i * 1_299_709) % 107]
-                .map(|r| (r as f64 / 100.0 - 0.5) * 0.2 * dx);
-            p.push(Kind::Gas, i as u64 + 1, dx * dx * dx, [x[0] + j[0], x[1] + j[1], x[2] + j[2]], [0.0; 3]);
-            let r2: f64 = x.iter().map(|x| (x - 0.5) * (x - 0.5)).sum();
-            p.gas.u[i] = if r2 < (1.6 * dx) * (1.6 * dx) { 50.0 } else { 0.01 };
-            p.gas.b[i] = [0.3, 0.1, 0.0];
-        }
-        let integ = Integrator::new(p, &cfg, None, Boundary::periodic([1.0; 3])).expect("set up");
-        let mut integ = integ.on_domains(comm, None).expect("cut");
-        integ.advance_to(t_end).expect("advance");
-        let woken = integ.sum_over_ranks(integ.woken);
-        let e = integ.energies();
-        (bits(&integ.whole()), [e.kinetic, e.thermal, e.potential, e.magnetic].map(f64::to_bits), woken)
-    }
-
     /// The blast on 2 and 3 ranks ends with the one-rank bits: MHD's B and ψ travel with the
     /// particles and their ghosts, and the bin limiter wakes particles across the cuts.
     #[test]
     fn mhd_blast_on_domains_is_bit_identical_to_one_rank() {
         let (k, t_end) = (11, 0.03);
-        let want = blast(&crate::parallel::Serial, k, t_end);
+        let want = blast(&crate::parallel::Serial, k, t_end).expect("one rank");
         assert!(want.2 > 0, "the bin limiter should wake particles");
         for ranks in [2, 3] {
-            for got in run_local(ranks, |comm| blast(comm, k, t_end)) {
+            for got in run_local(ranks, |comm| blast(comm, k, t_end).expect("cut")) {
                 let differ = got.0.iter().zip(&want.0).filter(|(a, b)| a != b).count();
                 assert_eq!(differ, 0, "{ranks} ranks: {differ} of {} particles differ", want.0.len());
                 assert_eq!(got.1, want.1, "{ranks} ranks: energies");

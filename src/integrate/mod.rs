@@ -61,6 +61,7 @@ use frame::SphView;
 pub use frame::{Comoving, HubbleFlow};
 
 mod domains;
+pub use domains::selfcheck as selfcheck_domains;
 mod frame;
 mod loops;
 use loops::Loops;
