@@ -201,7 +201,7 @@ def projection_stage2(rows, n0):
              f"fixed by 2h: bytes per particle x faces x (N_measured / N_domain)^(1/3)), {COLLECTIVES_PER_STEP} "
              f"collectives per step (measured), each costing ranks x {LATENCY * 1e6:.0f} us (dense all-to-all), "
              f"{BANDWIDTH / 1e9:.0f} GB/s per node. Not in the model: the outputs and the energies, which gather "
-             "every particle (or its 4 energy terms) onto every rank, and the bin limiter's wakers, all-gathered.")
+             "every particle (or its 4 energy terms) onto every rank.")
     return out, notes
 
 

@@ -440,13 +440,26 @@ impl Integrator {
         w[0] as u64
     }
 
-    /// The bin limiter's wakers (position, h, the bin they allow) of every other rank (none when
-    /// not cut; collective when cut).
-    pub(super) fn wakers_of_other_ranks(&self, own: &[super::Reach]) -> Vec<super::Reach> {
+    /// The bin limiter's wakers of the other ranks that can reach this rank's gas (position, h,
+    /// the bin they allow; none when not cut). `wakers` are this rank's, `reach` theirs; the
+    /// kept SPH tree must be set. Collective when cut: the wakers travel only to the ranks with
+    /// gas within max(2h_a, 2h_b) of them (`sph::ghosts::send_to_reach`).
+    pub(super) fn wakers_of_other_ranks(&self, wakers: &[usize], reach: &[super::Reach]) -> Vec<super::Reach> {
         let Some(d) = &self.domains else { return Vec::new() };
-        let mut all = crate::parallel::gather_all(&*d.comm, own);
-        all.remove(d.comm.rank());
-        all.concat()
+        let tree = self.sph_tree.as_ref().expect("the limiter's tree is built before the wakers travel");
+        let ng = self.p.n_gas();
+        let pos: Vec<[f64; 3]> = (0..ng).map(|i| self.sph_position(i)).collect();
+        let support: Vec<f64> = self.p.gas.h.iter().map(|h| 2.0 * h).collect();
+        let mut at = vec![usize::MAX; ng];
+        wakers.iter().enumerate().for_each(|(k, &a)| at[a] = k);
+        let got = crate::sph::ghosts::send_to_reach(
+            &*d.comm,
+            (tree, &pos, &support),
+            wakers,
+            |a| 2.0 * reach[at[a]].1,
+            |a| (reach[at[a]].1, reach[at[a]].2),
+        );
+        got.into_iter().map(|(x, _, (h, k))| (x, h, k)).collect()
     }
 
     /// Whether a rank's check failed: its own error, or (when another rank failed and this

@@ -1058,15 +1058,15 @@ impl Integrator {
             .copied()
             .filter(|&a| a < ng && allowed(a) < top && (!kick || self.max_nb_bin[a] > allowed(a)))
             .collect();
-        // cut among ranks, the wakers of the others look for neighbours here too
-        let reach: Vec<Reach> = wakers.iter().map(|&a| (self.sph_position(a), self.p.gas.h[a], allowed(a))).collect();
-        let remote = self.wakers_of_other_ranks(&reach);
-        if wakers.is_empty() && remote.is_empty() {
+        // cut among ranks, the wakers of the others within reach look for neighbours here too
+        if self.sum_over_ranks(wakers.len() as u64) == 0 {
             return Vec::new();
         }
         if self.sph_tree.is_none() {
             self.sph_tree = Some(self.limiter_tree());
         }
+        let reach: Vec<Reach> = wakers.iter().map(|&a| (self.sph_position(a), self.p.gas.h[a], allowed(a))).collect();
+        let remote = self.wakers_of_other_ranks(&wakers, &reach);
         let tree = self.sph_tree.as_ref().expect("tree set above");
         let wakeable = |b: usize, k: u8| !self.fixed[b] && self.bin[b] > k && (!kick || self.ti_begin[b] != blk.ti);
         let searches: Vec<(usize, &Reach)> =

@@ -110,19 +110,23 @@ fn ordering<'a>(comm: &dyn Comm, pos: &[[f64; 3]], id: &'a [u64]) -> (Option<Ord
 /// with at most [`REQUEST_SIZE`] particles: nodes are compact, where consecutive targets in
 /// Morton order would not be (a group across one of the curve's jumps spans the domain).
 fn requests(tree: &Tree, pos: &[[f64; 3]], targets: &[usize], radius: impl Fn(usize) -> f64) -> Vec<Request> {
-    let mut wanted = vec![false; pos.len()];
+    request_groups(tree, pos.len(), targets).iter().map(|g| request(pos, g, &radius)).collect()
+}
+
+/// The targets of each request of [`requests`], in the order of its targets.
+fn request_groups(tree: &Tree, n: usize, targets: &[usize]) -> Vec<Vec<usize>> {
+    let mut wanted = vec![false; n];
     targets.iter().for_each(|&i| wanted[i] = true);
-    tree.cells(REQUEST_SIZE)
-        .into_iter()
-        .filter_map(|cell| {
-            let g: Vec<usize> = tree.order()[cell].iter().copied().filter(|&i| wanted[i]).collect();
-            (!g.is_empty()).then(|| {
-                let (lo, hi) = Cube::bounds(&g.iter().map(|&i| pos[i]).collect::<Vec<_>>());
-                let targets: Vec<([f64; 3], f64)> = g.iter().map(|&i| (pos[i], radius(i))).collect();
-                Request { lo, hi, radius: targets.iter().map(|t| t.1).fold(0.0, f64::max), targets }
-            })
-        })
-        .collect()
+    let cells = tree.cells(REQUEST_SIZE).into_iter();
+    let groups = cells.map(|cell| tree.order()[cell].iter().copied().filter(|&i| wanted[i]).collect::<Vec<usize>>());
+    groups.filter(|g| !g.is_empty()).collect()
+}
+
+/// The request of the targets `g` (indices into `pos`).
+fn request(pos: &[[f64; 3]], g: &[usize], radius: impl Fn(usize) -> f64) -> Request {
+    let (lo, hi) = Cube::bounds(&g.iter().map(|&i| pos[i]).collect::<Vec<_>>());
+    let targets: Vec<([f64; 3], f64)> = g.iter().map(|&i| (pos[i], radius(i))).collect();
+    Request { lo, hi, radius: targets.iter().map(|t| t.1).fold(0.0, f64::max), targets }
 }
 
 /// A rank's gas in a few compact pieces, which tell the other ranks where to send requests:
@@ -184,6 +188,17 @@ struct Home<'a> {
 /// the requests every rank sent here, indexed by sender. Collective: the patches are
 /// all-gathered (7 words each), the requests exchanged all-to-all.
 fn route(comm: &dyn Comm, home: Home, mine: &[Request], symmetric: bool) -> Vec<Vec<Request>> {
+    route_with(comm, home, mine, |q| q, symmetric)
+}
+
+/// [`route`] for items that carry a request (`req`) and travel whole.
+fn route_with<R: Pack>(
+    comm: &dyn Comm,
+    home: Home,
+    mine: &[R],
+    req: impl Fn(&R) -> &Request,
+    symmetric: bool,
+) -> Vec<Vec<R>> {
     let bound = home.tree.boundary();
     let all_patches = gather_all(comm, &patches(home.tree, home.pos, home.support));
     let send: Vec<Vec<f64>> = all_patches
@@ -193,13 +208,33 @@ fn route(comm: &dyn Comm, home: Home, mine: &[Request], symmetric: bool) -> Vec<
             let mut w = Vec::new();
             if r != comm.rank() {
                 mine.iter()
-                    .filter(|q| theirs.iter().any(|p| reaches(&bound, q, p, symmetric)))
+                    .filter(|q| theirs.iter().any(|p| reaches(&bound, req(q), p, symmetric)))
                     .for_each(|q| q.pack(&mut w));
             }
             w
         })
         .collect();
     unpack_each(comm.all_to_all(&send))
+}
+
+/// Search points of this rank — the gas particles `points` of `pos`, each with its search
+/// `radius` and a `tag` — sent only to the ranks holding gas that a point can reach under the
+/// force loop's symmetric condition, |r| < max(radius, 2h of that gas); returns the points
+/// (position, radius, tag) that the other ranks sent here. `tree` is this rank's gas over `pos`,
+/// `support` its 2h. Collective (the bin limiter's wakers travel so).
+pub fn send_to_reach<T: Pack>(
+    comm: &dyn Comm,
+    (tree, pos, support): (&Tree, &[[f64; 3]], &[f64]),
+    points: &[usize],
+    radius: impl Fn(usize) -> f64,
+    tag: impl Fn(usize) -> T,
+) -> Vec<([f64; 3], f64, T)> {
+    let groups = request_groups(tree, pos.len(), points);
+    let mine: Vec<(Request, Vec<T>)> =
+        groups.iter().map(|g| (request(pos, g, &radius), g.iter().map(|&i| tag(i)).collect())).collect();
+    let got = route_with(comm, Home { tree, pos, support }, &mine, |m| &m.0, true);
+    let each = got.into_iter().flatten().flat_map(|(q, tags)| q.targets.into_iter().zip(tags));
+    each.map(|((x, r), t)| (x, r, t)).collect()
 }
 
 /// For every other rank, the indices of this rank's gas (ascending) that its requests need,
@@ -786,6 +821,32 @@ mod routing {
         assert!(g.morton_order()[..clump].iter().all(|&i| i < clump), "the cut puts the clump on rank 0 alone");
         let got = run_local(2, |c| compare_with_one_rank(c, &par, &g, &vec![0.0; n], &all, Boundary::open(), &[cut]));
         assert!(got.iter().all(|&r| r == [n, 0, 0]), "{got:?}");
+    }
+
+    /// Search points travel to the ranks whose gas reaches them by its own 2h (the symmetric
+    /// condition), not only by the points' radii: a clump of points with tiny radii on rank 0,
+    /// and on rank 1 sparse gas whose 2h reaches the clump. Routing by the radii alone would
+    /// send rank 1 nothing.
+    #[test]
+    fn search_points_reach_the_gas_that_reaches_them() {
+        use rand::{Rng, SeedableRng};
+        let got = run_local(2, |c| {
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3 + c.rank() as u64);
+            let (n, scale, shift, support) =
+                if c.rank() == 0 { (1000, 0.04, 0.0, 0.001) } else { (20, 0.45, 0.55, 2.0) };
+            let pos: Vec<[f64; 3]> = (0..n)
+                .map(|_| std::array::from_fn(|k| if k == 0 { shift } else { 0.0 } + scale * rng.random::<f64>()))
+                .collect();
+            let sup = vec![support; n];
+            let tree = Tree::build(&pos, &sup, None, Boundary::open());
+            let points: Vec<usize> = if c.rank() == 0 { (0..n).collect() } else { Vec::new() };
+            send_to_reach(c, (&tree, &pos, &sup), &points, |_| 0.002, |i| i as u64)
+        });
+        assert!(got[0].is_empty(), "rank 1 sent no points");
+        let mut tags: Vec<u64> = got[1].iter().map(|p| p.2).collect();
+        tags.sort_unstable();
+        assert_eq!(tags, (0..1000).collect::<Vec<u64>>(), "rank 1 gets every point of the clump, with its tag");
+        assert!(got[1].iter().all(|p| p.1 == 0.002), "with its radius");
     }
 }
 
