@@ -278,11 +278,10 @@ impl Integrator {
 
     /// Put this rank's particles in the order `src` (sorted by one-rank index), from its own
     /// and the received `blocks` ([`Pick`]).
-    fn rebuild(&mut self, src: Vec<(u64, Src)>, got: Vec<Vec<f64>>) {
+    fn rebuild(&mut self, src: Vec<(u64, Src)>, blocks: Vec<Block>) {
         let d = self.domains.as_mut().expect("cut");
         let n_gas = src.partition_point(|e| (e.0 as usize) < d.ng_total);
         d.idx = src.iter().map(|e| e.0).collect();
-        let (blocks, _) = open_blocks(got.iter().map(|b| &b[..]));
         let mut rebuild = Rebuild { src: src.into_iter().map(|e| e.1).collect(), n_gas, blocks };
         self.visit_columns(&mut rebuild);
         self.sph_tree = None;
@@ -313,9 +312,9 @@ impl Integrator {
         let got = comm.all_to_all(&pick.out);
         drop(pick);
         let d = self.domains.as_ref().expect("cut");
-        let got_idx = open_blocks(got.iter().map(|b| &b[..])).1;
+        let (blocks, got_idx) = open_blocks(got.iter().map(|b| &b[..]));
         let src = Rebuild::order(&d.idx, |i| dest[i] == me, &got_idx);
-        self.rebuild(src, got);
+        self.rebuild(src, blocks);
     }
 
     /// Cut and migrate when due: before each rebuild of the gravity tree, or at `block_start`
