@@ -27,6 +27,7 @@ use crate::gravity::samples::evrard_sphere;
 use crate::gravity::tree::dist::DistTreeGravity;
 use crate::gravity::TreeParams;
 use crate::gravity::{assign_softening, solver_from_config};
+use crate::io::checkpoint::Record;
 use crate::parallel::domain::{Cube, Domain};
 use crate::parallel::{Comm, Pack, Reduce};
 use crate::particles::{Kind, Particles};
@@ -230,6 +231,110 @@ impl Integrator {
         self.rebuild(src, Vec::new());
         self.recut();
         Ok(self)
+    }
+
+    /// The cut's state for this rank's checkpoint (None when not cut): the rank and rank
+    /// count, the totals, the one-rank indices, the costs, the domain, the softening floor of
+    /// h (set from all the gas) and the gravity's |a_old| and kept tree.
+    pub(super) fn save_domains(&self) -> Option<Record<'_>> {
+        let d = self.domains.as_ref()?;
+        let mut r = Record::new();
+        r.put_u64s("rank_of", vec![d.comm.rank() as u64, d.comm.size() as u64]);
+        r.put_u64s("totals", vec![d.n_total as u64, d.ng_total as u64]);
+        r.put_u64s("idx", &d.idx);
+        r.put_f64s("cost", &d.cost);
+        r.put_record("domain", d.domain.to_record());
+        r.put_f64("h_floor", self.h_floor);
+        if let Some(g) = &d.gravity {
+            r.put_f64s("a_old", &g.a_old);
+            r.put_record("tree", g.solver.export_state());
+        }
+        Some(r)
+    }
+
+    /// Continue a cut run from this rank's checkpoint `r` ([`Integrator::save_state`] of rank
+    /// `comm.rank()` of a run cut among `comm.size()` ranks). Call it on an integrator set up as
+    /// the saved one was, from this rank's saved particles, with the configuration `cfg` and
+    /// the tree parameters of [`Integrator::on_domains`]; the run then continues bit for bit as
+    /// if never stopped. A checkpoint of another rank count, or one a rank cannot read, is an
+    /// error on every rank. Collective.
+    pub fn restore_on_domains(
+        mut self,
+        comm: &dyn Comm,
+        cfg: &Config,
+        tree: Option<TreeParams>,
+        r: &Record,
+    ) -> Result<Self, IntegrateError> {
+        let mine = self.restore_share(comm, cfg, tree.is_some(), r);
+        if comm.any(mine.is_err()) {
+            let why = mine.err().unwrap_or_else(|| "this rank's share is sound".into());
+            return Err(IntegrateError::Setup(format!(
+                "restoring rank {} of {}: the ranks' checkpoints cannot be continued together ({why})",
+                comm.rank(),
+                comm.size()
+            )));
+        }
+        let d = r.record("domains").expect("checked");
+        let (idx, cost) = (d.u64s("idx", None).expect("checked"), d.f64s("cost", None).expect("checked"));
+        let t = d.u64s("totals", Some(2)).expect("checked");
+        let gravity = match tree {
+            Some(prm) => {
+                let solver = DistTreeGravity::import_state(comm, d.record("tree").expect("checked"), &self.p)
+                    .map_err(|e| IntegrateError::Setup(format!("restoring the gravity tree: {e}")))?;
+                let a_old = d.f64s("a_old", Some(self.p.len())).expect("checked").to_vec();
+                Some(CutGravity { solver, prm, a_old })
+            }
+            None => None,
+        };
+        self.domains = Some(Box::new(Domains {
+            comm: comm.handle(),
+            n_total: t[0] as usize,
+            ng_total: t[1] as usize,
+            idx: idx.to_vec(),
+            cost: cost.to_vec(),
+            gravity,
+            domain: Domain::from_record(d.record("domain").expect("checked")).expect("checked"),
+        }));
+        self.size_gas_state();
+        Ok(self)
+    }
+
+    /// [`Integrator::restore_on_domains`]'s reading of this rank's own share, checked against
+    /// `comm`'s rank and rank count and against the particles (not collective).
+    fn restore_share(&mut self, comm: &dyn Comm, cfg: &Config, gravity: bool, r: &Record) -> Result<(), String> {
+        let d = r.record("domains").map_err(|_| {
+            "the checkpoint was written by a run on one rank (or not cut): continue it on one rank".to_string()
+        })?;
+        let (rank, ranks) = match d.u64s("rank_of", Some(2))? {
+            &[a, b] => (a as usize, b as usize),
+            _ => unreachable!("two values"),
+        };
+        if (rank, ranks) != (comm.rank(), comm.size()) {
+            return Err(format!(
+                "the checkpoint was written by rank {rank} of {ranks}: continue it on {ranks} ranks (the cut cannot \
+                 change the rank count at a restart)"
+            ));
+        }
+        // MHD state is restored when the saved run had it (every rank had, from all the gas)
+        if r.has("b_kick") && self.mhd.is_none() {
+            self.mhd = crate::mhd::MhdParams::from_config(&cfg.mhd)?;
+            self.mhd_kick = self.mhd.map(|_| super::MhdKick::default());
+        }
+        self.gravity = None; // the cut's own tree is restored instead
+        self.restore_state(r).map_err(|e| e.to_string())?;
+        let n = self.p.len();
+        d.u64s("idx", Some(n))?;
+        d.f64s("cost", Some(n))?;
+        d.u64s("totals", Some(2))?;
+        Domain::from_record(d.record("domain")?)?;
+        if d.has("tree") != gravity {
+            return Err("the checkpoint and the run disagree on whether there is self-gravity".into());
+        }
+        if gravity {
+            d.f64s("a_old", Some(n))?;
+        }
+        self.h_floor = d.f64("h_floor")?;
+        Ok(())
     }
 
     /// Whether the particles are cut among ranks ([`Integrator::on_domains`]).
@@ -495,22 +600,32 @@ fn bits(p: &Particles) -> Vec<Vec<u64>> {
 /// bins with the limiter) to `t_end` on `comm`, cut when `comm` has several ranks: the
 /// particles' bits and the energies at the end.
 fn evrard(comm: &dyn Comm, n: usize, t_end: f64) -> Result<Outcome, String> {
+    let mut integ = evrard_setup(comm, n, &[])?.0;
+    integ.advance_to(t_end).map_err(|e| e.to_string())?;
+    Ok(outcome(&integ, integ.steps()))
+}
+
+/// The Evrard collapse of [`evrard`] set up on `comm` (cut when it has several ranks), with
+/// its configuration (`sets`: KEY=VALUE overrides) and tree parameters.
+fn evrard_setup(comm: &dyn Comm, n: usize, sets: &[String]) -> Result<(Integrator, Config, TreeParams), String> {
     let defaults = "[run]\nunits = \"dimensionless\"\ncosmological = false\n[sph]\nn_neighbours = 50.0\n\
         viscosity = \"signal-velocity\"\nalpha = 0.8\ngrad_h = true\n[gravity]\nsolver = \"tree\"\n\
         softening_kernel = \"spline\"\nsoftening_gas = 0.004\ntree_rebuild_fraction = 0.3\n\
         [timestep]\ncourant = 0.4\neta_acc = 0.05\nmax_dt = 0.05\n";
-    let cfg = Config::from_str_with(defaults, "<test>", &[]).map_err(|e| e.to_string())?;
+    let cfg = Config::from_str_with(defaults, "<test>", sets).map_err(|e| e.to_string())?;
     let mut p = evrard_sphere(n, 0.0);
     p.gas.u.iter_mut().for_each(|u| *u = 0.05);
     assign_softening(&mut p, &cfg.gravity);
     let solver = solver_from_config(&cfg.gravity, 1.0).ok_or("no tree solver")?;
     let tree = TreeParams::from_config(&cfg.gravity, 1.0);
     let integ = Integrator::new(p, &cfg, Some(solver), Boundary::open()).map_err(|e| e.to_string())?;
-    let mut integ = integ.on_domains(comm, Some(tree)).map_err(|e| e.to_string())?;
-    integ.advance_to(t_end).map_err(|e| e.to_string())?;
+    Ok((integ.on_domains(comm, Some(tree)).map_err(|e| e.to_string())?, cfg, tree))
+}
+
+/// The outcome of an integrator at its end: the particles' bits, the energies' and the steps.
+fn outcome(integ: &Integrator, count: u64) -> Outcome {
     let e = integ.energies();
-    let p = integ.whole();
-    Ok((bits(&p), [e.kinetic, e.thermal, e.potential, e.magnetic].map(f64::to_bits), integ.steps()))
+    (bits(&integ.whole()), [e.kinetic, e.thermal, e.potential, e.magnetic].map(f64::to_bits), count)
 }
 
 /// A magnetised blast in a periodic box (no gravity: re-cut at every block start), with
@@ -536,9 +651,7 @@ fn blast(comm: &dyn Comm, k: usize, t_end: f64) -> Result<Outcome, String> {
     let integ = Integrator::new(p, &cfg, None, Boundary::periodic([1.0; 3])).map_err(|e| e.to_string())?;
     let mut integ = integ.on_domains(comm, None).map_err(|e| e.to_string())?;
     integ.advance_to(t_end).map_err(|e| e.to_string())?;
-    let woken = integ.sum_over_ranks(integ.woken);
-    let e = integ.energies();
-    Ok((bits(&integ.whole()), [e.kinetic, e.thermal, e.potential, e.magnetic].map(f64::to_bits), woken))
+    Ok(outcome(&integ, integ.sum_over_ranks(integ.woken)))
 }
 
 /// Check the integrator on domains on this world against one rank: a small Evrard collapse
@@ -588,6 +701,69 @@ mod tests {
                 let differ = got.0.iter().zip(&want.0).filter(|(a, b)| a != b).count();
                 assert_eq!(differ, 0, "{ranks} ranks: {differ} of {} particles differ", want.0.len());
                 assert_eq!(got.1, want.1, "{ranks} ranks: energies");
+            }
+        }
+    }
+
+    /// The checkpoint tests' Evrard set-up: the tree rebuilt only every 3 N force evaluations,
+    /// so that the restarts fall between rebuilds and continue on the kept tree.
+    fn kept_tree() -> Vec<String> {
+        vec!["gravity.tree_rebuild_fraction=3.0".to_string()]
+    }
+
+    /// This rank's checkpoint of the Evrard collapse cut among `comm`'s ranks at `t_stop`, as
+    /// the bytes a file would hold.
+    fn evrard_checkpoint(comm: &dyn Comm, n: usize, t_stop: f64) -> Vec<u8> {
+        let mut integ = evrard_setup(comm, n, &kept_tree()).expect("set up").0;
+        integ.advance_to(t_stop).expect("first part");
+        integ.save_state().encode()
+    }
+
+    /// An Evrard integrator set up on `comm` from a rank's checkpoint bytes `saved`.
+    fn evrard_restored(comm: &dyn Comm, n: usize, saved: &[u8]) -> Result<Integrator, IntegrateError> {
+        let (_, cfg, tree) = evrard_setup(&crate::parallel::Serial, n, &kept_tree()).expect("set up");
+        let r = Record::decode(saved).expect("decodes");
+        let p = crate::io::checkpoint::particles_from_record(r.record("particles").expect("particles"))
+            .expect("particles decode");
+        let solver = solver_from_config(&cfg.gravity, 1.0);
+        let integ = Integrator::new(p, &cfg, solver, Boundary::open())?;
+        integ.restore_on_domains(comm, &cfg, Some(tree), &r)
+    }
+
+    /// Stopped on 2 ranks inside a block and between tree rebuilds, each rank's checkpoint
+    /// continues the cut run to the bits of an uninterrupted one-rank run: the kept tree's
+    /// structure, |a_old| and the cut come back with the particles (a restart that rebuilds
+    /// the tree instead, or forgets |a_old|, changes every particle).
+    #[test]
+    fn cut_checkpoints_continue_to_the_one_rank_bits() {
+        let (n, t_stop, t_end) = (600, 0.17, 0.4);
+        // (advance_to ends its blocks at its target: the reference stops there too)
+        let mut one = evrard_setup(&crate::parallel::Serial, n, &kept_tree()).expect("set up").0;
+        one.advance_to(t_stop).and_then(|_| one.advance_to(t_end)).expect("one rank");
+        let want = outcome(&one, one.steps());
+        let saved = run_local(2, |comm| evrard_checkpoint(comm, n, t_stop));
+        let got = run_local(2, |comm| {
+            let mut integ = evrard_restored(comm, n, &saved[comm.rank()]).expect("restores");
+            integ.advance_to(t_end).expect("second part");
+            outcome(&integ, integ.steps())
+        });
+        for g in got {
+            let differ = g.0.iter().zip(&want.0).filter(|(a, b)| a != b).count();
+            assert_eq!(differ, 0, "{differ} of {} particles differ after the restart", want.0.len());
+            assert_eq!((g.1, g.2), (want.1, want.2), "energies and steps");
+        }
+    }
+
+    /// A cut checkpoint continued on another rank count (or on one rank) is an error on every
+    /// rank that says which count wrote it; no rank waits for the others.
+    #[test]
+    fn cut_checkpoints_refuse_another_rank_count() {
+        let n = 600;
+        let saved = run_local(2, |comm| evrard_checkpoint(comm, n, 0.05));
+        for ranks in [1, 3] {
+            for e in run_local(ranks, |comm| evrard_restored(comm, n, &saved[comm.rank() % 2]).err()) {
+                let e = e.map(|e| e.to_string()).unwrap_or_default();
+                assert!(e.contains("of 2: continue it on 2 ranks"), "{ranks} ranks: {e}");
             }
         }
     }

@@ -169,7 +169,7 @@ pub type BlockCap = Box<dyn Fn(f64) -> f64 + Send + Sync>;
 const LOOP_CHUNK: usize = 1 << 16;
 
 /// The leapfrog's MHD variables of the gas: B and ψ as kicked, and dψ/dt (the cleaning rate).
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Default)]
 struct MhdKick {
     b: Vec<[f64; 3]>,
     psi: Vec<f64>,

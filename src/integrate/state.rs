@@ -3,7 +3,9 @@
 //! never stopped. Saved: the particles (every field, predicted values included), the leapfrog's
 //! kicked v, u, B, ψ, the rates dψ/dt, Ω, v_sig, the time bins, step starts and ends, the
 //! minimum neighbour bins of the bin limiter, the current block (a checkpoint may fall
-//! inside one), time, scale factor, counters, and the gravity solver's own state. Not saved: what
+//! inside one), time, scale factor, counters, and the gravity solver's own state; cut among
+//! ranks, each rank saves its share and the cut's state (`Integrator::restore_on_domains`
+//! continues it on as many ranks). Not saved: what
 //! the configuration determines (SPH/MHD parameters, time-step criteria, the block cap, Λ, the
 //! comoving background), and the per-call scratch recomputed at every force call.
 
@@ -17,8 +19,10 @@ fn setup(e: String) -> IntegrateError {
 impl Integrator {
     /// The complete dynamical state (see the module docs).
     pub fn save_state(&self) -> Record<'_> {
-        assert!(!self.is_cut(), "checkpoints of particles cut among ranks are not written yet");
         let mut r = Record::new();
+        if let Some(d) = self.save_domains() {
+            r.put_record("domains", d); // this rank's share (see `domains`)
+        }
         r.put_record("particles", particles_record(&self.p));
         r.put_u64("comoving", self.comoving.is_some() as u64);
         r.put_f64("t", self.t);

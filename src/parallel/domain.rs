@@ -10,6 +10,7 @@
 //! what lets the distributed tree (`gravity::tree::dist`) reproduce the one-rank tree exactly.
 
 use super::{Comm, Pack, Reduce};
+use crate::io::checkpoint::Record;
 
 /// Levels of the Morton key (3 bits each: 63 bits).
 pub const KEY_LEVELS: usize = 21;
@@ -113,6 +114,25 @@ fn cost_below(keys: &[u64], prefix: &[f64], k: u64) -> f64 {
 }
 
 impl Domain {
+    /// The cut as a checkpoint record (the cube's centre and half side, the cuts).
+    pub fn to_record(&self) -> Record<'static> {
+        let mut r = Record::new();
+        let c = self.cube.center;
+        r.put_f64s("cube", vec![c[0], c[1], c[2], self.cube.half]);
+        r.put_u64s("cuts", self.cuts.clone());
+        r
+    }
+
+    /// The cut of [`Domain::to_record`] (its cuts checked: ascending from 0 to [`KEY_END`]).
+    pub fn from_record(r: &Record) -> Result<Domain, String> {
+        let c = r.f64s("cube", Some(4))?;
+        let cuts = r.u64s("cuts", None)?.to_vec();
+        if cuts.len() < 2 || cuts[0] != 0 || cuts[cuts.len() - 1] != KEY_END || cuts.windows(2).any(|w| w[0] > w[1]) {
+            return Err(format!("the saved domain's {} cuts do not run from 0 to the curve's end", cuts.len()));
+        }
+        Ok(Domain { cube: Cube { center: [c[0], c[1], c[2]], half: c[3] }, cuts })
+    }
+
     /// The rank owning key `k`.
     pub fn owner(&self, k: u64) -> usize {
         self.cuts.partition_point(|&c| c <= k) - 1

@@ -32,6 +32,7 @@
 use super::walk::{GroupBox, Sink};
 use super::{group_pass, Crit, Node, Octree, Slot, TreeParams};
 use crate::config::Opening;
+use crate::io::checkpoint::Record;
 use crate::parallel::domain::{cell_of, child_centre, redistribute, Cube, Domain, KEY_LEVELS};
 use crate::parallel::{gather_all, Comm, Pack};
 use crate::particles::Particles;
@@ -218,7 +219,14 @@ impl View {
     fn new(comm: &dyn Comm, domain: &Domain, p: &Particles, leaf_size: usize) -> Self {
         let (me, cube) = (comm.rank(), domain.cube);
         let shared = |depth: usize, c: &[f64; 3]| depth < KEY_LEVELS && !domain.holds_cell(me, cube.key(c), depth);
-        let local = Octree::build_in(p, cube, leaf_size, &shared);
+        Self::with_local(comm, domain, Octree::build_in(p, cube, leaf_size, &shared))
+    }
+
+    /// The view around this rank's part of T, `local` (built, or imported for a restart):
+    /// the top leaves are exchanged and the hybrid tree assembled (collective).
+    fn with_local(comm: &dyn Comm, domain: &Domain, local: Octree) -> Self {
+        let (me, cube) = (comm.rank(), domain.cube);
+        let shared = |depth: usize, c: &[f64; 3]| depth < KEY_LEVELS && !domain.holds_cell(me, cube.key(c), depth);
         let local_depth = depths(&local);
         let (mut leaves, mut local_leaves) = (Vec::new(), Vec::new());
         let mut n = 0;
@@ -652,6 +660,46 @@ impl DistTreeGravity {
     /// answer.
     pub fn rebuild_due(&self, prm: &TreeParams, n_total: usize) -> bool {
         self.view.is_none() || self.evals_since_build >= prm.rebuild_fraction * n_total as f64
+    }
+
+    /// What a checkpoint keeps (for an exact restart): the evaluations since the last build
+    /// and, once built, the view's domain and the structure of this rank's part of T. The rest
+    /// of the view is derived from them, and the moments are recomputed by the next call's
+    /// refresh, as on one rank.
+    pub fn export_state(&self) -> Record<'_> {
+        let mut r = Record::new();
+        r.put_f64("evals_since_build", self.evals_since_build);
+        if let Some(v) = &self.view {
+            r.put_record("domain", v.domain.to_record());
+            r.put_record("local", v.local.export_structure());
+        }
+        r
+    }
+
+    /// The solver of [`DistTreeGravity::export_state`], for this rank's particles `p` as they
+    /// were saved with it. Collective (the top leaves travel again).
+    pub fn import_state(comm: &dyn Comm, r: &Record, p: &Particles) -> Result<Self, String> {
+        let evals_since_build = r.f64("evals_since_build");
+        let parsed = r.has("local").then(|| {
+            let domain = Domain::from_record(r.record("domain")?)?;
+            Ok::<_, String>((domain, Octree::import_structure(r.record("local")?, p)?))
+        });
+        // what the ranks read must agree before they exchange: every rank has a view, or none
+        // (all build at the first call)
+        let failed = evals_since_build.is_err() || matches!(parsed, Some(Err(_)));
+        let (some, none) = (comm.any(parsed.is_some()), comm.any(parsed.is_none()));
+        if comm.any(failed) || (some && none) {
+            let mine = match (evals_since_build, parsed) {
+                (Err(e), _) | (_, Some(Err(e))) => e,
+                _ => "this rank's part is sound".into(),
+            };
+            return Err(format!("the ranks' saved gravity trees do not fit together ({mine})"));
+        }
+        let view = parsed.map(|d| {
+            let (domain, local) = d.expect("checked");
+            View::with_local(comm, &domain, local)
+        });
+        Ok(Self { view, evals_since_build: evals_since_build.expect("checked") })
     }
 
     /// Forces on the `active` particles of this rank's `p` (cut by `domain`, in the one-rank

@@ -10,7 +10,7 @@ use crate::particles::Particles;
 
 impl Octree {
     /// The structure (node cubes, links and particle order); moments are recomputed on import.
-    fn export_structure(&self) -> Record<'_> {
+    pub(super) fn export_structure(&self) -> Record<'_> {
         let mut r = Record::new();
         let nd = &self.nodes;
         r.put_u64s("order", self.order.iter().map(|&i| i as u64).collect::<Vec<_>>());
@@ -25,7 +25,7 @@ impl Octree {
     }
 
     /// A tree with the exported structure over the particles `p` (moments as after a refresh).
-    fn import_structure(r: &Record, p: &Particles) -> Result<Octree, String> {
+    pub(super) fn import_structure(r: &Record, p: &Particles) -> Result<Octree, String> {
         let n = p.len();
         let order: Vec<usize> = r.u64s("order", Some(n))?.iter().map(|&i| i as usize).collect();
         let mut seen = vec![false; n];
