@@ -262,8 +262,10 @@ pub struct Stopped {
     pub time: f64,
     /// Steps taken by the whole run (including before earlier restarts).
     pub steps: u64,
-    /// The checkpoint file.
+    /// The checkpoint file (cut among ranks: rank 0's of the set).
     pub checkpoint: PathBuf,
+    /// The rank count a checkpoint of particles cut among ranks must be continued on.
+    pub cut_ranks: Option<usize>,
 }
 
 impl Stopped {
@@ -279,7 +281,12 @@ impl std::fmt::Display for Stopped {
             Some(s) => write!(f, "stopped by {} at t = {} after {} steps", signals::name(s), self.time, self.steps)?,
             None => write!(f, "stopped after run.max_steps = {} steps at t = {}", self.steps, self.time)?,
         }
-        write!(f, "; checkpoint written to {}: continue with `frozenflux run --restart`", self.checkpoint.display())?;
+        let mpirun = self.cut_ranks.map(|n| format!("mpirun -np {n} ")).unwrap_or_default();
+        write!(
+            f,
+            "; checkpoint written to {}: continue with `{mpirun}frozenflux run --restart`",
+            self.checkpoint.display()
+        )?;
         if self.signal.is_none() {
             write!(f, " and a larger run.max_steps (0 = no limit)")?;
         }
@@ -353,9 +360,10 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunReport> {
     // Periodic comoving box: cosmological file ICs with the TreePM solver.
     let periodic = cfg.run.cosmological && cfg.gravity.solver == crate::config::Solver::Treepm;
     check_periodic(cfg, periodic)?;
+    let tree = cut_tree(cfg, periodic);
     // Initial conditions (or the checkpoint).
     let restart_dir = opts.out.join("restart");
-    let saved = if opts.restart { Some(read_checkpoint(&opts.out, &restart_dir)?) } else { None };
+    let saved = if opts.restart { Some(read_checkpoint(&opts.out, &restart_dir, tree.is_some())?) } else { None };
     let (mut particles, frame, box_size) = match &saved {
         Some(s) => {
             let p = s.integrator.record("particles").and_then(crate::io::checkpoint::particles_from_record);
@@ -380,12 +388,21 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunReport> {
     // `saved` is consumed here: the decoded checkpoint is the size of the state.
     let (energies, next_output, resume_at) = match saved {
         Some(s) => {
-            integ.restore_state(&s.integrator)?;
+            match &tree {
+                Some(prm) => integ = integ.restore_on_domains(crate::parallel::world(), cfg, *prm, &s.integrator)?,
+                None => integ.restore_state(&s.integrator)?,
+            }
             let (k, at) = checkpoint::resume(&s.cursor, &outputs, integ.time());
             log::info!("restarting from t = {} (step {}), next output {k}", integ.time(), integ.steps());
             (s.energies, k, at)
         }
-        None => (Vec::new(), 0, None),
+        None => {
+            if let Some(prm) = tree {
+                log::info!("the particles are cut among {} ranks (run.domains)", crate::parallel::world().size());
+                integ = integ.on_domains(crate::parallel::world(), prm)?;
+            }
+            (Vec::new(), 0, None)
+        }
     };
     let progress =
         Progress::new(rc.progress_x(t_start_run), rc.progress_x(t_end), cfg.output.log_interval_s, opts.quiet)
@@ -401,6 +418,30 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunReport> {
     };
     rc.output_loop(&mut integ, &outputs, &mut st)?;
     rc.finish(integ, st, outputs.len(), began)
+}
+
+/// Whether the run's particles are cut among the ranks, and with which tree parameters (the
+/// inner None: no self-gravity): with several ranks and `run.domains`, for the tree solver or
+/// none. TreePM and direct summation replicate the particles on every rank (stage 1).
+fn cut_tree(cfg: &Config, periodic: bool) -> Option<Option<crate::gravity::TreeParams>> {
+    use crate::config::Solver;
+    let ranks = crate::parallel::world().size();
+    if ranks == 1 || !cfg.run.domains {
+        return None;
+    }
+    match cfg.gravity.solver {
+        Solver::Tree if !periodic => {
+            Some(Some(crate::gravity::TreeParams::from_config(&cfg.gravity, unit_system(cfg).g)))
+        }
+        Solver::None => Some(None),
+        s => {
+            log::info!(
+                "gravity.solver = {s:?}: the particles are replicated on the {ranks} ranks, which share the work (the \
+                 cut among ranks needs the tree solver)"
+            );
+            None
+        }
+    }
 }
 
 /// The combinations a periodic comoving run (run.cosmological with TreePM) cannot do:
@@ -425,14 +466,14 @@ fn check_periodic(cfg: &Config, periodic: bool) -> Result<()> {
 
 /// `run --restart`: remove the temporaries an interrupted write left in `out` and
 /// `restart_dir`, then read the checkpoint.
-fn read_checkpoint(out: &Path, restart_dir: &Path) -> Result<checkpoint::Saved> {
+fn read_checkpoint(out: &Path, restart_dir: &Path, cut: bool) -> Result<checkpoint::Saved> {
     for d in [out, restart_dir] {
         let n = io::remove_stale_temporaries(d);
         if n > 0 {
             log::info!("removed {n} temporary file(s) of an interrupted write in {}", d.display());
         }
     }
-    checkpoint::read(restart_dir)
+    checkpoint::read(restart_dir, cut)
 }
 
 /// What the pieces of a run share once its starting state is known: configuration, units,
@@ -574,15 +615,21 @@ impl RunCtx<'_> {
     /// `analysis.on_the_fly`, its analysis.
     fn write_snapshot(&self, integ: &Integrator, k: usize, report: &mut RunReport) -> Result<()> {
         let (cfg, out, t) = (self.cfg, &self.opts.out, integ.time());
-        let p = integ.particles();
+        let path = snapshot_name(out, k);
+        // cut among ranks: gathered (collective), and rank 0 writes and analyses
+        let whole = integ.whole();
+        report.snapshots.push(path.clone());
+        if !crate::parallel::is_root() {
+            return Ok(());
+        }
+        let p = &*whole;
         let (pos, vel) = match (&self.cosmo, &self.frame) {
             (Some(c), Some(f)) => {
                 let a = self.scale_factor(t);
                 snapshot_frame(p, f, a, c.hubble_rate(a, &self.units))
             }
-            _ => integ.physical_pos_vel(),
+            _ => integ.physical_pos_vel_of(p),
         };
-        let path = snapshot_name(out, k);
         let meta = self.meta_at(t);
         let stored = io::Stored { p, pos: &pos, vel: &vel };
         io::write_stored(&path, stored, &meta)?;
@@ -602,7 +649,6 @@ impl RunCtx<'_> {
             path.display(),
             if self.cosmo.is_some() { format!(", z = {:.3}", 1.0 / self.scale_factor(t) - 1.0) } else { String::new() }
         );
-        report.snapshots.push(path);
         Ok(())
     }
 
@@ -688,8 +734,13 @@ impl RunCtx<'_> {
             if let Some(line) = crate::parallel::traffic_report(integ.steps()) {
                 log::info!("{line}");
             }
-            let stopped =
-                Stopped { signal: st.signals.received(), time: integ.time(), steps: integ.steps(), checkpoint: file };
+            let stopped = Stopped {
+                signal: st.signals.received(),
+                time: integ.time(),
+                steps: integ.steps(),
+                checkpoint: file,
+                cut_ranks: integ.is_cut().then(|| crate::parallel::world().size()),
+            };
             return Err(stopped.into());
         }
         st.energies.push(energy_row_array(&integ.energies(), self.scale_factor(target)));
@@ -721,9 +772,9 @@ impl RunCtx<'_> {
         if let Some(line) = crate::parallel::traffic_report(integ.steps()) {
             log::info!("{line}");
         }
-        let has_gas = integ.particles().n_gas() > 0;
+        let has_gas = integ.n_gas_total() > 0;
         drop(integ);
-        if self.cfg.analysis.after_run && self.cosmo.is_some() && has_gas {
+        if self.cfg.analysis.after_run && self.cosmo.is_some() && has_gas && crate::parallel::is_root() {
             analyse_run(self.cfg, &self.opts.out, n_outputs)?;
         }
         report.energies = st

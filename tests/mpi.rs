@@ -24,9 +24,18 @@ fn a_build_without_mpi_started_by_mpirun_says_how_to_build_one() {
 }
 
 /// `frozenflux ARGS` on `ranks` MPI ranks of one thread each, writing into `out`; returns the
-/// log (standard error).
+/// log (standard error) of a run that must succeed.
 #[cfg(feature = "mpi")]
 fn run_ranks(ranks: usize, args: &[&str], out: &Path) -> String {
+    let (ok, log) = run_ranks_status(ranks, args, out);
+    assert!(ok, "{ranks} rank(s): {args:?} failed\n{log}");
+    log
+}
+
+/// [`run_ranks`] of a run that may fail: whether it succeeded, and its standard output and
+/// error.
+#[cfg(feature = "mpi")]
+fn run_ranks_status(ranks: usize, args: &[&str], out: &Path) -> (bool, String) {
     let exe = env!("CARGO_BIN_EXE_frozenflux");
     let mut cmd = if ranks == 1 {
         Command::new(exe)
@@ -39,13 +48,8 @@ fn run_ranks(ranks: usize, args: &[&str], out: &Path) -> String {
     };
     let out_s = out.to_str().unwrap();
     let res = cmd.args(args).args(["--out", out_s, "--set", "run.threads=1"]).output().expect("mpirun runs");
-    assert!(
-        res.status.success(),
-        "{ranks} rank(s): {args:?} failed\n{}\n{}",
-        String::from_utf8_lossy(&res.stdout),
-        String::from_utf8_lossy(&res.stderr)
-    );
-    String::from_utf8_lossy(&res.stderr).into_owned()
+    let (stdout, stderr) = (String::from_utf8_lossy(&res.stdout), String::from_utf8_lossy(&res.stderr));
+    (res.status.success(), format!("{stderr}{stdout}"))
 }
 
 /// Every file of `a` (top level) has a byte-identical twin in `b`, except those named in `skip`.
@@ -110,28 +114,75 @@ fn plummer_cut_into_two_domains_is_bit_identical_to_one_rank() {
     assert!(n >= 3, "final.csv, energies.csv and lagrangian.csv compared");
 }
 
+/// The demo cluster (zoom ICs, tree gravity, SPMHD, the physical frame) at reduced size, on 2
+/// ranks with its particles cut among them (the default) and replicated: every file one
+/// rank's.
 #[cfg(feature = "mpi")]
 #[test]
 fn magnetised_zoom_on_two_ranks_is_bit_identical_to_one() {
-    // the demo cluster (zoom ICs, tree gravity, SPMHD, comoving) at reduced size
     let dir = tempfile::tempdir().unwrap();
-    let args = [
-        "run",
-        "--set",
-        "ic.n_high_res=512",
-        "--set",
-        "ic.n_boundary=512",
-        "--set",
-        "run.seed=5",
-        "--set",
-        "analysis.after_run=false",
-    ];
-    run_ranks(1, &args, &dir.path().join("one"));
-    run_ranks(2, &args, &dir.path().join("two"));
-    let n = assert_same_files(&dir.path().join("one"), &dir.path().join("two"), &[]);
-    assert!(n >= 6, "snapshots, halo catalogues and energies compared ({n} files)");
-    let ck = |d: &str| std::fs::read(dir.path().join(d).join("restart/checkpoint.bin")).unwrap();
-    assert!(ck("one") == ck("two"), "checkpoints differ between 1 and 2 ranks");
+    for (layout, cut) in [("true", true), ("false", false)] {
+        // (the snapshots hold the parameters: the one-rank run gets the same run.domains)
+        let set = format!("run.domains={layout}");
+        let args = [&small_zoom()[..], &["--set", &set]].concat();
+        let (one, two) = (dir.path().join(format!("one-{layout}")), dir.path().join(format!("two-{layout}")));
+        run_ranks(1, &args, &one);
+        let log = run_ranks(2, &args, &two);
+        assert_eq!(log.contains("the particles are cut among 2 ranks"), cut, "run.domains = {layout}:\n{log}");
+        let n = assert_same_files(&one, &two, &[]);
+        assert!(n >= 6, "snapshots, halo catalogues and energies compared ({n} files)");
+        let ck = |d: &Path, f: &str| std::fs::read(d.join("restart").join(f)).ok();
+        if cut {
+            // each rank its own checkpoint
+            assert!(ck(&two, "checkpoint.0-of-2.bin").is_some() && ck(&two, "checkpoint.1-of-2.bin").is_some());
+            assert!(ck(&two, "checkpoint.bin").is_none(), "a cut run writes no one-file checkpoint");
+        } else {
+            let one = ck(&one, "checkpoint.bin");
+            assert!(one.is_some() && one == ck(&two, "checkpoint.bin"), "checkpoints differ between 1 and 2 ranks");
+        }
+    }
+}
+
+/// The reduced demo cluster of the zoom tests.
+#[cfg(feature = "mpi")]
+fn small_zoom() -> Vec<&'static str> {
+    let sets = ["ic.n_high_res=512", "ic.n_boundary=512", "run.seed=5", "analysis.after_run=false"];
+    let mut args = vec!["run"];
+    sets.iter().for_each(|s| args.extend(["--set", s]));
+    args
+}
+
+/// The reduced demo cluster cut among 2 ranks, stopped by `run.max_steps` part-way and
+/// continued from the ranks' checkpoints on 2 ranks, ends with the files of an uninterrupted
+/// one-rank run (the snapshots the first part wrote hold its parameters, with max_steps); a
+/// continuation on 3 ranks is refused, saying how many it needs.
+#[cfg(feature = "mpi")]
+#[test]
+fn a_cut_zoom_stopped_on_two_ranks_continues_there_exactly() {
+    let dir = tempfile::tempdir().unwrap();
+    let args = small_zoom();
+    let log = run_ranks(1, &args, &dir.path().join("one"));
+    let steps: u64 = log
+        .lines()
+        .find_map(|l| l.split_once(" steps, ").filter(|(_, r)| r.contains("force evaluations")))
+        .and_then(|(l, _)| l.rsplit(' ').next()?.parse().ok())
+        .expect("the one-rank log gives the step count");
+    let part = dir.path().join("part");
+    let stop = format!("run.max_steps={}", steps * 2 / 5);
+    let (ok, log) = run_ranks_status(2, &[&args[..], &["--set", &stop]].concat(), &part);
+    assert!(!ok && log.contains("mpirun -np 2 frozenflux run --restart"), "the first part stops:\n{log}");
+    let written: Vec<String> = std::fs::read_dir(&part)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with("snap_"))
+        .collect();
+    assert!(!written.is_empty() && written.len() < 6, "the stop falls between the first and last snapshot");
+    let (ok, log) = run_ranks_status(3, &[&args[..], &["--restart"]].concat(), &part);
+    assert!(!ok && log.contains("cut among 2 ranks, not 3: continue it with `mpirun -np 2`"), "3 ranks:\n{log}");
+    run_ranks(2, &[&args[..], &["--restart"]].concat(), &part);
+    let skip: Vec<&str> = written.iter().map(String::as_str).collect();
+    let n = assert_same_files(&dir.path().join("one"), &part, &skip);
+    assert!(n >= 6, "the later snapshots, the halo catalogues and energies compared ({n} files)");
 }
 
 #[cfg(feature = "mpi")]

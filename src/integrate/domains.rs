@@ -337,6 +337,11 @@ impl Integrator {
         Ok(())
     }
 
+    /// The gas particles of all ranks (the count is kept: not collective).
+    pub fn n_gas_total(&self) -> usize {
+        self.domains.as_ref().map_or(self.p.n_gas(), |d| d.ng_total)
+    }
+
     /// Whether the particles are cut among ranks ([`Integrator::on_domains`]).
     pub fn is_cut(&self) -> bool {
         self.domains.is_some()

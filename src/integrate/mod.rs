@@ -468,7 +468,13 @@ impl Integrator {
     /// Physical positions and peculiar velocities of all particles (copies; in non-comoving runs
     /// the stored ones).
     pub fn physical_pos_vel(&self) -> (Vec<[f64; 3]>, Vec<[f64; 3]>) {
-        let (mut pos, mut vel) = (self.p.pos.clone(), self.p.vel.clone());
+        self.physical_pos_vel_of(&self.p)
+    }
+
+    /// [`Integrator::physical_pos_vel`] of the particles `p` in the integrator's frame (e.g.
+    /// every rank's, [`Integrator::whole`]).
+    pub fn physical_pos_vel_of(&self, p: &Particles) -> (Vec<[f64; 3]>, Vec<[f64; 3]>) {
+        let (mut pos, mut vel) = (p.pos.clone(), p.vel.clone());
         self.to_physical(&mut pos, &mut vel);
         (pos, vel)
     }

@@ -8,7 +8,7 @@
 //! checks every length against the bytes that are left before allocating, so a corrupt or
 //! truncated file gives an error, never a panic or a huge allocation.
 
-use super::{atomic_write_with, IoError};
+use super::{atomic_write_here, IoError};
 use crate::particles::{GasFields, Kind, Particles};
 use std::borrow::Cow;
 use std::collections::BTreeMap;
@@ -277,9 +277,18 @@ impl<'a> Record<'a> {
         Ok(rec)
     }
 
-    /// Write atomically (temporary file, fsync, rename).
+    /// Write atomically (temporary file, fsync, rename); under MPI rank 0 writes, as every
+    /// output ([`crate::io::atomic_write_with`]).
     pub fn write(&self, path: &Path) -> Result<(), IoError> {
-        atomic_write_with(path, |f| self.write_file(std::io::BufWriter::with_capacity(1 << 20, f)))
+        match crate::parallel::is_root() {
+            true => self.write_here(path),
+            false => Ok(()),
+        }
+    }
+
+    /// [`Record::write`] on whichever rank calls it (each rank's own checkpoint of a cut run).
+    pub fn write_here(&self, path: &Path) -> Result<(), IoError> {
+        atomic_write_here(path, |f| self.write_file(std::io::BufWriter::with_capacity(1 << 20, f)))
             .map_err(|source| IoError::Os { file: path.to_path_buf(), source })
     }
 

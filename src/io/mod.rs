@@ -136,6 +136,15 @@ pub fn atomic_write_with(
     if !crate::parallel::is_root() {
         return Ok(());
     }
+    atomic_write_here(path, fill)
+}
+
+/// [`atomic_write_with`] on whichever rank calls it: for the files each rank writes of its own
+/// (the checkpoints of particles cut among ranks).
+pub fn atomic_write_here(
+    path: &Path,
+    fill: impl FnOnce(&mut std::fs::File) -> std::io::Result<()>,
+) -> std::io::Result<()> {
     let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
     std::fs::create_dir_all(dir)?;
     let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();

@@ -38,9 +38,37 @@ pub struct Saved {
     pub integrator: Record<'static>,
 }
 
-/// The checkpoint file in `restart_dir`.
+/// The checkpoint file in `restart_dir` (one rank, or ranks that replicate the particles).
 pub fn path(restart_dir: &Path) -> PathBuf {
     restart_dir.join("checkpoint.bin")
+}
+
+/// Rank `rank`'s checkpoint file of a run cut among `ranks` ranks.
+pub fn rank_path(restart_dir: &Path, rank: usize, ranks: usize) -> PathBuf {
+    restart_dir.join(format!("checkpoint.{rank}-of-{ranks}.bin"))
+}
+
+/// A rank's file of a set being written: it replaces the rank's file once every rank wrote.
+fn pending(file: &Path) -> PathBuf {
+    let mut s = file.as_os_str().to_owned();
+    s.push(".new");
+    PathBuf::from(s)
+}
+
+/// The rank counts of the cut checkpoint sets in `restart_dir` (from the file names).
+fn cut_counts(restart_dir: &Path) -> Vec<usize> {
+    let Ok(entries) = std::fs::read_dir(restart_dir) else { return Vec::new() };
+    let mut counts: Vec<usize> = entries
+        .filter_map(|e| e.ok())
+        .filter_map(|e| {
+            let name = e.file_name().to_string_lossy().into_owned();
+            let rest = name.strip_prefix("checkpoint.")?.strip_suffix(".bin")?;
+            rest.split_once("-of-")?.1.parse().ok()
+        })
+        .collect();
+    counts.sort_unstable();
+    counts.dedup();
+    counts
 }
 
 /// Write the checkpoint (atomically).
@@ -62,15 +90,124 @@ pub fn write(
     r.put_f64("box_size", box_size);
     r.put_f64s("energies", energies.iter().flatten().copied().collect::<Vec<_>>());
     r.put_record("integrator", integ.save_state());
-    let file = path(restart_dir);
-    r.write(&file)?;
+    let file = if integ.is_cut() { write_cut(restart_dir, &r)? } else { write_whole(restart_dir, &r)? };
     log::debug!("checkpoint at t = {} in {}", integ.time(), file.display());
     Ok(file)
 }
 
-/// Read the checkpoint in `restart_dir`.
-pub fn read(restart_dir: &Path) -> Result<Saved> {
+/// The one checkpoint file (rank 0 writes), replacing any cut set.
+fn write_whole(restart_dir: &Path, r: &Record) -> Result<PathBuf> {
     let file = path(restart_dir);
+    r.write(&file)?;
+    if crate::parallel::is_root() {
+        for n in cut_counts(restart_dir) {
+            (0..n).for_each(|k| drop(std::fs::remove_file(rank_path(restart_dir, k, n))));
+        }
+    }
+    Ok(file)
+}
+
+/// This rank's file of a cut set. In two phases, so that a rank dying mid-write never leaves a
+/// set of mixed steps: each rank writes its pending file (`.new`), and once every rank has,
+/// each renames its own into place. A restart finds either the old set whole, or every
+/// pending file written ([`read`] then completes the renames). Collective.
+fn write_cut(restart_dir: &Path, r: &Record) -> Result<PathBuf> {
+    let world = crate::parallel::world();
+    let (rank, ranks) = (world.rank(), world.size());
+    let file = rank_path(restart_dir, rank, ranks);
+    let written = std::fs::create_dir_all(restart_dir).map_err(anyhow::Error::from).and_then(|_| {
+        r.write_here(&pending(&file))?;
+        Ok(())
+    });
+    if world.any(written.is_err()) {
+        let why = written.err().map(|e| format!("{e:#}")).unwrap_or_else(|| "this rank's file was written".into());
+        anyhow::bail!("a rank could not write its checkpoint; the previous set is kept (rank {rank}: {why})");
+    }
+    std::fs::rename(pending(&file), &file).with_context(|| format!("renaming {}", pending(&file).display()))?;
+    if rank == 0 {
+        let _ = std::fs::remove_file(path(restart_dir));
+        for n in cut_counts(restart_dir).into_iter().filter(|&n| n != ranks) {
+            (0..n).for_each(|k| drop(std::fs::remove_file(rank_path(restart_dir, k, n))));
+        }
+    }
+    Ok(rank_path(restart_dir, 0, ranks))
+}
+
+/// Which file this rank continues from: the one file, or (`cut`) its own of the set written
+/// by as many ranks, with a clear error (the same on every rank) when the directory holds the
+/// checkpoint of another layout or rank count. Completes a set whose renames were cut short.
+fn file_to_read(restart_dir: &Path, cut: bool) -> Result<PathBuf> {
+    let world = crate::parallel::world();
+    let (rank, ranks) = (world.rank(), world.size());
+    let counts = cut_counts(restart_dir);
+    let whole = path(restart_dir).exists();
+    let dir = restart_dir.display();
+    if !cut {
+        if !whole {
+            if let Some(n) = counts.first() {
+                anyhow::bail!(
+                    "{dir} holds the checkpoint of a run cut among {n} ranks: continue it with `mpirun -np {n}` and \
+                     run.domains = true (a cut checkpoint cannot change its rank count)"
+                );
+            }
+        }
+        return Ok(path(restart_dir));
+    }
+    if !counts.contains(&ranks) {
+        match (counts.first(), whole) {
+            (Some(n), _) => anyhow::bail!(
+                "{dir} holds the checkpoint of a run cut among {n} ranks, not {ranks}: continue it with `mpirun -np \
+                 {n}` (a cut checkpoint cannot change its rank count)"
+            ),
+            (None, true) => anyhow::bail!(
+                "{} was written by one rank (or by ranks replicating the particles): continue it on one rank, or \
+                 with --set run.domains=false on {ranks}",
+                path(restart_dir).display()
+            ),
+            (None, false) => return Ok(rank_path(restart_dir, rank, ranks)), // read() names what is missing
+        }
+    }
+    let file = rank_path(restart_dir, rank, ranks);
+    // every rank's pending file written: that set is whole and newer
+    let all_pending = !world.any(!pending(&file).exists());
+    if all_pending {
+        std::fs::rename(pending(&file), &file).with_context(|| format!("renaming {}", pending(&file).display()))?;
+        log::info!("completed the renames of a checkpoint set that a stop interrupted");
+    }
+    Ok(file)
+}
+
+/// Read the checkpoint in `restart_dir`: the one file, or (`cut`: the particles cut among the
+/// ranks) this rank's file of the set, checked to be of the same step as the other ranks'.
+pub fn read(restart_dir: &Path, cut: bool) -> Result<Saved> {
+    let file = file_to_read(restart_dir, cut)?;
+    let saved = read_file(restart_dir, &file);
+    if cut {
+        let world = crate::parallel::world();
+        let step = saved.as_ref().ok().and_then(|s| s.integrator.u64("steps").ok());
+        let mut w = [step.map_or(-1.0, |s| s as f64), step.map_or(-1.0, |s| -(s as f64))];
+        world.all_reduce(&mut w, crate::parallel::Reduce::Min);
+        if world.any(saved.is_err()) {
+            let why = saved.err().map(|e| format!("{e:#}")).unwrap_or_else(|| "this rank's file is sound".into());
+            anyhow::bail!("a rank could not read its checkpoint (rank {}: {why})", world.rank());
+        }
+        if w[0] != -w[1] {
+            anyhow::bail!(
+                "the ranks' checkpoint files in {} are of different steps ({} to {}): a rank stopped while the set \
+                 was written; no set can be continued exactly",
+                restart_dir.display(),
+                w[0],
+                -w[1]
+            );
+        }
+        return saved;
+    }
+    saved
+}
+
+/// Read the checkpoint file `file` of `restart_dir`.
+fn read_file(restart_dir: &Path, file: &Path) -> Result<Saved> {
+    let file = file.to_path_buf();
     if !file.exists() && restart_dir.join("state.json").exists() {
         anyhow::bail!(
             "{} holds a checkpoint of an older frozenflux (checkpoint.hdf5 + state.json) that cannot be continued \
