@@ -44,7 +44,8 @@ def cases(quick):
              "--set", "analysis.after_run=false"]
     # (name, arguments, compared files, layouts the driver has)
     return [("evrard_1e5", evrard, ["final.csv", "energies.csv"], {"domains", "replicated"}),
-            ("paper_size_30_steps", paper, ["energies.csv", "restart/checkpoint.bin"], {"replicated"})]
+            # (energies only: a cut run writes one checkpoint per rank)
+            ("paper_size_30_steps", paper, ["energies.csv"], {"domains", "replicated"})]
 
 
 def digest(out, files):
@@ -69,7 +70,7 @@ def run(binary, args, ranks, threads, layout, d):
             cmd.insert(3, "--allow-run-as-root")
         env["OMPI_MCA_mpi_yield_when_idle"] = "1"
     cmd += [binary] + args + ["--out", str(out), "--set", f"run.threads={threads}"]
-    if layout is not None and args[0] == "problem":
+    if layout is not None:
         cmd += ["--set", f"run.domains={'true' if layout == 'domains' else 'false'}"]
     p = subprocess.run(cmd, cwd=d, capture_output=True, text=True, env=env)
     text = p.stdout + p.stderr
