@@ -152,10 +152,36 @@ fn small_zoom() -> Vec<&'static str> {
     args
 }
 
+/// `frozenflux ARGS` on 2 ranks into `out`, killed (every process, SIGKILL) once a rank is
+/// about to rename its temporary file of `name` into place (`FROZENFLUX_PAUSE_BEFORE_RENAME`).
+#[cfg(feature = "mpi")]
+fn kill_while_writing(args: &[&str], out: &Path, name: &str) {
+    use std::io::BufRead;
+    use std::os::unix::process::CommandExt;
+    let exe = env!("CARGO_BIN_EXE_frozenflux");
+    let mut child = Command::new("mpirun")
+        .args(["--allow-run-as-root", "--oversubscribe", "-x", "FROZENFLUX_PAUSE_BEFORE_RENAME", "-np", "2", exe])
+        .args(args)
+        .args(["--out", out.to_str().unwrap(), "--set", "run.threads=1"])
+        .env("OMPI_MCA_mpi_yield_when_idle", "1")
+        .env("FROZENFLUX_PAUSE_BEFORE_RENAME", name)
+        .stderr(std::process::Stdio::piped())
+        .process_group(0)
+        .spawn()
+        .expect("mpirun starts");
+    let err = std::io::BufReader::new(child.stderr.take().unwrap());
+    let paused = err.lines().map_while(Result::ok).any(|l| l.contains("paused before rename"));
+    let group = format!("-{}", child.id());
+    Command::new("kill").args(["-KILL", "--", &group]).status().expect("kill runs");
+    let _ = child.wait();
+    assert!(paused, "the run paused before renaming {name}");
+}
+
 /// The reduced demo cluster cut among 2 ranks, stopped by `run.max_steps` part-way and
 /// continued from the ranks' checkpoints on 2 ranks, ends with the files of an uninterrupted
 /// one-rank run (the snapshots the first part wrote hold its parameters, with max_steps); a
-/// continuation on 3 ranks is refused, saying how many it needs.
+/// continuation on 3 ranks is refused, saying how many it needs; a continuation killed while its
+/// ranks write the next checkpoint set leaves the first part's set to continue from.
 #[cfg(feature = "mpi")]
 #[test]
 fn a_cut_zoom_stopped_on_two_ranks_continues_there_exactly() {
@@ -179,7 +205,12 @@ fn a_cut_zoom_stopped_on_two_ranks_continues_there_exactly() {
     assert!(!written.is_empty() && written.len() < 6, "the stop falls between the first and last snapshot");
     let (ok, log) = run_ranks_status(3, &[&args[..], &["--restart"]].concat(), &part);
     assert!(!ok && log.contains("cut among 2 ranks, not 3: continue it with `mpirun -np 2`"), "3 ranks:\n{log}");
-    run_ranks(2, &[&args[..], &["--restart"]].concat(), &part);
+    // a second part killed while rank 1 writes its checkpoint (rank 0's written): the set of
+    // the first part is continued
+    let stop = format!("run.max_steps={}", steps * 4 / 5);
+    kill_while_writing(&[&args[..], &["--set", &stop, "--restart"]].concat(), &part, "checkpoint.1-of-2.bin.new");
+    let log = run_ranks(2, &[&args[..], &["--restart"]].concat(), &part);
+    assert!(log.contains("continuing from the previous set"), "the killed write's files are set aside:\n{log}");
     let skip: Vec<&str> = written.iter().map(String::as_str).collect();
     let n = assert_same_files(&dir.path().join("one"), &part, &skip);
     assert!(n >= 6, "the later snapshots, the halo catalogues and energies compared ({n} files)");

@@ -135,7 +135,7 @@ fn write_cut(restart_dir: &Path, r: &Record) -> Result<PathBuf> {
 
 /// Which file this rank continues from: the one file, or (`cut`) its own of the set written
 /// by as many ranks, with a clear error (the same on every rank) when the directory holds the
-/// checkpoint of another layout or rank count. Completes a set whose renames were cut short.
+/// checkpoint of another layout or rank count.
 fn file_to_read(restart_dir: &Path, cut: bool) -> Result<PathBuf> {
     let world = crate::parallel::world();
     let (rank, ranks) = (world.rank(), world.size());
@@ -167,40 +167,60 @@ fn file_to_read(restart_dir: &Path, cut: bool) -> Result<PathBuf> {
             (None, false) => return Ok(rank_path(restart_dir, rank, ranks)), // read() names what is missing
         }
     }
-    let file = rank_path(restart_dir, rank, ranks);
-    // every rank's pending file written: that set is whole and newer
-    let all_pending = !world.any(!pending(&file).exists());
-    if all_pending {
-        std::fs::rename(pending(&file), &file).with_context(|| format!("renaming {}", pending(&file).display()))?;
-        log::info!("completed the renames of a checkpoint set that a stop interrupted");
-    }
-    Ok(file)
+    Ok(rank_path(restart_dir, rank, ranks))
 }
 
 /// Read the checkpoint in `restart_dir`: the one file, or (`cut`: the particles cut among the
-/// ranks) this rank's file of the set, checked to be of the same step as the other ranks'.
+/// ranks) this rank's file of the set. Where a write of a set was cut short, a rank may hold a
+/// pending file (`.new`, written whole) besides its file: each rank first takes its pending file
+/// if it has one, else its file, and that newest set is continued (its pending files renamed
+/// into place) when all ranks' are of one step — as after a stop between the renames. Otherwise
+/// (a stop before every rank had written) the pending files are removed and the previous set is
+/// read, which must be of one step too.
 pub fn read(restart_dir: &Path, cut: bool) -> Result<Saved> {
     let file = file_to_read(restart_dir, cut)?;
-    let saved = read_file(restart_dir, &file);
-    if cut {
-        let world = crate::parallel::world();
-        let step = saved.as_ref().ok().and_then(|s| s.integrator.u64("steps").ok());
-        let mut w = [step.map_or(-1.0, |s| s as f64), step.map_or(-1.0, |s| -(s as f64))];
-        world.all_reduce(&mut w, crate::parallel::Reduce::Min);
-        if world.any(saved.is_err()) {
-            let why = saved.err().map(|e| format!("{e:#}")).unwrap_or_else(|| "this rank's file is sound".into());
-            anyhow::bail!("a rank could not read its checkpoint (rank {}: {why})", world.rank());
+    if !cut {
+        return read_file(restart_dir, &file);
+    }
+    let world = crate::parallel::world();
+    let new = pending(&file);
+    let has_new = new.exists();
+    match read_set(restart_dir, if has_new { &new } else { &file }) {
+        Ok(saved) => {
+            if has_new {
+                std::fs::rename(&new, &file).with_context(|| format!("renaming {}", new.display()))?;
+                log::info!("continuing from the checkpoint set whose writing a stop interrupted (it was whole)");
+            }
+            Ok(saved)
         }
-        if w[0] != -w[1] {
-            anyhow::bail!(
-                "the ranks' checkpoint files in {} are of different steps ({} to {}): a rank stopped while the set \
-                 was written; no set can be continued exactly",
-                restart_dir.display(),
-                w[0],
-                -w[1]
-            );
+        Err(e) if world.any(has_new) => {
+            log::warn!("the newest checkpoint files are not a whole set ({e:#}); continuing from the previous set");
+            let _ = std::fs::remove_file(&new);
+            read_set(restart_dir, &file)
         }
-        return saved;
+        Err(e) => Err(e),
+    }
+}
+
+/// This rank's file `file` of a cut set, checked with the other ranks': every rank read its
+/// own, and all are of the same step (collective; an error on every rank otherwise).
+fn read_set(restart_dir: &Path, file: &Path) -> Result<Saved> {
+    let world = crate::parallel::world();
+    let saved = read_file(restart_dir, file);
+    let step = saved.as_ref().ok().and_then(|s| s.integrator.u64("steps").ok());
+    let mut w = [step.map_or(-1.0, |s| s as f64), step.map_or(-1.0, |s| -(s as f64))];
+    world.all_reduce(&mut w, crate::parallel::Reduce::Min);
+    if world.any(saved.is_err()) {
+        let why = saved.err().map(|e| format!("{e:#}")).unwrap_or_else(|| "this rank's file is sound".into());
+        anyhow::bail!("a rank could not read its checkpoint (rank {}: {why})", world.rank());
+    }
+    if w[0] != -w[1] {
+        anyhow::bail!(
+            "the ranks' checkpoint files in {} are of different steps ({} to {}): no set can be continued exactly",
+            restart_dir.display(),
+            w[0],
+            -w[1]
+        );
     }
     saved
 }
