@@ -109,8 +109,9 @@ fn write_whole(restart_dir: &Path, r: &Record) -> Result<PathBuf> {
 
 /// This rank's file of a cut set. In two phases, so that a rank dying mid-write never leaves a
 /// set of mixed steps: each rank writes its pending file (`.new`), and once every rank has,
-/// each renames its own into place. A restart finds either the old set whole, or every
-/// pending file written ([`read`] then completes the renames). Collective.
+/// each renames its own into place. A stop before every rank has written leaves the previous
+/// set whole; a stop between the renames leaves the new set whole across files and pending
+/// files ([`read`] tells them apart by their steps). Collective.
 fn write_cut(restart_dir: &Path, r: &Record) -> Result<PathBuf> {
     let world = crate::parallel::world();
     let (rank, ranks) = (world.rank(), world.size());
