@@ -9,8 +9,9 @@
 //!   rebuilds as the one-rank tree is, with the relative criterion's |a_old| and each
 //!   particle's walk cost kept here.
 //! - **Time bins**: the next tick is the smallest step end of all ranks; the bin limiter's
-//!   wakers are all-gathered, and each rank wakes its own particles within their reach (the
-//!   force loop's neighbour condition, evaluated with the same separations as on one rank).
+//!   wakers travel to the ranks whose gas they can reach, and each rank wakes its own particles
+//!   within their reach (the force loop's neighbour condition, evaluated with the same
+//!   separations as on one rank).
 //! - **Migration**: at each rebuild of the gravity tree (at each block start without gravity)
 //!   space is cut anew by the measured walk cost (`parallel::domain::redistribute`), and every
 //!   per-particle variable of the integrator travels with its particle
@@ -18,8 +19,9 @@
 //! - **Diagnostics**: energies and outputs are formed from the gathered particles in the
 //!   one-rank order ([`Integrator::whole`]), so their sums are one rank's too.
 //!
-//! Set up with [`Integrator::on_domains`] before the first step. Not on domains yet (the run
-//! driver stays on stage 1, replicated particles): the TreePM and PM solvers, checkpoints.
+//! Set up with [`Integrator::on_domains`] before the first step; a checkpoint of each rank's
+//! share continues with [`Integrator::restore_on_domains`] on as many ranks. Not on domains
+//! yet: the TreePM and PM solvers (periodic runs replicate their particles).
 
 use super::{IntegrateError, Integrator};
 use crate::config::Config;

@@ -25,8 +25,8 @@
 //! and those received, or those received and the columns), ~2/ranks of one mesh per rank, plus
 //! the potential with its 5 ghost planes.
 //!
-//! Not yet used by a run: `frozenflux run` replicates the particles on every rank (stage 1) and
-//! its TreePM solves the whole mesh on each.
+//! Not yet used by a run: `frozenflux run` replicates the particles of a TreePM run on every
+//! rank (stage 1), and its TreePM solves the whole mesh on each.
 
 use super::{cell, PmMesh};
 use crate::parallel::{equal_shares, Comm, Pack};

@@ -27,7 +27,8 @@
 //!
 //! [`DistTreeGravity`] keeps the tree between rebuilds and refreshes it exactly as `TreeGravity`
 //! does; `problems::nbody` drives it for the collisionless problems (`problem plummer` on several
-//! ranks). Not yet: the run's integrator (gas, SPH across domains, the TreePM mesh).
+//! ranks), and the integrator on domains (`integrate::domains`) for gas runs. Not yet: the
+//! short range of a TreePM run across ranks (tested here, not used by a run).
 
 use super::walk::{GroupBox, Sink};
 use super::{group_pass, Crit, Node, Octree, Slot, TreeParams};
