@@ -62,6 +62,17 @@ pub(super) struct Domains {
     domain: Domain,
 }
 
+/// A rank's share of the cut as its checkpoint holds it ([`Integrator::restore_on_domains`]).
+struct Share {
+    n_total: usize,
+    ng_total: usize,
+    idx: Vec<u64>,
+    cost: Vec<f64>,
+    domain: Domain,
+    /// The relative criterion's |a_old| (with self-gravity).
+    a_old: Option<Vec<f64>>,
+}
+
 /// The distributed tree with the relative criterion's |a_old| of each local particle.
 struct CutGravity {
     solver: DistTreeGravity,
@@ -276,34 +287,27 @@ impl Integrator {
                 comm.size()
             )));
         }
-        let d = r.record("domains").expect("checked");
-        let (idx, cost) = (d.u64s("idx", None).expect("checked"), d.f64s("cost", None).expect("checked"));
-        let t = d.u64s("totals", Some(2)).expect("checked");
-        let gravity = match tree {
-            Some(prm) => {
+        let share = mine.expect("checked");
+        let gravity = match (tree, share.a_old) {
+            (Some(prm), Some(a_old)) => {
+                let d = r.record("domains").expect("checked");
                 let solver = DistTreeGravity::import_state(comm, d.record("tree").expect("checked"), &self.p)
                     .map_err(|e| IntegrateError::Setup(format!("restoring the gravity tree: {e}")))?;
-                let a_old = d.f64s("a_old", Some(self.p.len())).expect("checked").to_vec();
                 Some(CutGravity { solver, prm, a_old })
             }
-            None => None,
+            _ => None,
         };
-        self.domains = Some(Box::new(Domains {
-            comm: comm.handle(),
-            n_total: t[0] as usize,
-            ng_total: t[1] as usize,
-            idx: idx.to_vec(),
-            cost: cost.to_vec(),
-            gravity,
-            domain: Domain::from_record(d.record("domain").expect("checked")).expect("checked"),
-        }));
+        let (n_total, ng_total, idx, cost, domain) =
+            (share.n_total, share.ng_total, share.idx, share.cost, share.domain);
+        self.domains = Some(Box::new(Domains { comm: comm.handle(), n_total, ng_total, idx, cost, gravity, domain }));
         self.size_gas_state();
         Ok(self)
     }
 
     /// [`Integrator::restore_on_domains`]'s reading of this rank's own share, checked against
-    /// `comm`'s rank and rank count and against the particles (not collective).
-    fn restore_share(&mut self, comm: &dyn Comm, cfg: &Config, gravity: bool, r: &Record) -> Result<(), String> {
+    /// `comm`'s rank and rank count and against the particles (not collective): the integrator's
+    /// state restored, the cut's returned.
+    fn restore_share(&mut self, comm: &dyn Comm, cfg: &Config, gravity: bool, r: &Record) -> Result<Share, String> {
         let d = r.record("domains").map_err(|_| {
             "the checkpoint was written by a run on one rank (or not cut): continue it on one rank".to_string()
         })?;
@@ -317,6 +321,9 @@ impl Integrator {
                  change the rank count at a restart)"
             ));
         }
+        if d.has("tree") != gravity {
+            return Err("the checkpoint and the run disagree on whether there is self-gravity".into());
+        }
         // MHD state is restored when the saved run had it (every rank had, from all the gas)
         if r.has("b_kick") && self.mhd.is_none() {
             self.mhd = crate::mhd::MhdParams::from_config(&cfg.mhd)?;
@@ -324,19 +331,17 @@ impl Integrator {
         }
         self.gravity = None; // the cut's own tree is restored instead
         self.restore_state(r).map_err(|e| e.to_string())?;
-        let n = self.p.len();
-        d.u64s("idx", Some(n))?;
-        d.f64s("cost", Some(n))?;
-        d.u64s("totals", Some(2))?;
-        Domain::from_record(d.record("domain")?)?;
-        if d.has("tree") != gravity {
-            return Err("the checkpoint and the run disagree on whether there is self-gravity".into());
-        }
-        if gravity {
-            d.f64s("a_old", Some(n))?;
-        }
         self.h_floor = d.f64("h_floor")?;
-        Ok(())
+        let n = self.p.len();
+        let totals = d.u64s("totals", Some(2))?;
+        Ok(Share {
+            n_total: totals[0] as usize,
+            ng_total: totals[1] as usize,
+            idx: d.u64s("idx", Some(n))?.to_vec(),
+            cost: d.f64s("cost", Some(n))?.to_vec(),
+            domain: Domain::from_record(d.record("domain")?)?,
+            a_old: if gravity { Some(d.f64s("a_old", Some(n))?.to_vec()) } else { None },
+        })
     }
 
     /// The gas particles of all ranks (the count is kept: not collective).
@@ -740,7 +745,7 @@ mod tests {
     /// Stopped on 2 ranks inside a block and between tree rebuilds, each rank's checkpoint
     /// continues the cut run to the bits of an uninterrupted one-rank run: the kept tree's
     /// structure, |a_old| and the cut come back with the particles (a restart that rebuilds
-    /// the tree instead, or forgets |a_old|, changes every particle).
+    /// the tree instead changes every particle).
     #[test]
     fn cut_checkpoints_continue_to_the_one_rank_bits() {
         let (n, t_stop, t_end) = (600, 0.17, 0.4);

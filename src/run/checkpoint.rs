@@ -95,14 +95,17 @@ pub fn write(
     Ok(file)
 }
 
+/// Remove the files of the cut set of `ranks` ranks (a set the newest checkpoint replaced).
+fn remove_set(restart_dir: &Path, ranks: usize) {
+    (0..ranks).for_each(|k| drop(std::fs::remove_file(rank_path(restart_dir, k, ranks))));
+}
+
 /// The one checkpoint file (rank 0 writes), replacing any cut set.
 fn write_whole(restart_dir: &Path, r: &Record) -> Result<PathBuf> {
     let file = path(restart_dir);
     r.write(&file)?;
     if crate::parallel::is_root() {
-        for n in cut_counts(restart_dir) {
-            (0..n).for_each(|k| drop(std::fs::remove_file(rank_path(restart_dir, k, n))));
-        }
+        cut_counts(restart_dir).into_iter().for_each(|n| remove_set(restart_dir, n));
     }
     Ok(file)
 }
@@ -116,10 +119,7 @@ fn write_cut(restart_dir: &Path, r: &Record) -> Result<PathBuf> {
     let world = crate::parallel::world();
     let (rank, ranks) = (world.rank(), world.size());
     let file = rank_path(restart_dir, rank, ranks);
-    let written = std::fs::create_dir_all(restart_dir).map_err(anyhow::Error::from).and_then(|_| {
-        r.write_here(&pending(&file))?;
-        Ok(())
-    });
+    let written = r.write_here(&pending(&file));
     if world.any(written.is_err()) {
         let why = written.err().map(|e| format!("{e:#}")).unwrap_or_else(|| "this rank's file was written".into());
         anyhow::bail!("a rank could not write its checkpoint; the previous set is kept (rank {rank}: {why})");
@@ -127,9 +127,7 @@ fn write_cut(restart_dir: &Path, r: &Record) -> Result<PathBuf> {
     std::fs::rename(pending(&file), &file).with_context(|| format!("renaming {}", pending(&file).display()))?;
     if rank == 0 {
         let _ = std::fs::remove_file(path(restart_dir));
-        for n in cut_counts(restart_dir).into_iter().filter(|&n| n != ranks) {
-            (0..n).for_each(|k| drop(std::fs::remove_file(rank_path(restart_dir, k, n))));
-        }
+        cut_counts(restart_dir).into_iter().filter(|&n| n != ranks).for_each(|n| remove_set(restart_dir, n));
     }
     Ok(rank_path(restart_dir, 0, ranks))
 }
