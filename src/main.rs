@@ -283,9 +283,9 @@ fn main() {
     env_logger::Builder::from_env(env_logger::Env::default().default_filter_or(level)).format_timestamp_secs().init();
     if ranks > 1 {
         log::info!(
-            "{ranks} MPI ranks share the work (rank 0 writes; `run` with the tree solver or without gravity and \
-             the test problems evrard, sedov and plummer cut the particles among the ranks unless run.domains = \
-             false; TreePM runs replicate them)"
+            "{ranks} MPI ranks share the work (rank 0 writes; `run` with the tree solver, TreePM or without gravity \
+             and the test problems evrard, sedov and plummer cut the particles among the ranks unless run.domains \
+             = false; direct summation replicates them)"
         );
     }
     if let Err(e) = dispatch(cli.cmd, cli.quiet || rank > 0) {

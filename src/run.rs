@@ -360,10 +360,10 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunReport> {
     // Periodic comoving box: cosmological file ICs with the TreePM solver.
     let periodic = cfg.run.cosmological && cfg.gravity.solver == crate::config::Solver::Treepm;
     check_periodic(cfg, periodic)?;
-    let tree = cut_tree(cfg, periodic);
+    let cut = is_cut(cfg, periodic);
     // Initial conditions (or the checkpoint).
     let restart_dir = opts.out.join("restart");
-    let saved = if opts.restart { Some(read_checkpoint(&opts.out, &restart_dir, tree.is_some())?) } else { None };
+    let saved = if opts.restart { Some(read_checkpoint(&opts.out, &restart_dir, cut)?) } else { None };
     let (mut particles, frame, box_size) = match &saved {
         Some(s) => {
             let p = s.integrator.record("particles").and_then(crate::io::checkpoint::particles_from_record);
@@ -376,6 +376,8 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunReport> {
     }
     crate::gravity::assign_softening_for_run(&mut particles, cfg);
     let rc = RunCtx { cfg, opts, units, cosmo, periodic, frame, box_size, restart_dir };
+    // the self-gravity on domains (None: no self-gravity)
+    let gravity = cut.then(|| crate::gravity::DomainGravity::from_config(&cfg.gravity, units.g, box_size));
     let (t_start_run, t_end) = rc.time_span();
     let outputs = output_times(cfg, rc.cosmo.as_ref(), &units, t_start_run, t_end)?;
     // The potential of the starting state, so the first energies.csv row has it too. A
@@ -388,8 +390,8 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunReport> {
     // `saved` is consumed here: the decoded checkpoint is the size of the state.
     let (energies, next_output, resume_at) = match saved {
         Some(s) => {
-            match &tree {
-                Some(prm) => integ = integ.restore_on_domains(crate::parallel::world(), cfg, *prm, &s.integrator)?,
+            match gravity {
+                Some(g) => integ = integ.restore_on_domains(crate::parallel::world(), cfg, g, &s.integrator)?,
                 None => integ.restore_state(&s.integrator)?,
             }
             let (k, at) = checkpoint::resume(&s.cursor, &outputs, integ.time());
@@ -397,9 +399,9 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunReport> {
             (s.energies, k, at)
         }
         None => {
-            if let Some(prm) = tree {
+            if let Some(g) = gravity {
                 log::info!("the particles are cut among {} ranks (run.domains)", crate::parallel::world().size());
-                integ = integ.on_domains(crate::parallel::world(), prm)?;
+                integ = integ.on_domains(crate::parallel::world(), g)?;
             }
             (Vec::new(), 0, None)
         }
@@ -420,26 +422,24 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunReport> {
     rc.finish(integ, st, outputs.len(), began)
 }
 
-/// Whether the run's particles are cut among the ranks, and with which tree parameters (the
-/// inner None: no self-gravity): with several ranks and `run.domains`, for the tree solver or
-/// none. TreePM and direct summation replicate the particles on every rank (stage 1).
-fn cut_tree(cfg: &Config, periodic: bool) -> Option<Option<crate::gravity::TreeParams>> {
+/// Whether the run's particles are cut among the ranks: with several ranks and `run.domains`,
+/// for the tree solver, TreePM in a periodic comoving box, or no self-gravity. Direct summation
+/// (and TreePM outside a periodic box) replicates the particles on every rank (stage 1).
+fn is_cut(cfg: &Config, periodic: bool) -> bool {
     use crate::config::Solver;
     let ranks = crate::parallel::world().size();
     if ranks == 1 || !cfg.run.domains {
-        return None;
+        return false;
     }
     match cfg.gravity.solver {
-        Solver::Tree if !periodic => {
-            Some(Some(crate::gravity::TreeParams::from_config(&cfg.gravity, unit_system(cfg).g)))
-        }
-        Solver::None => Some(None),
+        Solver::Tree | Solver::None => true,
+        Solver::Treepm if periodic => true,
         s => {
             log::info!(
                 "gravity.solver = {s:?}: the particles are replicated on the {ranks} ranks, which share the work (the \
-                 cut among ranks needs the tree solver)"
+                 cut among ranks needs the tree solver or TreePM in a periodic box)"
             );
-            None
+            false
         }
     }
 }

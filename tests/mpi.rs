@@ -216,20 +216,44 @@ fn a_cut_zoom_stopped_on_two_ranks_continues_there_exactly() {
     assert!(n >= 6, "the later snapshots, the halo catalogues and energies compared ({n} files)");
 }
 
+/// GADGET-2's lcdm_gas example (TreePM, comoving, periodic), its first steps, on 2 ranks with
+/// its particles cut among them (the default: the short range on the distributed tree, the mesh
+/// in slabs) and replicated: every file one rank's. The cut run stopped inside a block continues
+/// from its ranks' checkpoints to the same files.
 #[cfg(feature = "mpi")]
 #[test]
 fn periodic_treepm_box_on_two_ranks_is_bit_identical_to_one() {
-    // GADGET-2's lcdm_gas example (TreePM, comoving, periodic), its first steps
     let dir = tempfile::tempdir().unwrap();
     let toml = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/gadget2-lcdm_gas.toml");
     let toml = toml.to_str().unwrap();
-    let sets = ["cosmology.z_final=9.5", "output.redshifts=[9.5]", "analysis.after_run=false"];
+    let sets = ["cosmology.z_final=8", "output.redshifts=[9,8]", "analysis.after_run=false"];
     let mut args = vec!["run", toml];
     sets.iter().for_each(|s| args.extend(["--set", s]));
-    run_ranks(1, &args, &dir.path().join("one"));
-    run_ranks(2, &args, &dir.path().join("two"));
-    let n = assert_same_files(&dir.path().join("one"), &dir.path().join("two"), &[]);
-    assert!(n >= 3, "snapshots and energies compared ({n} files)");
+    for (layout, cut) in [("true", true), ("false", false)] {
+        // (the snapshots hold the parameters: the one-rank run gets the same run.domains)
+        let set = format!("run.domains={layout}");
+        let args = [&args[..], &["--set", &set]].concat();
+        let (one, two) = (dir.path().join(format!("one-{layout}")), dir.path().join(format!("two-{layout}")));
+        let log = run_ranks(1, &args, &one);
+        assert!(log.contains(" 8 steps, "), "the first 8 steps (some inside a block):\n{log}");
+        let log = run_ranks(2, &args, &two);
+        assert_eq!(log.contains("the particles are cut among 2 ranks"), cut, "run.domains = {layout}:\n{log}");
+        let n = assert_same_files(&one, &two, &[]);
+        assert!(n >= 4, "snapshots and energies compared ({n} files)");
+    }
+    let part = dir.path().join("part");
+    let args = [&args[..], &["--set", "run.domains=true"]].concat();
+    let (ok, log) = run_ranks_status(2, &[&args[..], &["--set", "run.max_steps=5"]].concat(), &part);
+    assert!(!ok && log.contains("mpirun -np 2 frozenflux run --restart"), "the first part stops:\n{log}");
+    let written: Vec<String> = std::fs::read_dir(&part)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with("snap_"))
+        .collect();
+    run_ranks(2, &[&args[..], &["--restart"]].concat(), &part);
+    let skip: Vec<&str> = written.iter().map(String::as_str).collect();
+    let n = assert_same_files(&dir.path().join("one-true"), &part, &skip);
+    assert!(n >= 2, "the later snapshots and energies compared ({n} files)");
 }
 
 /// The distributed gravity tree (MPI stage 2, `gravity::tree::dist`), the slab PM mesh and the

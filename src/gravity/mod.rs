@@ -88,16 +88,60 @@ pub fn solver_for_box(cfg: &GravityConfig, g: f64, box_size: f64) -> Result<Opti
                      use a finer pm_grid"
                 ));
             }
-            Some(Box::new(TreePm::new(TreePmParams {
-                tree: TreeParams::from_config(cfg, g),
-                box_size,
-                pm_grid: cfg.pm_grid,
-                asmth: cfg.asmth,
-                rcut: cfg.rcut,
-                pm_min_active: cfg.pm_min_active,
-            })))
+            Some(Box::new(TreePm::new(treepm_params(cfg, g, box_size))))
         }
     })
+}
+
+/// The self-gravity of particles cut among ranks (the integrator on domains): the tree
+/// solver's, or TreePM's (its short range on the distributed tree, its long range in slabs).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum DomainGravity {
+    /// [`TreeGravity`] with these parameters.
+    Tree(TreeParams),
+    /// [`TreePm`] with these parameters.
+    TreePm(TreePmParams),
+}
+
+impl DomainGravity {
+    /// The solver of `[gravity]` (gravitational constant `g`, periodic box of side `box_size` for
+    /// TreePM) if it can run on domains: the tree solver and TreePM. None for the others (and
+    /// when TreePM cannot be set up: [`solver_for_box`] says why).
+    pub fn from_config(cfg: &GravityConfig, g: f64, box_size: f64) -> Option<Self> {
+        match cfg.solver {
+            Solver::Tree => Some(Self::Tree(TreeParams::from_config(cfg, g))),
+            Solver::Treepm if solver_for_box(cfg, g, box_size).is_ok() => {
+                Some(Self::TreePm(treepm_params(cfg, g, box_size)))
+            }
+            _ => None,
+        }
+    }
+
+    /// The parameters of the tree walk (TreePM: its short range).
+    pub fn walk(&self) -> TreeParams {
+        match self {
+            Self::Tree(prm) => *prm,
+            Self::TreePm(prm) => prm.short_range_tree(),
+        }
+    }
+}
+
+impl From<TreeParams> for DomainGravity {
+    fn from(prm: TreeParams) -> Self {
+        Self::Tree(prm)
+    }
+}
+
+/// TreePM's parameters from `[gravity]`, `g` and the box side (checked by [`solver_for_box`]).
+fn treepm_params(cfg: &GravityConfig, g: f64, box_size: f64) -> TreePmParams {
+    TreePmParams {
+        tree: TreeParams::from_config(cfg, g),
+        box_size,
+        pm_grid: cfg.pm_grid,
+        asmth: cfg.asmth,
+        rcut: cfg.rcut,
+        pm_min_active: cfg.pm_min_active,
+    }
 }
 
 impl TreeParams {

@@ -18,6 +18,8 @@
 //! lim_{r→0} (1 − erfc(r/2r_s))/r); the mesh part contains the particle's own smoothed
 //! self-potential, so the sum is the Ewald potential including the self-image term.
 
+pub mod dist;
+
 use super::pm::PmMesh;
 use super::tree::{ShortRange, TreeGravity, TreeParams};
 use super::GravitySolver;
@@ -54,26 +56,73 @@ pub struct TreePm {
 /// Walk group size of the short-range tree (see [`TreePm::new`]).
 pub const TREEPM_GROUP_SIZE: usize = 32;
 
-impl TreePm {
-    /// A solver; panics if the cut-off is not well inside the box (r_cut < L/4).
-    pub fn new(params: TreePmParams) -> Self {
-        let dx = params.box_size / params.pm_grid as f64;
-        let rs = params.asmth * dx;
-        let r_cut = params.rcut * rs;
-        assert!(r_cut < 0.25 * params.box_size, "TreePM cut-off {r_cut} must be below a quarter of the box");
-        let sr = ShortRange { box_size: params.box_size, rs, r_cut };
+impl TreePmParams {
+    /// Split scale r_s: `asmth` mesh spacings.
+    pub fn rs(&self) -> f64 {
+        self.asmth * (self.box_size / self.pm_grid as f64)
+    }
+
+    /// The short-range walk's tree parameters; panics if the cut-off is not well inside the box
+    /// (r_cut < L/4).
+    pub fn short_range_tree(&self) -> TreeParams {
+        let rs = self.rs();
+        let r_cut = self.rcut * rs;
+        assert!(r_cut < 0.25 * self.box_size, "TreePM cut-off {r_cut} must be below a quarter of the box");
+        let sr = ShortRange { box_size: self.box_size, rs, r_cut };
         // Walks grouped by 32: with the lists evaluated in SIMD lanes (tree/lanes.rs), which hold
         // only the particles within the cut-off of the group's box, the extra interactions of a
         // group's conservative list cost less than the walks they save (docs/performance/gravity.md:
         // lcdm_gas 251.5 s per particle; in f32 lanes 108.5 s at group 16, 100.1 s at 32, 101.0 s at 64).
-        let tree = TreeGravity::new(TreeParams { short_range: Some(sr), group_size: TREEPM_GROUP_SIZE, ..params.tree });
-        let pm = PmMesh::new(params.pm_grid, params.box_size, rs, params.tree.g);
-        TreePm { params, tree, pm, solved: false, mesh_solves: 0 }
+        TreeParams { short_range: Some(sr), group_size: TREEPM_GROUP_SIZE, ..self.tree }
+    }
+
+    /// The empty mesh of the long range.
+    fn mesh(&self) -> PmMesh {
+        PmMesh::new(self.pm_grid, self.box_size, self.rs(), self.tree.g)
+    }
+
+    /// Whether a call with `active` of `n` particles active solves the mesh again (module docs).
+    fn mesh_due(&self, solved: bool, active: usize, n: usize) -> bool {
+        !solved || active as f64 >= self.pm_min_active * n as f64
+    }
+
+    /// The potential's constant terms (module docs) for a box of total mass `m_tot`: the
+    /// background's 4πG ρ̄ r_s², and the self term's G/(r_s√π) per unit mass.
+    fn constants(&self, m_tot: f64) -> (f64, f64) {
+        let (l, rs, g) = (self.box_size, self.rs(), self.tree.g);
+        let background = 4.0 * std::f64::consts::PI * g * m_tot / (l * l * l) * rs * rs;
+        (background, g / (rs * std::f64::consts::PI.sqrt()))
+    }
+}
+
+/// Add the long range `long` (acceleration and potential per active particle) and the
+/// potential's constant terms (`constants`, particle masses `mass` in the order of `active`) to
+/// the short range's `acc` and `pot`.
+fn add_long_range(
+    acc: &mut [[f64; 3]],
+    pot: &mut [f64],
+    long: &[[f64; 4]],
+    mass: impl Fn(usize) -> f64 + Sync,
+    (background, self_short): (f64, f64),
+) {
+    acc.par_iter_mut().zip(pot.par_iter_mut()).zip(long.par_iter()).enumerate().for_each(|(k, ((a, f), l))| {
+        for c in 0..3 {
+            a[c] += l[c];
+        }
+        *f += l[3] + background + self_short * mass(k);
+    });
+}
+
+impl TreePm {
+    /// A solver; panics if the cut-off is not well inside the box (r_cut < L/4).
+    pub fn new(params: TreePmParams) -> Self {
+        let tree = TreeGravity::new(params.short_range_tree());
+        TreePm { params, tree, pm: params.mesh(), solved: false, mesh_solves: 0 }
     }
 
     /// Split scale r_s.
     pub fn rs(&self) -> f64 {
-        self.params.asmth * self.params.box_size / self.params.pm_grid as f64
+        self.params.rs()
     }
 
     /// Number of mesh solves so far.
@@ -110,31 +159,20 @@ impl GravitySolver for TreePm {
     fn compute(&mut self, p: &Particles, active: &[usize], acc: &mut [[f64; 3]], pot: &mut [f64]) {
         let l = self.params.box_size;
         debug_assert!(p.pos.iter().all(|x| x.iter().all(|c| (0.0..l).contains(c))), "positions outside [0, L)");
-        if !self.solved || active.len() as f64 >= self.params.pm_min_active * p.len() as f64 {
+        if self.params.mesh_due(self.solved, active.len(), p.len()) {
             self.pm.solve(&p.pos, &p.mass);
             self.solved = true;
             self.mesh_solves += 1;
         }
         self.tree.compute(p, active, acc, pot);
-        let rs = self.rs();
-        let g = self.params.tree.g;
         let m_tot: f64 = p.mass.iter().sum();
-        let background = 4.0 * std::f64::consts::PI * g * m_tot / (l * l * l) * rs * rs;
-        let self_short = g / (rs * std::f64::consts::PI.sqrt());
         let pm = &self.pm;
         // the mesh is solved on every rank; its interpolation is shared like the walk
         let long = crate::parallel::map_shared(active, |&i| {
             let (al, fl) = pm.interpolate(p.pos[i]);
             [al[0], al[1], al[2], fl]
         });
-        active.par_iter().zip(acc.par_iter_mut()).zip(pot.par_iter_mut()).zip(long.par_iter()).for_each(
-            |(((&i, a), f), l)| {
-                for c in 0..3 {
-                    a[c] += l[c];
-                }
-                *f += l[3] + background + self_short * p.mass[i];
-            },
-        );
+        add_long_range(acc, pot, &long, |k| p.mass[active[k]], self.params.constants(m_tot));
         self.tree.set_old_acc(active, acc);
     }
 

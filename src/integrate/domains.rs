@@ -7,7 +7,9 @@
 //!   are ordered there by their one-rank index, which serves as their ID.
 //! - **Gravity**: the distributed tree (`gravity::tree::dist`), kept and refreshed between
 //!   rebuilds as the one-rank tree is, with the relative criterion's |a_old| and each
-//!   particle's walk cost kept here.
+//!   particle's walk cost kept here; TreePM adds its long range from a mesh in slabs
+//!   (`gravity::treepm::dist`), solved when the same share of all ranks' particles is active
+//!   as on one rank.
 //! - **Time bins**: the next tick is the smallest step end of all ranks; the bin limiter's
 //!   wakers travel to the ranks whose gas they can reach, and each rank wakes its own particles
 //!   within their reach (the force loop's neighbour condition, evaluated with the same
@@ -20,15 +22,17 @@
 //!   one-rank order ([`Integrator::whole`]), so their sums are one rank's too.
 //!
 //! Set up with [`Integrator::on_domains`] before the first step; a checkpoint of each rank's
-//! share continues with [`Integrator::restore_on_domains`] on as many ranks. Not on domains
-//! yet: the TreePM and PM solvers (periodic runs replicate their particles).
+//! share continues with [`Integrator::restore_on_domains`] on as many ranks. Self-gravity is
+//! the tree solver or TreePM (its long range in slabs, `gravity::treepm::dist`); direct
+//! summation does not run on domains.
 
 use super::{IntegrateError, Integrator};
 use crate::config::Config;
 use crate::gravity::samples::evrard_sphere;
 use crate::gravity::tree::dist::DistTreeGravity;
-use crate::gravity::TreeParams;
+use crate::gravity::treepm::dist::CutLongRange;
 use crate::gravity::{assign_softening, solver_from_config};
+use crate::gravity::{DomainGravity, TreeParams};
 use crate::io::checkpoint::Record;
 use crate::parallel::domain::{Cube, Domain};
 use crate::parallel::{Comm, Pack, Reduce};
@@ -71,13 +75,17 @@ struct Share {
     domain: Domain,
     /// The relative criterion's |a_old| (with self-gravity).
     a_old: Option<Vec<f64>>,
+    /// TreePM's long range.
+    long: Option<CutLongRange>,
 }
 
-/// The distributed tree with the relative criterion's |a_old| of each local particle.
+/// The distributed tree (the walk's parameters `prm`) with the relative criterion's |a_old|
+/// of each local particle, and TreePM's long range.
 struct CutGravity {
     solver: DistTreeGravity,
     prm: TreeParams,
     a_old: Vec<f64>,
+    long: Option<CutLongRange>,
 }
 
 /// Visits every per-particle array once, in a fixed order, saying whether it holds the gas
@@ -203,10 +211,11 @@ const HYDRO_MIN_SPLIT: usize = 16;
 impl Integrator {
     /// Cut the particles among the ranks of `comm` (a no-op on one rank): from here each rank
     /// holds only its domain's particles, and the run gives the one-rank run's particles bit for
-    /// bit (module docs). Self-gravity must be the tree solver, with its parameters `tree`.
-    /// Call it before the first step, after the other set-up calls; every rank passes the same
-    /// particles. Collective.
-    pub fn on_domains(mut self, comm: &dyn Comm, tree: Option<TreeParams>) -> Result<Self, IntegrateError> {
+    /// bit (module docs). Self-gravity must be the tree solver or TreePM, with its parameters
+    /// `gravity` (TreePM: in the periodic box of [`Integrator::with_comoving`] or of the
+    /// boundary). Call it before the first step, after the other set-up calls; every rank passes
+    /// the same particles. Collective.
+    pub fn on_domains(mut self, comm: &dyn Comm, gravity: Option<DomainGravity>) -> Result<Self, IntegrateError> {
         if comm.size() == 1 {
             return Ok(self);
         }
@@ -214,14 +223,27 @@ impl Integrator {
         if self.initialised || self.steps > 0 {
             return refuse("the integrator has already stepped");
         }
-        let gravity = match (self.gravity.is_some(), tree) {
+        let gravity = match (self.gravity.is_some(), gravity) {
             (false, _) => None,
-            (true, Some(prm)) => {
-                Some(CutGravity { solver: DistTreeGravity::new(), prm, a_old: vec![0.0; self.p.len()] })
+            (true, Some(DomainGravity::TreePm(prm))) if self.boundary != Boundary::periodic([prm.box_size; 3]) => {
+                return refuse(&format!("TreePM needs the particles in its periodic box of side {}", prm.box_size))
             }
-            (true, None) => {
-                return refuse("on domains self-gravity must be the tree solver (gravity.solver = \"tree\")")
+            (true, Some(spec)) => {
+                // the one-rank TreePM sums the masses in this order at every call
+                let long = match spec {
+                    DomainGravity::TreePm(prm) => Some(CutLongRange::new(prm, comm, self.p.mass.iter().sum())),
+                    DomainGravity::Tree(_) => None,
+                };
+                Some(CutGravity {
+                    solver: DistTreeGravity::new(),
+                    prm: spec.walk(),
+                    a_old: vec![0.0; self.p.len()],
+                    long,
+                })
             }
+            (true, None) => return refuse(
+                "on domains self-gravity must be the tree solver or TreePM (gravity.solver = \"tree\" or \"treepm\")",
+            ),
         };
         self.check_overlaps()?; // on the whole set, which every rank holds still
         self.gravity = None;
@@ -261,6 +283,9 @@ impl Integrator {
         if let Some(g) = &d.gravity {
             r.put_f64s("a_old", &g.a_old);
             r.put_record("tree", g.solver.export_state());
+            if let Some(long) = &g.long {
+                r.put_record("long_range", long.export_state());
+            }
         }
         Some(r)
     }
@@ -275,10 +300,10 @@ impl Integrator {
         mut self,
         comm: &dyn Comm,
         cfg: &Config,
-        tree: Option<TreeParams>,
+        gravity: Option<DomainGravity>,
         r: &Record,
     ) -> Result<Self, IntegrateError> {
-        let mine = self.restore_share(comm, cfg, tree.is_some(), r);
+        let mine = self.restore_share(comm, cfg, gravity, r);
         if comm.any(mine.is_err()) {
             let why = mine.err().unwrap_or_else(|| "this rank's share is sound".into());
             return Err(IntegrateError::Setup(format!(
@@ -288,12 +313,12 @@ impl Integrator {
             )));
         }
         let share = mine.expect("checked");
-        let gravity = match (tree, share.a_old) {
-            (Some(prm), Some(a_old)) => {
+        let gravity = match (gravity, share.a_old) {
+            (Some(spec), Some(a_old)) => {
                 let d = r.record("domains").expect("checked");
                 let solver = DistTreeGravity::import_state(comm, d.record("tree").expect("checked"), &self.p)
                     .map_err(|e| IntegrateError::Setup(format!("restoring the gravity tree: {e}")))?;
-                Some(CutGravity { solver, prm, a_old })
+                Some(CutGravity { solver, prm: spec.walk(), a_old, long: share.long })
             }
             _ => None,
         };
@@ -307,7 +332,13 @@ impl Integrator {
     /// [`Integrator::restore_on_domains`]'s reading of this rank's own share, checked against
     /// `comm`'s rank and rank count and against the particles (not collective): the integrator's
     /// state restored, the cut's returned.
-    fn restore_share(&mut self, comm: &dyn Comm, cfg: &Config, gravity: bool, r: &Record) -> Result<Share, String> {
+    fn restore_share(
+        &mut self,
+        comm: &dyn Comm,
+        cfg: &Config,
+        gravity: Option<DomainGravity>,
+        r: &Record,
+    ) -> Result<Share, String> {
         let d = r.record("domains").map_err(|_| {
             "the checkpoint was written by a run on one rank (or not cut): continue it on one rank".to_string()
         })?;
@@ -321,9 +352,18 @@ impl Integrator {
                  change the rank count at a restart)"
             ));
         }
-        if d.has("tree") != gravity {
+        if d.has("tree") != gravity.is_some() {
             return Err("the checkpoint and the run disagree on whether there is self-gravity".into());
         }
+        let long = match gravity {
+            Some(DomainGravity::TreePm(prm)) => {
+                let saved =
+                    d.record("long_range").map_err(|_| "the checkpoint has no TreePM long range".to_string())?;
+                Some(CutLongRange::import_state(prm, comm, saved)?)
+            }
+            _ if d.has("long_range") => return Err("the checkpoint is of a TreePM run and this run is not".into()),
+            _ => None,
+        };
         // MHD state is restored when the saved run had it (every rank had, from all the gas)
         if r.has("b_kick") && self.mhd.is_none() {
             self.mhd = crate::mhd::MhdParams::from_config(&cfg.mhd)?;
@@ -340,7 +380,8 @@ impl Integrator {
             idx: d.u64s("idx", Some(n))?.to_vec(),
             cost: d.f64s("cost", Some(n))?.to_vec(),
             domain: Domain::from_record(d.record("domain")?)?,
-            a_old: if gravity { Some(d.f64s("a_old", Some(n))?.to_vec()) } else { None },
+            a_old: if gravity.is_some() { Some(d.f64s("a_old", Some(n))?.to_vec()) } else { None },
+            long,
         })
     }
 
@@ -447,15 +488,19 @@ impl Integrator {
         }
     }
 
-    /// Gravity of this rank's `active` particles on domains: (accelerations, potentials) in the
-    /// order of `active`, the |a_old| and walk costs kept. None when not cut or no gravity.
-    pub(super) fn cut_gravity(&mut self, active: &[usize]) -> Option<(Vec<[f64; 3]>, Vec<f64>)> {
+    /// Gravity of this rank's `active` particles on domains (`active_total` of all ranks):
+    /// (accelerations, potentials) in the order of `active`, the |a_old| and walk costs kept.
+    /// None when not cut or no gravity.
+    pub(super) fn cut_gravity(&mut self, active: &[usize], active_total: usize) -> Option<(Vec<[f64; 3]>, Vec<f64>)> {
         let d = self.domains.as_mut()?;
         let g = d.gravity.as_mut()?;
         let start = std::time::Instant::now();
-        let f = g.solver.compute(&*d.comm, &d.domain, &self.p, active, &g.a_old, &g.prm);
-        // the call's time shared by the walks' interactions
+        let mut f = g.solver.compute(&*d.comm, &d.domain, &self.p, active, &g.a_old, &g.prm);
+        // the walk's time shared by its interactions
         let per_interaction = start.elapsed().as_secs_f64() / f.cost.iter().sum::<u64>().max(1) as f64;
+        if let Some(long) = &mut g.long {
+            long.add(&*d.comm, &self.p, active, &d.idx, (active_total, d.n_total), &mut f.acc, &mut f.pot);
+        }
         for (k, &i) in active.iter().enumerate() {
             g.a_old[i] = super::norm(f.acc[k]);
             d.cost[i] += f.cost[k] as f64 * per_interaction;
@@ -631,7 +676,7 @@ fn evrard_setup(comm: &dyn Comm, n: usize, sets: &[String]) -> Result<(Integrato
     let solver = solver_from_config(&cfg.gravity, 1.0).ok_or("no tree solver")?;
     let tree = TreeParams::from_config(&cfg.gravity, 1.0);
     let integ = Integrator::new(p, &cfg, Some(solver), Boundary::open()).map_err(|e| e.to_string())?;
-    Ok((integ.on_domains(comm, Some(tree)).map_err(|e| e.to_string())?, cfg, tree))
+    Ok((integ.on_domains(comm, Some(tree.into())).map_err(|e| e.to_string())?, cfg, tree))
 }
 
 /// The outcome of an integrator at its end: the particles' bits, the energies' and the steps.
@@ -739,7 +784,7 @@ mod tests {
             .expect("particles decode");
         let solver = solver_from_config(&cfg.gravity, 1.0);
         let integ = Integrator::new(p, &cfg, solver, Boundary::open())?;
-        integ.restore_on_domains(comm, &cfg, Some(tree), &r)
+        integ.restore_on_domains(comm, &cfg, Some(tree.into()), &r)
     }
 
     /// Stopped on 2 ranks inside a block and between tree rebuilds, each rank's checkpoint
@@ -778,6 +823,85 @@ mod tests {
                 assert!(e.contains("of 2: continue it on 2 ranks"), "{ranks} ranks: {e}");
             }
         }
+    }
+
+    /// Gas on a jittered lattice and clustered dark matter in a periodic unit box with TreePM
+    /// (a 32³ mesh, re-solved when 60% of all particles are active, so that the steps after a
+    /// restart inside a block read the restored potential), set up on `comm`: cut when it has
+    /// several ranks.
+    fn treepm_box(comm: &dyn Comm) -> (Integrator, Config, DomainGravity) {
+        let text = "[run]\nunits = \"dimensionless\"\ncosmological = false\n[sph]\nn_neighbours = 40.0\n\
+            grad_h = true\n[gravity]\nsolver = \"treepm\"\nbox_size = 1.0\npm_grid = 32\npm_min_active = 0.6\n\
+            softening_gas = 0.01\nsoftening_dm = 0.01\ntree_rebuild_fraction = 0.5\n[timestep]\ncourant = 0.3\n\
+            eta_acc = 0.02\nmax_dt = 0.02\n";
+        let cfg = Config::from_str_with(text, "<test>", &[]).expect("config");
+        let k = 8;
+        let mut p = Particles::new(3);
+        let dx = 1.0 / k as f64;
+        for i in 0..k * k * k {
+            let c = [i % k, (i / k) % k, i / (k * k)];
+            let j =
+                [(i * 7919) % 101, (i * 104_729) % 103, (i * 1_299_709) % 107].map(|r| (r as f64 / 100.0 - 0.5) * 0.2);
+            let x: [f64; 3] = std::array::from_fn(|a| (c[a] as f64 + 0.5 + j[a]) * dx);
+            p.push(Kind::Gas, i as u64, 0.5 * dx * dx * dx, x, [0.0; 3]);
+            p.gas.u[i] = 0.01;
+        }
+        let dm = crate::gravity::samples::clustered_box(1500, 4);
+        for (i, &x) in dm.pos.iter().enumerate() {
+            p.push(Kind::DarkMatter, (k * k * k + i) as u64, 0.5 / dm.len() as f64, x, [0.0; 3]);
+        }
+        assign_softening(&mut p, &cfg.gravity);
+        let spec = DomainGravity::from_config(&cfg.gravity, 1.0, 1.0).expect("TreePM");
+        let solver = solver_from_config(&cfg.gravity, 1.0);
+        let integ = Integrator::new(p, &cfg, solver, Boundary::periodic([1.0; 3])).expect("set up");
+        (integ.on_domains(comm, Some(spec)).expect("cut"), cfg, spec)
+    }
+
+    /// A periodic TreePM box cut among 2 and 3 ranks (the mesh in slabs, solved at block starts
+    /// and interpolated between; the tree rebuilt, and the particles re-cut, every N/2 force
+    /// evaluations) ends with the one-rank bits; stopped on 2 ranks inside a block,
+    /// each rank's checkpoint (with its slab of the mesh potential) continues to them too.
+    #[test]
+    fn treepm_box_on_domains_is_bit_identical_to_one_rank() {
+        let t_end = 0.1;
+        let mut one = treepm_box(&crate::parallel::Serial).0;
+        one.advance_to(t_end).expect("one rank");
+        let want = outcome(&one, one.steps());
+        assert!(want.2 > 10, "the test should take hierarchical steps ({} taken)", want.2);
+        let check = |got: Vec<Outcome>, what: &str| {
+            for g in got {
+                let differ = g.0.iter().zip(&want.0).filter(|(a, b)| a != b).count();
+                assert_eq!(differ, 0, "{what}: {differ} of {} particles differ", want.0.len());
+                assert_eq!((g.1, g.2), (want.1, want.2), "{what}: energies and steps");
+            }
+        };
+        for ranks in [2, 3] {
+            let got = run_local(ranks, |comm| {
+                let mut integ = treepm_box(comm).0;
+                integ.advance_to(t_end).expect("cut");
+                outcome(&integ, integ.steps())
+            });
+            check(got, &format!("{ranks} ranks"));
+        }
+        let saved = run_local(2, |comm| {
+            let mut integ = treepm_box(comm).0;
+            let taken = std::cell::Cell::new(0);
+            let stop = || taken.replace(taken.get() + 1) == want.2 / 2 + 1;
+            assert!(!integ.advance_to_unless(t_end, &stop).expect("first part"), "stopped part-way");
+            assert!(integ.block.is_some(), "the first part stops inside a block");
+            integ.save_state().encode()
+        });
+        let got = run_local(2, |comm| {
+            let (_, cfg, spec) = treepm_box(&crate::parallel::Serial);
+            let r = Record::decode(&saved[comm.rank()]).expect("decodes");
+            let p = crate::io::checkpoint::particles_from_record(r.record("particles").expect("particles"))
+                .expect("particles decode");
+            let integ = Integrator::new(p, &cfg, solver_from_config(&cfg.gravity, 1.0), Boundary::periodic([1.0; 3]));
+            let mut integ = integ.and_then(|i| i.restore_on_domains(comm, &cfg, Some(spec), &r)).expect("restores");
+            integ.advance_to(t_end).expect("second part");
+            outcome(&integ, integ.steps())
+        });
+        check(got, "restarted on 2 ranks");
     }
 
     /// The blast on 2 and 3 ranks ends with the one-rank bits: MHD's B and ψ travel with the

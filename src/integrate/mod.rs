@@ -618,7 +618,8 @@ impl Integrator {
 
     /// Density, hydro forces and gravity for the `active` particles at the current positions.
     fn compute_forces(&mut self, active: &[usize]) -> Result<(), IntegrateError> {
-        self.force_evaluations += self.sum_over_ranks(active.len() as u64);
+        let active_total = self.sum_over_ranks(active.len() as u64);
+        self.force_evaluations += active_total;
         let ng = self.p.n_gas();
         let gas_active: Vec<usize> = active.iter().copied().filter(|&i| i < ng && !self.fixed[i]).collect();
         let start = std::time::Instant::now();
@@ -631,7 +632,7 @@ impl Integrator {
                 self.p.acc[i] = [0.0; 3];
             }
         }
-        self.add_gravity(active);
+        self.add_gravity(active, active_total as usize);
         if self.lambda != 0.0 {
             for &i in active {
                 for c in 0..3 {
@@ -838,9 +839,9 @@ impl Integrator {
     }
 
     /// Gravity (comoving: dw/dt = g_x / a, physical peculiar potential Φ_x / a) added to the
-    /// accelerations of `active`.
-    fn add_gravity(&mut self, active: &[usize]) {
-        let (acc, pot) = match (self.cut_gravity(active), self.gravity.as_mut()) {
+    /// accelerations of `active` (`active_total` of all ranks when cut).
+    fn add_gravity(&mut self, active: &[usize], active_total: usize) {
+        let (acc, pot) = match (self.cut_gravity(active, active_total), self.gravity.as_mut()) {
             (Some(f), _) => f,
             (None, Some(grav)) => {
                 let mut acc = vec![[0.0; 3]; active.len()];

@@ -197,6 +197,7 @@ pub fn on_domains(
     cfg: &crate::config::Config,
     tree: Option<crate::gravity::TreeParams>,
 ) -> anyhow::Result<crate::integrate::Integrator> {
+    let tree = tree.map(crate::gravity::DomainGravity::from);
     let comm = crate::parallel::world();
     if !cfg.run.domains || comm.size() == 1 {
         return Ok(integ);

@@ -54,6 +54,21 @@ impl std::fmt::Debug for PmMesh {
     }
 }
 
+/// f32 values as little-endian bytes, borrowed on little-endian machines (no copy at the peak
+/// of a checkpoint write).
+fn le_bytes(v: &[f32]) -> std::borrow::Cow<'_, [u8]> {
+    if cfg!(target_endian = "little") {
+        std::borrow::Cow::Borrowed(bytemuck::cast_slice(v))
+    } else {
+        std::borrow::Cow::Owned(v.iter().flat_map(|x| x.to_le_bytes()).collect())
+    }
+}
+
+/// The f32 values of [`le_bytes`].
+fn from_le_bytes(bytes: &[u8]) -> Vec<f32> {
+    bytes.chunks_exact(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect()
+}
+
 #[inline]
 pub(super) fn cell(x: f64, inv_dx: f64, n: usize) -> (usize, f64) {
     let u = x * inv_dx;
@@ -118,11 +133,7 @@ impl PmMesh {
     /// padded lines (n × n lines of n + 2 values, x-major; empty before a solve). What a
     /// checkpoint stores: on little-endian machines it borrows the mesh (no copy at the peak).
     pub fn potential_bytes(&self) -> std::borrow::Cow<'_, [u8]> {
-        if cfg!(target_endian = "little") {
-            std::borrow::Cow::Borrowed(bytemuck::cast_slice(&self.phi))
-        } else {
-            std::borrow::Cow::Owned(self.phi.iter().flat_map(|v| v.to_le_bytes()).collect())
-        }
+        le_bytes(&self.phi)
     }
 
     /// Replace the mesh potential by one saved with [`PmMesh::potential_bytes`] (bit-exact).
@@ -131,7 +142,7 @@ impl PmMesh {
         if !bytes.is_empty() && bytes.len() != len {
             return Err(format!("PM potential has {} bytes, the {}³ mesh needs {len}", bytes.len(), self.n));
         }
-        self.phi = bytes.chunks_exact(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect();
+        self.phi = from_le_bytes(bytes);
         Ok(())
     }
 

@@ -25,8 +25,7 @@
 //! and those received, or those received and the columns), ~2/ranks of one mesh per rank, plus
 //! the potential with its 5 ghost planes.
 //!
-//! Not yet used by a run: `frozenflux run` replicates the particles of a TreePM run on every
-//! rank (stage 1), and its TreePM solves the whole mesh on each.
+//! A run cut among ranks solves its TreePM long range here (`gravity::treepm::dist`).
 
 use super::{cell, PmMesh};
 use crate::parallel::{equal_shares, Comm, Pack};
@@ -81,6 +80,30 @@ impl SlabPm {
     /// Number of x-planes this rank holds.
     pub fn planes(&self) -> usize {
         self.xs[self.rank + 1] - self.xs[self.rank]
+    }
+
+    /// This rank's potential of the last solve with its ghost planes, as little-endian f32
+    /// bytes (empty before a solve): what a checkpoint keeps for an exact restart on as many
+    /// ranks.
+    pub fn potential_bytes(&self) -> std::borrow::Cow<'_, [u8]> {
+        super::le_bytes(&self.phi)
+    }
+
+    /// Replace this rank's potential by one saved with [`SlabPm::potential_bytes`] by the same
+    /// rank of as many ranks (bit-exact).
+    pub fn set_potential_bytes(&mut self, bytes: &[u8]) -> Result<(), String> {
+        let len = self.window(self.rank).count() * self.mesh.n * (self.mesh.n + 2) * 4;
+        if !bytes.is_empty() && bytes.len() != len {
+            return Err(format!(
+                "this rank's slab of the PM potential has {} bytes, its {} planes of the {}³ mesh with their \
+                 ghosts need {len}",
+                bytes.len(),
+                self.planes(),
+                self.mesh.n
+            ));
+        }
+        self.phi = super::from_le_bytes(bytes);
+        Ok(())
     }
 
     /// Solve for the long-range potential from every rank's particles (collective). `order`
