@@ -616,12 +616,10 @@ impl RunCtx<'_> {
     fn write_snapshot(&self, integ: &Integrator, k: usize, report: &mut RunReport) -> Result<()> {
         let (cfg, out, t) = (self.cfg, &self.opts.out, integ.time());
         let path = snapshot_name(out, k);
-        // cut among ranks: gathered (collective), and rank 0 writes and analyses
-        let whole = integ.whole();
+        // cut among ranks: gathered onto rank 0 (collective), which writes and analyses
+        let whole = integ.whole_on_root();
         report.snapshots.push(path.clone());
-        if !crate::parallel::is_root() {
-            return Ok(());
-        }
+        let Some(whole) = whole.filter(|_| crate::parallel::is_root()) else { return Ok(()) };
         let p = &*whole;
         let (pos, vel) = match (&self.cosmo, &self.frame) {
             (Some(c), Some(f)) => {

@@ -1,8 +1,7 @@
 #!/usr/bin/env python3
 """Strong scaling of MPI on this machine: each case as 1 rank x 1 thread, 2 ranks x 1 thread with
-the particles cut among the ranks (stage 2, `run.domains = true`: the test problems) and
-replicated on both (stage 1, `run.domains = false`; `frozenflux run` is always stage 1), and
-1 rank x 2 threads, with byte-identical outputs checked between them.
+the particles cut among the ranks (stage 2, `run.domains = true`) and replicated on both (stage 1,
+`run.domains = false`), and 1 rank x 2 threads, with byte-identical outputs checked between them.
 
     cargo build --release --features mpi
     python3 validation/mpi_scaling.py [--bin target/release/frozenflux] [--quick] [--only NAME,...]
@@ -10,7 +9,8 @@ replicated on both (stage 1, `run.domains = false`; `frozenflux run` is always s
 
 Cases: Evrard with 10^5 particles to t = 0.25 (`problem evrard`), and the paper-size set-up
 (examples/dbl99-homogeneous.toml: 50,061 gas + 50,061 DM + 20,144 boundary) from z = 15 for its
-first 30 steps (to z ~ 11; `run.max_steps`, which ends the run with a checkpoint and exit status 1).
+first 30 steps (to z ~ 11; `run.max_steps`, which ends the run with a checkpoint and exit status 1),
+and GADGET-2's lcdm_gas example (2 x 32^3, TreePM in a periodic comoving box) z = 10 -> 0.
 Every run is under `/usr/bin/time -v` (user CPU includes every rank; peak RSS is the largest
 single process, i.e. per rank). The 2-rank runs set OMPI_MCA_mpi_yield_when_idle=1 and print
 the communication (`MPI: ... MB received by rank 0`), which goes into the table per step.
@@ -42,10 +42,14 @@ def cases(quick):
     evrard = ["problem", "evrard", "--n", "3000" if quick else "100000", "--t-end", "0.05" if quick else "0.25"]
     paper = ["run", str(ex / "dbl99-homogeneous.toml"), "--set", f"run.max_steps={2 if quick else 30}",
              "--set", "analysis.after_run=false"]
+    lcdm = ["run", str(ex / "gadget2-lcdm_gas.toml"), "--set", "analysis.after_run=false"]
+    if quick:
+        lcdm += ["--set", "cosmology.z_final=9.5", "--set", "output.redshifts=[9.5]"]
     # (name, arguments, compared files, layouts the driver has)
     return [("evrard_1e5", evrard, ["final.csv", "energies.csv"], {"domains", "replicated"}),
             # (energies only: a cut run writes one checkpoint per rank)
-            ("paper_size_30_steps", paper, ["energies.csv"], {"domains", "replicated"})]
+            ("paper_size_30_steps", paper, ["energies.csv"], {"domains", "replicated"}),
+            ("lcdm_gas", lcdm, ["energies.csv"], {"domains", "replicated"})]
 
 
 def digest(out, files):

@@ -520,15 +520,31 @@ impl Integrator {
     /// Every particle of all ranks in the one-rank order (the particles themselves when not
     /// cut). Collective when cut.
     pub fn whole(&self) -> Cow<'_, Particles> {
-        let Some(d) = &self.domains else { return Cow::Borrowed(&self.p) };
+        self.gathered(false).expect("gathered on every rank")
+    }
+
+    /// [`Integrator::whole`] on rank 0 only (None on the other ranks when cut): what an output
+    /// written by rank 0 needs, without every particle on every rank. Collective when cut.
+    pub fn whole_on_root(&self) -> Option<Cow<'_, Particles>> {
+        self.gathered(true)
+    }
+
+    /// [`Integrator::whole`], gathered onto rank 0 alone when `root_only`.
+    fn gathered(&self, root_only: bool) -> Option<Cow<'_, Particles>> {
+        let Some(d) = &self.domains else { return Some(Cow::Borrowed(&self.p)) };
         let everyone = [(0..self.p.len()).collect::<Vec<usize>>()];
         let mut pick = Pick::new(&everyone, self.p.n_gas(), &d.idx);
         visit_particles(&mut self.p.clone(), &mut pick);
         let mine = pick.out.pop().expect("one block");
         drop(pick);
         // every rank's block after its length, in one buffer (read in place)
-        let got = d.comm.all_gather(&[&[f64::from_bits(mine.len() as u64)], &mine[..]].concat());
+        let block = [&[f64::from_bits(mine.len() as u64)], &mine[..]].concat();
         drop(mine);
+        let got = if root_only { d.comm.gather_to_root(&block) } else { d.comm.all_gather(&block) };
+        drop(block);
+        if root_only && d.comm.rank() != 0 {
+            return None;
+        }
         let mut rest = &got[..];
         let blocks = std::iter::from_fn(|| {
             let (len, tail) = rest.split_first()?;
@@ -541,7 +557,7 @@ impl Integrator {
         let mut rebuild = Rebuild { src: src.into_iter().map(|e| e.1).collect(), n_gas: d.ng_total, blocks };
         let mut p = Particles::new(self.p.dim);
         visit_particles(&mut p, &mut rebuild);
-        Cow::Owned(p)
+        Some(Cow::Owned(p))
     }
 
     /// Σ `term(i)` over the particles, added in the one-rank order: here, or (cut) over all

@@ -147,10 +147,12 @@ mod tests {
             c.all_reduce(&mut x, Reduce::Sum);
             let mut y = [r];
             c.all_reduce(&mut y, Reduce::Max);
-            (gathered, got, x, y, c.any(c.rank() == 2), c.any(false))
+            let to_root = c.gather_to_root(&vec![r; c.rank()]);
+            (gathered, got, x, y, c.any(c.rank() == 2), c.any(false), to_root)
         });
-        for (rank, (gathered, got, x, y, any, none)) in out.into_iter().enumerate() {
+        for (rank, (gathered, got, x, y, any, none, to_root)) in out.into_iter().enumerate() {
             assert_eq!(gathered, vec![0.0, 0.0, 1.0, 10.0, 2.0, 20.0]);
+            assert_eq!(to_root, if rank == 0 { vec![1.0, 2.0, 2.0] } else { vec![] }, "rank {rank}");
             let want: Vec<Vec<f64>> = (0..3).map(|from| vec![100.0 * from as f64 + rank as f64]).collect();
             assert_eq!(got, want);
             assert_eq!((x, y), ([3.0, -3.0], [2.0]));

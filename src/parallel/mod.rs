@@ -32,6 +32,13 @@ pub trait Comm: Send + Sync {
     fn size(&self) -> usize;
     /// Every rank's `local` words concatenated in rank order, on every rank.
     fn all_gather(&self, local: &[f64]) -> Vec<f64>;
+    /// Every rank's `local` words concatenated in rank order, on rank 0 only (empty on the
+    /// others): what an output written by rank 0 needs, without the whole on every rank.
+    fn gather_to_root(&self, local: &[f64]) -> Vec<f64> {
+        let mut send = vec![Vec::new(); self.size()];
+        send[0] = local.to_vec();
+        self.all_to_all(&send).concat()
+    }
     /// Whether `flag` is set on any rank (on every rank).
     fn any(&self, flag: bool) -> bool;
     /// Personalised exchange: `send[r]` goes to rank r; returns what every rank sent to this

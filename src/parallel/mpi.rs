@@ -58,6 +58,29 @@ impl Comm for MpiWorld {
         buf
     }
 
+    fn gather_to_root(&self, local: &[f64]) -> Vec<f64> {
+        let t0 = std::time::Instant::now();
+        let w = comm();
+        let root = w.process_at_rank(0);
+        let n = Count::try_from(local.len()).expect("a rank's share exceeds 2^31 words");
+        if self.rank != 0 {
+            root.gather_into(&n);
+            root.gather_varcount_into(local);
+            super::count_exchange(0, t0);
+            return Vec::new();
+        }
+        let mut counts = vec![0 as Count; self.size];
+        root.gather_into_root(&n, &mut counts[..]);
+        let displs = displacements(&counts);
+        let mut buf = vec![0.0; counts.iter().map(|&c| c as usize).sum()];
+        {
+            let mut part = PartitionMut::new(&mut buf[..], counts, &displs[..]);
+            root.gather_varcount_into_root(local, &mut part);
+        }
+        super::count_exchange(buf.len() - local.len(), t0);
+        buf
+    }
+
     fn all_to_all(&self, send: &[Vec<f64>]) -> Vec<Vec<f64>> {
         assert_eq!(send.len(), self.size, "one buffer per destination rank");
         let t0 = std::time::Instant::now();
