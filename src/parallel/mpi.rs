@@ -1,7 +1,7 @@
 //! [`Comm`] over MPI (the `mpi` crate, rsmpi, on the system's Open MPI or MPICH). Only the main
 //! thread calls MPI (rayon's workers never do), so `MPI_THREAD_FUNNELED` is all it needs.
 
-use super::Comm;
+use super::{Comm, Reduce};
 use mpi::collective::SystemOperation;
 use mpi::datatype::{Partition, PartitionMut};
 use mpi::topology::SimpleCommunicator;
@@ -100,6 +100,23 @@ impl Comm for MpiWorld {
         }
         super::count_exchange(total - recv_counts[self.rank] as usize, t0);
         rd.iter().zip(&recv_counts).map(|(&d, &c)| buf[d as usize..(d + c) as usize].to_vec()).collect()
+    }
+
+    /// One collective: Min and Max by MPI_Allreduce (exact in any order), Sum by gathering the
+    /// equal-length rows (no count exchange) and adding them in rank order.
+    fn all_reduce(&self, x: &mut [f64], op: Reduce) {
+        let t0 = std::time::Instant::now();
+        let w = comm();
+        if op == Reduce::Sum {
+            let mut all = vec![0.0; x.len() * self.size];
+            w.all_gather_into(&x[..], &mut all[..]);
+            super::reduce_rows(&all, x, op);
+        } else {
+            let mine = x.to_vec();
+            let sop = if op == Reduce::Min { SystemOperation::min() } else { SystemOperation::max() };
+            w.all_reduce_into(&mine[..], x, sop);
+        }
+        super::count_exchange(x.len() * (self.size - 1), t0);
     }
 
     fn any(&self, flag: bool) -> bool {
