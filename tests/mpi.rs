@@ -177,6 +177,20 @@ fn kill_while_writing(args: &[&str], out: &Path, name: &str) {
     assert!(paused, "the run paused before renaming {name}");
 }
 
+/// `frozenflux ARGS` on 2 ranks into `part`, stopped by `run.max_steps = steps` (with the
+/// checkpoint set and the message saying how to continue): the snapshots it wrote.
+#[cfg(feature = "mpi")]
+fn stop_on_two_ranks(args: &[&str], steps: u64, part: &Path) -> Vec<String> {
+    let stop = format!("run.max_steps={steps}");
+    let (ok, log) = run_ranks_status(2, &[args, &["--set", &stop]].concat(), part);
+    assert!(!ok && log.contains("mpirun -np 2 frozenflux run --restart"), "the first part stops:\n{log}");
+    std::fs::read_dir(part)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with("snap_"))
+        .collect()
+}
+
 /// The reduced demo cluster cut among 2 ranks, stopped by `run.max_steps` part-way and
 /// continued from the ranks' checkpoints on 2 ranks, ends with the files of an uninterrupted
 /// one-rank run (the snapshots the first part wrote hold its parameters, with max_steps); a
@@ -194,14 +208,7 @@ fn a_cut_zoom_stopped_on_two_ranks_continues_there_exactly() {
         .and_then(|(l, _)| l.rsplit(' ').next()?.parse().ok())
         .expect("the one-rank log gives the step count");
     let part = dir.path().join("part");
-    let stop = format!("run.max_steps={}", steps * 2 / 5);
-    let (ok, log) = run_ranks_status(2, &[&args[..], &["--set", &stop]].concat(), &part);
-    assert!(!ok && log.contains("mpirun -np 2 frozenflux run --restart"), "the first part stops:\n{log}");
-    let written: Vec<String> = std::fs::read_dir(&part)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .filter(|n| n.starts_with("snap_"))
-        .collect();
+    let written = stop_on_two_ranks(&args, steps * 2 / 5, &part);
     assert!(!written.is_empty() && written.len() < 6, "the stop falls between the first and last snapshot");
     let (ok, log) = run_ranks_status(3, &[&args[..], &["--restart"]].concat(), &part);
     assert!(!ok && log.contains("cut among 2 ranks, not 3: continue it with `mpirun -np 2`"), "3 ranks:\n{log}");
@@ -243,13 +250,7 @@ fn periodic_treepm_box_on_two_ranks_is_bit_identical_to_one() {
     }
     let part = dir.path().join("part");
     let args = [&args[..], &["--set", "run.domains=true"]].concat();
-    let (ok, log) = run_ranks_status(2, &[&args[..], &["--set", "run.max_steps=5"]].concat(), &part);
-    assert!(!ok && log.contains("mpirun -np 2 frozenflux run --restart"), "the first part stops:\n{log}");
-    let written: Vec<String> = std::fs::read_dir(&part)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .filter(|n| n.starts_with("snap_"))
-        .collect();
+    let written = stop_on_two_ranks(&args, 5, &part);
     run_ranks(2, &[&args[..], &["--restart"]].concat(), &part);
     let skip: Vec<&str> = written.iter().map(String::as_str).collect();
     let n = assert_same_files(&dir.path().join("one-true"), &part, &skip);

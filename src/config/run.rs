@@ -33,7 +33,7 @@ crate::section! {
         threads: usize = 0, range(0, 4096);
         /// Stop after this many steps of the whole run, restarts included, with a checkpoint (0 = no limit).
         max_steps: u64 = 0;
-        /// With several MPI ranks, cut the particles among them (each rank holds and advances its domain's; the test problems with tree or no gravity) rather than replicate them on every rank (stage 1). Both give the one-rank bits.
+        /// With several MPI ranks, cut the particles among them (each rank holds and advances its domain's; with the tree solver, TreePM or no gravity) rather than replicate them on every rank (stage 1). Both give the one-rank bits.
         domains: bool = true;
     }
 }

@@ -7,10 +7,11 @@
 //! gravity walk keeps its walk groups whole), so **the result is bit-identical for any number of
 //! ranks**, and only rank 0 writes files ([`is_root`]; the others hold the same state).
 //!
-//! What this stage does not do yet (see docs/PERFORMANCE.md, MPI): memory is not distributed
-//! (every rank holds every particle and both trees), the tree builds, the PM mesh, drifts and kicks
-//! are repeated on every rank, and the shares are balanced by target count, not measured work.
-//! Domain decomposition with halo exchange is the next stage; it keeps this module's interface.
+//! What this stage does not do (see docs/PERFORMANCE.md, MPI): memory is not distributed (every
+//! rank holds every particle and both trees), the tree builds, the PM mesh, drifts and kicks are
+//! repeated on every rank, and the shares are balanced by target count, not measured work.
+//! Stage 2 cuts the particles among the ranks instead ([`domain`], `integrate::domains`, the
+//! default under `run.domains`) on the same [`Comm`].
 //!
 //! Without the `mpi` cargo feature (the default build) the world is one rank ([`Serial`]) and
 //! every function here reduces to the rayon loop it wraps.

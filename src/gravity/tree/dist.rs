@@ -27,8 +27,8 @@
 //!
 //! [`DistTreeGravity`] keeps the tree between rebuilds and refreshes it exactly as `TreeGravity`
 //! does; `problems::nbody` drives it for the collisionless problems (`problem plummer` on several
-//! ranks), and the integrator on domains (`integrate::domains`) for gas runs. Not yet: the
-//! short range of a TreePM run across ranks (tested here, not used by a run).
+//! ranks), and the integrator on domains (`integrate::domains`) for gas runs, where it is also
+//! TreePM's short range (`gravity::treepm::dist` adds the long range).
 
 use super::walk::{GroupBox, Sink};
 use super::{group_pass, Crit, Node, Octree, Slot, TreeParams};
