@@ -205,8 +205,8 @@ def projection_stage2(rows, n0):
              f"per node, a domain's halo scaling as a cube's surface (6 faces from 8 ranks on, its thickness "
              f"fixed by 2h: bytes per particle x faces x (N_measured / N_domain)^(1/3)), {COLLECTIVES_PER_STEP} "
              f"collectives per step (measured), each costing ranks x {LATENCY * 1e6:.0f} us (dense all-to-all), "
-             f"{BANDWIDTH / 1e9:.0f} GB/s per node. Not in the model: the outputs and the energies, which gather "
-             "every particle (or its 4 energy terms) onto every rank.")
+             f"{BANDWIDTH / 1e9:.0f} GB/s per node. Not in the model: the outputs, which gather every particle onto "
+             "rank 0, and the energies, which gather every particle's 4 energy terms onto every rank.")
     return out, notes
 
 
