@@ -60,7 +60,8 @@ pub(super) struct Domains {
     /// order by.
     pub(super) idx: Vec<u64>,
     /// Per local particle: the measured seconds of its last force computation (its share of
-    /// the SPH step and of the gravity walk); the cut balances them per tick of its step.
+    /// the SPH step and of the gravity walk, the waits inside exchanges left out:
+    /// [`crate::parallel::WorkClock`]); the cut balances them per tick of its step.
     cost: Vec<f64>,
     gravity: Option<CutGravity>,
     domain: Domain,
@@ -494,10 +495,10 @@ impl Integrator {
     pub(super) fn cut_gravity(&mut self, active: &[usize], active_total: usize) -> Option<(Vec<[f64; 3]>, Vec<f64>)> {
         let d = self.domains.as_mut()?;
         let g = d.gravity.as_mut()?;
-        let start = std::time::Instant::now();
+        let clock = crate::parallel::WorkClock::start();
         let mut f = g.solver.compute(&*d.comm, &d.domain, &self.p, active, &g.a_old, &g.prm);
-        // the walk's time shared by its interactions
-        let per_interaction = start.elapsed().as_secs_f64() / f.cost.iter().sum::<u64>().max(1) as f64;
+        // the walk's own time (not the waits) shared by its interactions
+        let per_interaction = clock.seconds() / f.cost.iter().sum::<u64>().max(1) as f64;
         if let Some(long) = &mut g.long {
             long.add(&*d.comm, &self.p, active, &d.idx, (active_total, d.n_total), &mut f.acc, &mut f.pot);
         }

@@ -622,11 +622,11 @@ impl Integrator {
         self.force_evaluations += active_total;
         let ng = self.p.n_gas();
         let gas_active: Vec<usize> = active.iter().copied().filter(|&i| i < ng && !self.fixed[i]).collect();
-        let start = std::time::Instant::now();
+        let clock = crate::parallel::WorkClock::start();
         if ng > 0 {
             self.sph_step(&gas_active);
         }
-        self.note_sph_cost(active, &gas_active, start.elapsed().as_secs_f64());
+        self.note_sph_cost(active, &gas_active, clock.seconds());
         for &i in active {
             if i >= ng {
                 self.p.acc[i] = [0.0; 3];

@@ -169,6 +169,30 @@ pub(crate) fn count_exchange(received: usize, start: std::time::Instant) {
     TRAFFIC[1].fetch_add(received as u64, Relaxed);
 }
 
+/// A clock of a rank's own work: the wall time since it started, less the time this process
+/// spent inside the MPI world's exchanges meanwhile (waiting for the other ranks, and the
+/// transfers). The cut balances the measured costs of the particles; a rank that counted its
+/// waits as the cost of its particles would hand work to the rank it waits for, and so feed the
+/// imbalance. (Thread ranks do not count their exchanges: there it is the wall time.)
+#[derive(Debug, Clone, Copy)]
+pub struct WorkClock {
+    start: std::time::Instant,
+    waited_ns: u64,
+}
+
+impl WorkClock {
+    /// Start the clock.
+    pub fn start() -> Self {
+        Self { start: std::time::Instant::now(), waited_ns: TRAFFIC[2].load(std::sync::atomic::Ordering::Relaxed) }
+    }
+
+    /// Seconds of own work since [`WorkClock::start`].
+    pub fn seconds(&self) -> f64 {
+        let waited = TRAFFIC[2].load(std::sync::atomic::Ordering::Relaxed) - self.waited_ns;
+        (self.start.elapsed().as_secs_f64() - waited as f64 * 1e-9).max(0.0)
+    }
+}
+
 /// The world the run shares its work with ([`Serial`] unless [`set_world`] was called).
 pub fn world() -> &'static dyn Comm {
     WORLD.get().map_or(&Serial, |w| w.as_ref())
