@@ -327,7 +327,7 @@ fn initial_state(
             (p, None)
         }
         _ => {
-            let (p, info) = crate::ic::generate(cfg)?;
+            let (p, info) = crate::ic::generate_on(cfg, crate::parallel::world())?;
             for line in info.lines() {
                 log::info!("ic: {line}");
             }

@@ -287,3 +287,25 @@ fn second_order_lpt_is_a_small_correction() {
         ],
     );
 }
+
+/// The zoom's displacement grids shared over 2 and 3 ranks (thread ranks; issue 13) give every
+/// particle bit-identical to one rank's, with 1LPT and 2LPT, and the same summary.
+#[test]
+fn zoom_ics_on_several_ranks_are_the_one_rank_ics_bit_for_bit() {
+    use frozenflux::parallel::local::run_local;
+    for lpt in [1, 2] {
+        let cfg = small(&[&format!("ic.lpt_order={lpt}"), "ic.n_shells=3"]);
+        let (one, info) = ic::generate(&cfg).unwrap();
+        let bits = |p: &frozenflux::particles::Particles| -> Vec<u64> {
+            p.pos.iter().chain(&p.vel).flatten().chain(&p.mass).map(|x| x.to_bits()).collect()
+        };
+        for ranks in [2, 3] {
+            let got = run_local(ranks, |comm| ic::generate_on(&cfg, comm).unwrap());
+            for (r, (p, i)) in got.iter().enumerate() {
+                assert_eq!(p.id, one.id, "lpt {lpt}, {ranks} ranks, rank {r}: ids");
+                assert!(bits(p) == bits(&one), "lpt {lpt}, {ranks} ranks, rank {r}: particles differ");
+                assert_eq!(i.lines(), info.lines(), "lpt {lpt}, {ranks} ranks, rank {r}: summary");
+            }
+        }
+    }
+}

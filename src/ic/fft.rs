@@ -29,31 +29,45 @@ pub fn freq(i: usize, n: usize) -> i64 {
     }
 }
 
+/// The complex FFTs of one kz plane (layout `plane[ix·n + iy]`): along y (contiguous rows), then
+/// along x (columns). The slab transforms of [`super::slab`] call this too, so a plane gives
+/// the same bits wherever it is transformed.
+pub fn plane_xy(plane: &mut [C64], n: usize, fft: &dyn rustfft::Fft<f64>, scratch: &mut Vec<C64>) {
+    scratch.resize(fft.get_inplace_scratch_len(), C64::new(0.0, 0.0));
+    for row in plane.chunks_mut(n) {
+        fft.process_with_scratch(row, scratch);
+    }
+    let mut line = vec![C64::new(0.0, 0.0); n];
+    for iy in 0..n {
+        for ix in 0..n {
+            line[ix] = plane[ix * n + iy];
+        }
+        fft.process_with_scratch(&mut line, scratch);
+        for ix in 0..n {
+            plane[ix * n + iy] = line[ix];
+        }
+    }
+}
+
+/// The complex FFT of length `n` (inverse: unnormalised e^{+ik·x}).
+pub fn complex_plan(n: usize, inverse: bool) -> std::sync::Arc<dyn rustfft::Fft<f64>> {
+    let mut planner = FftPlanner::<f64>::new();
+    if inverse {
+        planner.plan_fft_inverse(n)
+    } else {
+        planner.plan_fft_forward(n)
+    }
+}
+
 /// Apply a complex FFT along x and y of every kz plane of the half spectrum.
 fn fft_xy(c: &mut [C64], n: usize, inverse: bool) {
     let nhz = nh(n);
-    let mut planner = FftPlanner::<f64>::new();
-    let fft = if inverse { planner.plan_fft_inverse(n) } else { planner.plan_fft_forward(n) };
+    let fft = complex_plan(n, inverse);
     let planes: Vec<Vec<C64>> = (0..nhz)
         .into_par_iter()
-        .map(|iz| {
+        .map_init(Vec::new, |scratch, iz| {
             let mut plane: Vec<C64> = (0..n * n).map(|j| c[j * nhz + iz]).collect();
-            let mut scratch = vec![C64::new(0.0, 0.0); fft.get_inplace_scratch_len()];
-            // along y: contiguous rows of the plane (index ix·n + iy)
-            for row in plane.chunks_mut(n) {
-                fft.process_with_scratch(row, &mut scratch);
-            }
-            // along x: gather columns
-            let mut line = vec![C64::new(0.0, 0.0); n];
-            for iy in 0..n {
-                for ix in 0..n {
-                    line[ix] = plane[ix * n + iy];
-                }
-                fft.process_with_scratch(&mut line, &mut scratch);
-                for ix in 0..n {
-                    plane[ix * n + iy] = line[ix];
-                }
-            }
+            plane_xy(&mut plane, n, fft.as_ref(), scratch);
             plane
         })
         .collect();
@@ -62,6 +76,19 @@ fn fft_xy(c: &mut [C64], n: usize, inverse: bool) {
             c[j * nhz + iz] = v;
         }
     }
+}
+
+/// Inverse real transform along z of one line of `nh(n)` coefficients into `n` reals. The
+/// imaginary parts of the kz = 0 and Nyquist coefficients are ignored (a Hermitian spectrum
+/// implies them zero).
+pub fn z_inverse_line(inp: &mut [C64], out: &mut [f64], fft: &dyn realfft::ComplexToReal<f64>, scratch: &mut Vec<C64>) {
+    let (n, nhz) = (out.len(), inp.len());
+    inp[0].im = 0.0;
+    if n.is_multiple_of(2) {
+        inp[nhz - 1].im = 0.0;
+    }
+    scratch.resize(fft.get_scratch_len(), C64::new(0.0, 0.0));
+    fft.process_with_scratch(inp, out, scratch).expect("c2r line lengths");
 }
 
 /// Forward real-to-complex transform of an n³ grid.
@@ -89,14 +116,9 @@ pub fn c2r(mut c: Vec<C64>, n: usize) -> Vec<f64> {
     fft_xy(&mut c, n, true);
     let fft = RealFftPlanner::<f64>::new().plan_fft_inverse(n);
     let mut r = vec![0.0; n * n * n];
-    r.par_chunks_mut(n).zip(c.par_chunks_mut(nhz)).for_each(|(out, inp)| {
-        inp[0].im = 0.0;
-        if n.is_multiple_of(2) {
-            inp[nhz - 1].im = 0.0;
-        }
-        let mut scratch = fft.make_scratch_vec();
-        fft.process_with_scratch(inp, out, &mut scratch).expect("c2r line lengths");
-    });
+    r.par_chunks_mut(n)
+        .zip(c.par_chunks_mut(nhz))
+        .for_each_init(Vec::new, |scratch, (out, inp)| z_inverse_line(inp, out, fft.as_ref(), scratch));
     r
 }
 

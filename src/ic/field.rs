@@ -147,7 +147,8 @@ fn allowed(grid: &Grid, m: [i64; 3], k_min: f64, k_max: f64) -> Option<f64> {
     (k >= k_min && k <= k_max).then_some(k)
 }
 
-fn norm(v: [f64; 3]) -> f64 {
+/// Euclidean length.
+pub fn norm(v: [f64; 3]) -> f64 {
     (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
 }
 
@@ -160,13 +161,18 @@ pub fn gaussian_scalar_spectrum(
     k_min: f64,
     k_max: f64,
 ) -> Vec<C64> {
-    let v = grid.volume();
     let mut out = vec![C64::new(0.0, 0.0); grid.n * grid.n * nh(grid.n)];
-    fill_spectrum(grid, &mut out, |m| match allowed(grid, m, k_min, k_max) {
-        Some(k) => mode_gaussian(seed, m, 0) * (p(k) / v).sqrt(),
-        None => C64::new(0.0, 0.0),
-    });
+    fill_spectrum(grid, &mut out, |m| scalar_mode(grid, seed, &p, k_min, k_max, m));
     out
+}
+
+/// The coefficient of mode `m` in [`gaussian_scalar_spectrum`]: sqrt(P(|k|)/V)·c_m inside the
+/// band, else zero. A pure function of the mode, so any share of the spectrum can be filled alone.
+pub fn scalar_mode(grid: &Grid, seed: u64, p: &impl Fn(f64) -> f64, k_min: f64, k_max: f64, m: [i64; 3]) -> C64 {
+    match allowed(grid, m, k_min, k_max) {
+        Some(k) => mode_gaussian(seed, m, 0) * (p(k) / grid.volume()).sqrt(),
+        None => C64::new(0.0, 0.0),
+    }
 }
 
 /// Half spectra of a Gaussian, divergence-free vector field: B_k = sqrt(P/2V)(1 − k̂k̂)·g with g
@@ -334,10 +340,13 @@ fn mapped(spec: &[C64], grid: &Grid, g: impl Fn([f64; 3]) -> C64 + Sync) -> Vec<
 
 /// Zel'dovich displacement ψ at unit growth: ψ_k = i k⃗ δ_k / k², so ∇·ψ = −δ.
 pub fn zeldovich_displacement(delta: &[C64], grid: &Grid) -> [Vec<f64>; 3] {
-    let comp = |c: usize| {
-        to_real(mapped(delta, grid, |k| C64::new(0.0, k[c] / (k[0] * k[0] + k[1] * k[1] + k[2] * k[2]))), grid)
-    };
+    let comp = |c: usize| to_real(mapped(delta, grid, |k| zeldovich_factor(k, c)), grid);
     [comp(0), comp(1), comp(2)]
+}
+
+/// ψ_k/δ_k of component `c` of the Zel'dovich displacement: i k_c / k².
+pub fn zeldovich_factor(k: [f64; 3], c: usize) -> C64 {
+    C64::new(0.0, k[c] / (k[0] * k[0] + k[1] * k[1] + k[2] * k[2]))
 }
 
 /// Second-order Lagrangian potential gradient ∇φ⁽²⁾ at unit linear growth, with
@@ -388,6 +397,28 @@ pub fn spectral_divergence(b: &[Vec<f64>; 3], grid: &Grid) -> (f64, f64) {
 /// units; node (i, j, k) sits at (i, j, k)·cell).
 pub fn sample_cic(field: &[f64], grid: &Grid, x: [f64; 3]) -> f64 {
     let n = grid.n;
+    cic(grid, x, |ix, iy, iz| field[(ix * n + iy) * n + iz])
+}
+
+/// Periodic trilinear interpolation at `x` of the node values `at(ix, iy, iz)`: the arithmetic of
+/// [`sample_cic`] for any storage of the grid (e.g. a rank's slab of it).
+pub fn cic(grid: &Grid, x: [f64; 3], at: impl Fn(usize, usize, usize) -> f64) -> f64 {
+    let n = grid.n;
+    let (i0, f) = cic_cell(grid, x);
+    let mut s = 0.0;
+    for (dx, wx) in [(0, 1.0 - f[0]), (1, f[0])] {
+        for (dy, wy) in [(0, 1.0 - f[1]), (1, f[1])] {
+            for (dz, wz) in [(0, 1.0 - f[2]), (1, f[2])] {
+                s += wx * wy * wz * at((i0[0] + dx) % n, (i0[1] + dy) % n, (i0[2] + dz) % n);
+            }
+        }
+    }
+    s
+}
+
+/// The lower CIC node of `x` (periodic) and the fractions of a cell above it.
+pub fn cic_cell(grid: &Grid, x: [f64; 3]) -> ([usize; 3], [f64; 3]) {
+    let n = grid.n;
     let mut i0 = [0usize; 3];
     let mut f = [0.0; 3];
     for c in 0..3 {
@@ -396,16 +427,7 @@ pub fn sample_cic(field: &[f64], grid: &Grid, x: [f64; 3]) -> f64 {
         i0[c] = fl as usize % n;
         f[c] = u - fl;
     }
-    let mut s = 0.0;
-    for (dx, wx) in [(0, 1.0 - f[0]), (1, f[0])] {
-        for (dy, wy) in [(0, 1.0 - f[1]), (1, f[1])] {
-            for (dz, wz) in [(0, 1.0 - f[2]), (1, f[2])] {
-                let (ix, iy, iz) = ((i0[0] + dx) % n, (i0[1] + dy) % n, (i0[2] + dz) % n);
-                s += wx * wy * wz * field[(ix * n + iy) * n + iz];
-            }
-        }
-    }
-    s
+    (i0, f)
 }
 
 /// Sample a 3-component grid field at many positions (parallel, order-preserving).

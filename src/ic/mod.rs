@@ -14,6 +14,7 @@ pub mod fft;
 pub mod field;
 pub mod seed;
 pub mod site;
+pub mod slab;
 pub mod toy;
 pub mod zoom;
 
@@ -154,10 +155,19 @@ impl IcInfo {
     }
 }
 
-/// Generate initial conditions for `ic.kind` = "demo", "zoom" or "toy-cluster".
+/// Generate initial conditions for `ic.kind` = "demo", "zoom" or "toy-cluster" on this process
+/// alone.
 pub fn generate(cfg: &Config) -> anyhow::Result<(Particles, IcInfo)> {
+    generate_on(cfg, &crate::parallel::Serial)
+}
+
+/// [`generate`] with the zoom's displacement grids shared over the ranks of `comm` (collective:
+/// every rank calls it and gets every particle, bit-identical to [`generate`]). Memory per rank
+/// of the grids falls with the rank count; the particles, the parent grid of the site search
+/// and a chaotic seed's grid are whole on every rank.
+pub fn generate_on(cfg: &Config, comm: &dyn crate::parallel::Comm) -> anyhow::Result<(Particles, IcInfo)> {
     match cfg.ic.kind {
-        IcKind::Demo | IcKind::Zoom => zoom::generate(cfg),
+        IcKind::Demo | IcKind::Zoom => zoom::generate(cfg, comm),
         IcKind::ToyCluster => toy::generate(cfg),
         IcKind::File => anyhow::bail!("ic.kind = \"file\": read ic.file with the io module, not ic::generate"),
     }

@@ -17,10 +17,11 @@
 //! paper's way). [`super::peculiar_velocities`] takes the Hubble flow back off.
 
 use super::field::{self, Grid};
-use super::{seed, site, IcInfo};
+use super::{seed, site, slab, IcInfo};
 use crate::config::{Config, IcKind, ResimSelect};
 use crate::cosmology::power::PowerSpectrum;
 use crate::cosmology::Cosmology;
+use crate::parallel::Comm;
 use crate::particles::{Kind, Particles};
 use crate::units::{cgs, UnitSystem};
 use rayon::prelude::*;
@@ -275,8 +276,9 @@ fn resim_site(
     Ok(([ix as f64 * pg.cell(), iy as f64 * pg.cell(), iz as f64 * pg.cell()], Some(vmax / sig), None))
 }
 
-/// Generate the zoom (or demo) initial conditions.
-pub fn generate(cfg: &Config) -> anyhow::Result<(Particles, IcInfo)> {
+/// Generate the zoom (or demo) initial conditions, the displacement grids shared over the ranks
+/// of `comm` (collective; every rank gets every particle, bit-identical for any rank count).
+pub fn generate(cfg: &Config, comm: &dyn Comm) -> anyhow::Result<(Particles, IcInfo)> {
     let ic = &cfg.ic;
     let units = UnitSystem::cluster();
     if cfg.run.units != crate::config::Units::KpcMsunKms {
@@ -289,11 +291,11 @@ pub fn generate(cfg: &Config) -> anyhow::Result<(Particles, IcInfo)> {
     let a = 1.0 / (1.0 + cfg.cosmology.z_init);
     let grid = Grid::new(lay.grid, lay.box_mpc);
     let (field_centre, peak_nu, site) = resim_site(cfg, &lay, &cosmo, &power)?;
-    let field = LinearField::new(cfg, &grid, &power, &cosmo, a);
+    let field = LinearField::new(cfg, &grid, &power, &cosmo, a, comm);
     let lag = Lagrangian::new(&lay, ic.n_boundary)?;
     let mover = Mover { field: &field, grid: &grid, centre: field_centre, a, h_rate: cosmo.hubble_rate(a, &units) };
-    let moved = mover.move_all(&lay, &lag);
-    let (psi_rms, delta_rms) = displacement_check(&mover, &lag, &power, cfg.cosmology.z_init, &mut warnings);
+    let (moved, psi_rms) = mover.move_all(&lay, &lag, comm);
+    let delta_rms = density_check(&field, &grid, &power, cfg.cosmology.z_init, &mut warnings);
     let (mut parts, box_size, centre, m_bnd) = assemble(&lay, &moved, &lag.shells);
     crate::gravity::assign_softening_for_run(&mut parts, cfg);
     let (t_gas, d_phys) = set_gas_state(&mut parts, cfg, &lay, a, &units);
@@ -321,13 +323,17 @@ pub fn generate(cfg: &Config) -> anyhow::Result<(Particles, IcInfo)> {
     Ok((parts, info))
 }
 
-/// The high-resolution linear field (z = 0 normalisation) as displacements, with the growth
-/// factors that scale them to z_init and the measured and expected σ8 of the realisation.
-struct LinearField {
-    /// First-order (Zel'dovich) displacement field, per component.
-    psi1: [Vec<f64>; 3],
-    /// Second-order displacement field (`ic.lpt_order = 2`).
-    psi2: Option<[Vec<f64>; 3]>,
+/// The high-resolution linear field (z = 0 normalisation), the growth factors that scale its
+/// displacements to z_init and the measured and expected σ8 of the realisation. The density
+/// spectrum is held in kz-slabs over the ranks ([`slab`]); the displacement components are made
+/// one at a time from it ([`LinearField::psi1`]).
+struct LinearField<'a> {
+    slabs: slab::Slabs,
+    /// δ_k of mode m (a pure function of the mode: each displacement component draws its own
+    /// copy of the spectrum rather than keeping one).
+    delta: Box<dyn Fn([i64; 3]) -> super::fft::C64 + Sync + 'a>,
+    /// Second-order displacement field (`ic.lpt_order = 2`), whole on every rank.
+    psi2: Option<[slab::Window; 3]>,
     /// Growth factor D and rate f at z_init.
     d1: f64,
     f1: f64,
@@ -339,12 +345,24 @@ struct LinearField {
     sigma8_grid: f64,
 }
 
-impl LinearField {
-    /// The realisation of `run.seed` on `grid` and its displacements at scale factor `a`.
-    fn new(cfg: &Config, grid: &Grid, power: &PowerSpectrum, cosmo: &Cosmology, a: f64) -> Self {
-        let spec = field::gaussian_scalar_spectrum(grid, cfg.run.seed, |k: f64| power.p(k), 0.0, f64::INFINITY);
+impl<'a> LinearField<'a> {
+    /// The realisation of `run.seed` on `grid` at scale factor `a`, shared over `comm`
+    /// (collective).
+    fn new(cfg: &Config, grid: &'a Grid, power: &'a PowerSpectrum, cosmo: &Cosmology, a: f64, comm: &dyn Comm) -> Self {
+        let p = |k: f64| power.p(k);
+        let slabs = slab::Slabs::new(grid.n, comm);
+        let seed = cfg.run.seed;
+        let delta = Box::new(move |m| field::scalar_mode(grid, seed, &|k: f64| power.p(k), 0.0, f64::INFINITY, m));
         let r8 = 8.0 / cfg.cosmology.hubble;
-        let sigma8_measured = field::sigma2_tophat_of_spectrum(&spec, grid, r8).sqrt();
+        let sigma8_measured = slabs
+            .sum_modes(comm, grid, &slabs.spectrum(grid, &delta), |m, wt, c| {
+                if m == [0, 0, 0] {
+                    return 0.0;
+                }
+                let w = crate::cosmology::power::top_hat_window(field::norm(grid.k_vec(m)) * r8);
+                wt * c.norm_sqr() * w * w
+            })
+            .sqrt();
         let sigma8_grid = field::expected_mean_square(
             grid,
             |k| {
@@ -355,13 +373,15 @@ impl LinearField {
             f64::INFINITY,
         )
         .sqrt();
-        let psi1 = field::zeldovich_displacement(&spec, grid);
-        let psi2 = if cfg.ic.lpt_order == 2 { Some(field::second_order_gradient(&spec, grid)) } else { None };
-        drop(spec);
+        let psi2 = (cfg.ic.lpt_order == 2).then(|| {
+            let spec = field::gaussian_scalar_spectrum(grid, cfg.run.seed, p, 0.0, f64::INFINITY);
+            field::second_order_gradient(&spec, grid).map(|f| slab::Window::whole(f, grid.n))
+        });
         let d1 = cosmo.growth(a);
         let om_a = cosmo.omega_m_at(a);
         LinearField {
-            psi1,
+            slabs,
+            delta,
             psi2,
             d1,
             f1: cosmo.growth_rate(a),
@@ -370,6 +390,19 @@ impl LinearField {
             sigma8_measured,
             sigma8_grid,
         }
+    }
+
+    /// Component `c` of the Zel'dovich displacement at unit growth on this rank's x-planes with
+    /// `ghost` planes each side (collective): what [`field::zeldovich_displacement`] gives.
+    fn psi1(&self, c: usize, grid: &Grid, ghost: usize, comm: &dyn Comm) -> slab::Window {
+        let s = &self.slabs;
+        let spec = s.spectrum(grid, |m| {
+            if m == [0, 0, 0] {
+                return super::fft::C64::new(0.0, 0.0);
+            }
+            field::zeldovich_factor(grid.k_vec(m), c) * (self.delta)(m)
+        });
+        s.window(comm, s.to_real(comm, spec), ghost)
     }
 }
 
@@ -407,7 +440,7 @@ impl Lagrangian {
 
 /// Moves Lagrangian points to their physical positions and velocities at z_init.
 struct Mover<'a> {
-    field: &'a LinearField,
+    field: &'a LinearField<'a>,
     grid: &'a Grid,
     /// Sphere centre in the parent box (comoving Mpc).
     centre: [f64; 3],
@@ -419,75 +452,113 @@ struct Mover<'a> {
 /// Comoving Mpc → kpc.
 const MPC_KPC: f64 = 1000.0;
 
+/// Physical position and velocity of one particle.
+type PosVel = ([f64; 3], [f64; 3]);
+
 /// (physical position, velocity) of every particle: gas, DM, and per boundary shell.
-type Moved = (Vec<([f64; 3], [f64; 3])>, Vec<([f64; 3], [f64; 3])>, Vec<Vec<([f64; 3], [f64; 3])>>);
+type Moved = (Vec<PosVel>, Vec<PosVel>, Vec<Vec<PosVel>>);
+
+/// A Lagrangian point to move: position about the sphere centre, the side of the cube its
+/// displacement is averaged over and the samples per side of that cube.
+type Point = ([f64; 3], f64, usize);
 
 impl Mover<'_> {
-    /// Displacement ψ_tot = D ψ1 + D2 ψ2 and velocity factor D f ψ1 + D2 f2 ψ2 at Lagrangian q,
-    /// averaged over `sub`³ points of a cube of side `s` (sub = 1: plain CIC).
-    fn disp(&self, q: [f64; 3], s: f64, sub: usize) -> ([f64; 3], [f64; 3]) {
+    /// Component `c` of the displacement ψ_tot = D ψ1 + D2 ψ2 and of the velocity factor
+    /// D f ψ1 + D2 f2 ψ2 at Lagrangian q, averaged over `sub`³ points of a cube of side `s`
+    /// (sub = 1: plain CIC), from that component's fields.
+    fn disp(&self, (q, s, sub): Point, c: usize, psi1: &slab::Window) -> (f64, f64) {
         let (lf, grid) = (self.field, self.grid);
-        let mut x = [0.0; 3];
-        let mut v = [0.0; 3];
+        let (mut x, mut v) = (0.0, 0.0);
         for i in 0..sub {
             for j in 0..sub {
                 for k in 0..sub {
                     let o = [i, j, k].map(|t| ((t as f64 + 0.5) / sub as f64 - 0.5) * s);
-                    let at = [0, 1, 2].map(|c| self.centre[c] + q[c] + o[c]);
-                    for c in 0..3 {
-                        let p1 = field::sample_cic(&lf.psi1[c], grid, at);
-                        let p2 = lf.psi2.as_ref().map_or(0.0, |f| field::sample_cic(&f[c], grid, at));
-                        x[c] += lf.d1 * p1 + lf.d2 * p2;
-                        v[c] += lf.d1 * lf.f1 * p1 + lf.d2 * lf.f2 * p2;
-                    }
+                    let at = [0, 1, 2].map(|d| self.centre[d] + q[d] + o[d]);
+                    let p1 = psi1.sample(grid, at);
+                    let p2 = lf.psi2.as_ref().map_or(0.0, |f| f[c].sample(grid, at));
+                    x += lf.d1 * p1 + lf.d2 * p2;
+                    v += lf.d1 * lf.f1 * p1 + lf.d2 * lf.f2 * p2;
                 }
             }
         }
         let w = 1.0 / (sub * sub * sub) as f64;
-        (x.map(|t| t * w), v.map(|t| t * w))
+        (x * w, v * w)
     }
 
-    /// Physical position (kpc about the sphere centre) and velocity, Hubble flow + peculiar.
-    fn phys(&self, q: &[f64; 3], s: f64, sub: usize) -> ([f64; 3], [f64; 3]) {
+    /// Component `c` of the physical position (kpc about the sphere centre) and velocity
+    /// (Hubble flow + peculiar), and of the displacement.
+    fn phys(&self, pt: Point, c: usize, psi1: &slab::Window) -> [f64; 3] {
         let (a, h_rate) = (self.a, self.h_rate);
-        let (dx, dv) = self.disp(*q, s, sub);
-        let r = [0, 1, 2].map(|c| a * (q[c] + dx[c]) * MPC_KPC);
-        let v = [0, 1, 2].map(|c| h_rate * r[c] + a * h_rate * dv[c] * MPC_KPC);
-        (r, v)
+        let (dx, dv) = self.disp(pt, c, psi1);
+        let r = a * (pt.0[c] + dx) * MPC_KPC;
+        [r, h_rate * r + a * h_rate * dv * MPC_KPC, dx]
     }
 
-    /// Every particle moved; boundary particles get the displacement averaged over their
-    /// lattice cell (up to 6³ samples), so the large-scale tidal field is kept.
-    fn move_all(&self, lay: &ZoomLayout, lag: &Lagrangian) -> Moved {
-        let gas = lag.gas.par_iter().map(|q| self.phys(q, lay.spacing, 1)).collect();
-        let dm = lag.dm.par_iter().map(|q| self.phys(q, lay.spacing, 1)).collect();
+    /// The x-plane of the grid node below point `q`'s centre: its owner moves it.
+    fn plane_of(&self, q: [f64; 3]) -> usize {
+        field::cic_cell(self.grid, [self.centre[0] + q[0], 0.0, 0.0]).0[0]
+    }
+
+    /// Every point moved (collective): per component, each rank moves the points whose centre
+    /// lies in its x-planes from its window of the field, and all ranks gather them. Returns
+    /// (position, velocity) and the displacement of each point.
+    fn move_points(&self, pts: &[Point], ghost: usize, comm: &dyn Comm) -> (Vec<PosVel>, Vec<[f64; 3]>) {
+        let slabs = &self.field.slabs;
+        let mine: Vec<usize> =
+            (0..pts.len()).filter(|&i| slabs.owner_of_plane(self.plane_of(pts[i].0)) == comm.rank()).collect();
+        let mut rv = vec![([0.0; 3], [0.0; 3]); pts.len()];
+        let mut dx = vec![[0.0; 3]; pts.len()];
+        for c in 0..3 {
+            let psi1 = self.field.psi1(c, self.grid, ghost, comm);
+            let words: Vec<f64> = mine
+                .par_iter()
+                .flat_map_iter(|&i| {
+                    let [r, v, d] = self.phys(pts[i], c, &psi1);
+                    [i as f64, r, v, d]
+                })
+                .collect();
+            drop(psi1);
+            for w in comm.all_gather(&words).chunks_exact(4) {
+                let i = w[0] as usize;
+                (rv[i].0[c], rv[i].1[c], dx[i][c]) = (w[1], w[2], w[3]);
+            }
+        }
+        (rv, dx)
+    }
+
+    /// Every particle moved (collective); boundary particles get the displacement averaged over
+    /// their lattice cell (up to 6³ samples), so the large-scale tidal field is kept. Also the
+    /// rms displacement of the DM lattice.
+    fn move_all(&self, lay: &ZoomLayout, lag: &Lagrangian, comm: &dyn Comm) -> (Moved, f64) {
         let cell = self.grid.cell();
-        let bnd = lag
-            .shells
-            .iter()
-            .map(|(pts, s, _)| {
-                let sub = ((s / cell).ceil() as usize).clamp(1, 6);
-                pts.par_iter().map(|q| self.phys(q, *s, sub)).collect()
-            })
-            .collect();
-        (gas, dm, bnd)
+        let mut pts: Vec<Point> = lag.gas.iter().chain(&lag.dm).map(|q| (*q, lay.spacing, 1)).collect();
+        let mut reach = lay.spacing;
+        for (shell, s, _) in &lag.shells {
+            let sub = ((s / cell).ceil() as usize).clamp(1, 6);
+            pts.extend(shell.iter().map(|q| (*q, *s, sub)));
+            reach = reach.max(*s);
+        }
+        // a point's samples lie within s/2 of it; its CIC nodes one plane further up
+        let ghost = (0.5 * reach / cell).ceil() as usize + 2;
+        let (mut rv, dx) = self.move_points(&pts, ghost, comm);
+        let (ng, nd) = (lag.gas.len(), lag.dm.len());
+        let psi_rms =
+            (dx[ng..ng + nd].iter().map(|d| d.iter().map(|c| c * c).sum::<f64>()).sum::<f64>() / nd as f64).sqrt();
+        let mut bnd = Vec::new();
+        let mut rest = rv.split_off(ng + nd);
+        for (shell, _, _) in &lag.shells {
+            let tail = rest.split_off(shell.len());
+            bnd.push(std::mem::replace(&mut rest, tail));
+        }
+        let dm = rv.split_off(ng);
+        ((rv, dm, bnd), psi_rms)
     }
 }
 
-/// rms displacement of the DM lattice (information: dominated by bulk flows) and rms linear
-/// density contrast on the grid scale at z_init, with a shell-crossing warning above 0.5.
-fn displacement_check(
-    mover: &Mover,
-    lag: &Lagrangian,
-    power: &PowerSpectrum,
-    z: f64,
-    warnings: &mut Vec<String>,
-) -> (f64, f64) {
-    let (dm_q, grid) = (&lag.dm, mover.grid);
-    let psi_rms = (dm_q.iter().map(|q| mover.disp(*q, 0.0, 1).0.iter().map(|c| c * c).sum::<f64>()).sum::<f64>()
-        / dm_q.len() as f64)
-        .sqrt();
-    let delta_rms = mover.field.d1 * field::expected_mean_square(grid, |k: f64| power.p(k), 0.0, f64::INFINITY).sqrt();
+/// rms linear density contrast on the grid scale at z_init, with a shell-crossing warning
+/// above 0.5.
+fn density_check(field: &LinearField, grid: &Grid, power: &PowerSpectrum, z: f64, warnings: &mut Vec<String>) -> f64 {
+    let delta_rms = field.d1 * field::expected_mean_square(grid, |k: f64| power.p(k), 0.0, f64::INFINITY).sqrt();
     if delta_rms > 0.5 {
         warnings.push(format!(
             "rms linear density contrast {delta_rms:.3} on the grid scale ({:.3} comoving Mpc) at z_init = {z}: \
@@ -495,7 +566,7 @@ fn displacement_check(
             grid.cell()
         ));
     }
-    (psi_rms, delta_rms)
+    delta_rms
 }
 
 /// The particles (gas, DM, boundary; ids from 1, masses in code units) with the sphere centre
@@ -573,7 +644,7 @@ fn seed_field(
 
 /// What the IC summary reports beyond the layout and the particles.
 struct Notes<'a> {
-    field: &'a LinearField,
+    field: &'a LinearField<'a>,
     h_rate: f64,
     psi_rms: f64,
     delta_rms: f64,

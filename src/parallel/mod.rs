@@ -45,6 +45,15 @@ pub trait Comm: Send + Sync {
     /// Personalised exchange: `send[r]` goes to rank r; returns what every rank sent to this
     /// one, indexed by sender (`MPI_Alltoallv`). `send.len()` must equal [`Comm::size`].
     fn all_to_all(&self, send: &[Vec<f64>]) -> Vec<Vec<f64>>;
+    /// [`Comm::all_to_all`] taking the buffers, so that large ones are freed as they are sent
+    /// (one rank: moved back unchanged). What grid transposes use.
+    fn exchange(&self, send: Vec<Vec<f64>>) -> Vec<Vec<f64>> {
+        if self.size() == 1 {
+            send
+        } else {
+            self.all_to_all(&send)
+        }
+    }
     /// Element-wise reduction of `x` over the ranks, left in `x` on every rank. The order in
     /// which the ranks' words are combined is fixed (rank order), so a sum is the same on every
     /// rank and in every run.

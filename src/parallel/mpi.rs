@@ -82,6 +82,12 @@ impl Comm for MpiWorld {
     }
 
     fn all_to_all(&self, send: &[Vec<f64>]) -> Vec<Vec<f64>> {
+        self.exchange(send.to_vec())
+    }
+
+    /// The buffers are joined into one as they are freed, and the received words split off one
+    /// sender at a time from the end, so at most about twice the words exchanged are held.
+    fn exchange(&self, send: Vec<Vec<f64>>) -> Vec<Vec<f64>> {
         assert_eq!(send.len(), self.size, "one buffer per destination rank");
         let t0 = std::time::Instant::now();
         let w = comm();
@@ -89,7 +95,10 @@ impl Comm for MpiWorld {
             send.iter().map(|b| Count::try_from(b.len()).expect("a message exceeds 2^31 words")).collect();
         let mut recv_counts = vec![0 as Count; self.size];
         w.all_to_all_into(&counts[..], &mut recv_counts[..]);
-        let flat: Vec<f64> = send.concat();
+        let mut flat = Vec::with_capacity(send.iter().map(Vec::len).sum());
+        for b in send {
+            flat.extend_from_slice(&b);
+        }
         let (sd, rd) = (displacements(&counts), displacements(&recv_counts));
         let total: usize = recv_counts.iter().map(|&c| c as usize).sum();
         let mut buf = vec![0.0; total];
@@ -98,8 +107,14 @@ impl Comm for MpiWorld {
             let mut rpart = PartitionMut::new(&mut buf[..], &recv_counts[..], &rd[..]);
             w.all_to_all_varcount_into(&part, &mut rpart);
         }
+        drop(flat);
         super::count_exchange(total - recv_counts[self.rank] as usize, t0);
-        rd.iter().zip(&recv_counts).map(|(&d, &c)| buf[d as usize..(d + c) as usize].to_vec()).collect()
+        let mut out = vec![Vec::new(); self.size];
+        for r in (0..self.size).rev() {
+            out[r] = buf.split_off(rd[r] as usize);
+            buf.shrink_to_fit();
+        }
+        out
     }
 
     /// One collective: Min and Max by MPI_Allreduce (exact in any order), Sum by gathering the
