@@ -380,11 +380,10 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunReport> {
     let gravity = cut.then(|| crate::gravity::DomainGravity::from_config(&cfg.gravity, units.g, box_size));
     let (t_start_run, t_end) = rc.time_span();
     let outputs = output_times(cfg, rc.cosmo.as_ref(), &units, t_start_run, t_end)?;
-    // The potential of the starting state, so the first energies.csv row has it too. A
-    // checkpoint has it already.
-    let solver = rc.new_solver()?;
-    if saved.is_none() {
-        rc.initial_potential(&mut particles, solver, t_start_run);
+    // The potential of the starting state, so the first energies.csv row has it too (cut:
+    // after the cut, on the domains). A checkpoint has it already.
+    if saved.is_none() && !cut {
+        rc.initial_potential(&mut particles, rc.new_solver()?, t_start_run);
     }
     let mut integ = rc.integrator(particles, t_start_run)?;
     // `saved` is consumed here: the decoded checkpoint is the size of the state.
@@ -402,6 +401,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunReport> {
             if let Some(g) = gravity {
                 log::info!("the particles are cut among {} ranks (run.domains)", crate::parallel::world().size());
                 integ = integ.on_domains(crate::parallel::world(), g)?;
+                integ.set_starting_potential(rc.potential_divisor(t_start_run));
             }
             (Vec::new(), 0, None)
         }
@@ -541,7 +541,8 @@ impl RunCtx<'_> {
     }
 
     /// The gravitational potential of the starting state (periodic: of the comoving positions,
-    /// as the integrator computes it), so the first energies.csv row has it too.
+    /// as the integrator computes it, over [`RunCtx::potential_divisor`]), so the first
+    /// energies.csv row has it too.
     fn initial_potential(
         &self,
         particles: &mut Particles,
@@ -549,14 +550,24 @@ impl RunCtx<'_> {
         t_start: f64,
     ) {
         let Some(mut g) = solver else { return };
+        let a = self.potential_divisor(t_start);
         if self.periodic {
-            let a = self.scale_factor(t_start);
             let mut q = particles.clone();
             let b = Boundary::periodic([self.box_size; 3]);
             q.pos.iter_mut().for_each(|x| *x = b.wrap([x[0] / a, x[1] / a, x[2] / a]));
             particles.pot = crate::gravity::compute_all(g.as_mut(), &q).1.iter().map(|f| f / a).collect();
         } else {
             particles.pot = crate::gravity::compute_all(g.as_mut(), particles).1;
+        }
+    }
+
+    /// What the starting potential of the integrator's particles is divided by: the scale
+    /// factor in a periodic comoving box (the physical peculiar potential), else 1.
+    fn potential_divisor(&self, t_start: f64) -> f64 {
+        if self.periodic {
+            self.scale_factor(t_start)
+        } else {
+            1.0
         }
     }
 

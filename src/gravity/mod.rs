@@ -75,22 +75,28 @@ pub fn solver_for_box(cfg: &GravityConfig, g: f64, box_size: f64) -> Result<Opti
         Solver::Direct => Some(Box::new(DirectSum::new(g, cfg.softening_kernel))),
         Solver::Tree => Some(Box::new(TreeGravity::new(TreeParams::from_config(cfg, g)))),
         Solver::Treepm => {
-            if box_size <= 0.0 {
-                return Err("gravity.solver = \"treepm\" needs a periodic box: set gravity.box_size".into());
-            }
-            if !cfg.pm_grid.is_multiple_of(2) {
-                return Err(format!("gravity.pm_grid = {} must be even", cfg.pm_grid));
-            }
-            let rcut = cfg.rcut * cfg.asmth * box_size / cfg.pm_grid as f64;
-            if rcut >= 0.25 * box_size {
-                return Err(format!(
-                    "TreePM cut-off rcut·asmth·L/pm_grid = {rcut} must be below a quarter of the box {box_size}: \
-                     use a finer pm_grid"
-                ));
-            }
+            check_treepm_box(cfg, box_size)?;
             Some(Box::new(TreePm::new(treepm_params(cfg, g, box_size))))
         }
     })
+}
+
+/// Why TreePM of `[gravity]` cannot run in a periodic box of side `box_size`, if it cannot.
+fn check_treepm_box(cfg: &GravityConfig, box_size: f64) -> Result<(), String> {
+    if box_size <= 0.0 {
+        return Err("gravity.solver = \"treepm\" needs a periodic box: set gravity.box_size".into());
+    }
+    if !cfg.pm_grid.is_multiple_of(2) {
+        return Err(format!("gravity.pm_grid = {} must be even", cfg.pm_grid));
+    }
+    let rcut = cfg.rcut * cfg.asmth * box_size / cfg.pm_grid as f64;
+    if rcut >= 0.25 * box_size {
+        return Err(format!(
+            "TreePM cut-off rcut·asmth·L/pm_grid = {rcut} must be below a quarter of the box {box_size}: use a \
+             finer pm_grid"
+        ));
+    }
+    Ok(())
 }
 
 /// The self-gravity of particles cut among ranks (the integrator on domains): the tree
@@ -110,7 +116,7 @@ impl DomainGravity {
     pub fn from_config(cfg: &GravityConfig, g: f64, box_size: f64) -> Option<Self> {
         match cfg.solver {
             Solver::Tree => Some(Self::Tree(TreeParams::from_config(cfg, g))),
-            Solver::Treepm if solver_for_box(cfg, g, box_size).is_ok() => {
+            Solver::Treepm if check_treepm_box(cfg, box_size).is_ok() => {
                 Some(Self::TreePm(treepm_params(cfg, g, box_size)))
             }
             _ => None,

@@ -127,7 +127,7 @@ impl Slabs {
         drop(spec);
         let planes = self.x_range().len();
         // per owned x-plane, its n lines of nh coefficients (freed plane by plane below)
-        let got = comm.exchange(send);
+        let got = comm.all_to_all_owned(send);
         let mut lines = vec![vec![C64::new(0.0, 0.0); n * nhz]; planes];
         for (p, words) in got.into_iter().enumerate() {
             let (z0, nz) = (self.zs[p], self.zs[p + 1] - self.zs[p]);
@@ -184,7 +184,7 @@ impl Slabs {
                 w
             })
             .collect();
-        let got = comm.exchange(send);
+        let got = comm.all_to_all_owned(send);
         let mut cursor = vec![0usize; got.len()];
         let mut data = Vec::with_capacity(count * plane);
         for g in (0..count).map(|l| (first + l) % n) {

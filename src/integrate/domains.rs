@@ -269,6 +269,27 @@ impl Integrator {
         Ok(self)
     }
 
+    /// Set the potential of every local particle at the current positions, divided by
+    /// `divide_by`, from fresh solvers (collective when cut; a no-op when not cut or without
+    /// self-gravity). It is what a one-rank run computes on the whole set for its first energies
+    /// row (`gravity::compute_all` of a fresh solver), bit for bit, without the whole set; the
+    /// cut gravity's kept tree, |a_old| and measured costs are left as they were, so the first
+    /// step is that of a run that did not ask.
+    pub fn set_starting_potential(&mut self, divide_by: f64) {
+        let Some(d) = self.domains.as_ref() else { return };
+        let Some(g) = d.gravity.as_ref() else { return };
+        let all: Vec<usize> = (0..self.p.len()).collect();
+        let comm = &*d.comm;
+        let mut f = DistTreeGravity::new().compute(comm, &d.domain, &self.p, &all, &vec![0.0; all.len()], &g.prm);
+        if let Some(long) = &g.long {
+            let totals = (d.n_total, d.n_total);
+            long.fresh(comm).add(comm, &self.p, &all, &d.idx, totals, &mut f.acc, &mut f.pot);
+        }
+        for (i, phi) in f.pot.into_iter().enumerate() {
+            self.p.pot[i] = phi / divide_by;
+        }
+    }
+
     /// The cut's state for this rank's checkpoint (None when not cut): the rank and rank
     /// count, the totals, the one-rank indices, the costs, the domain, the softening floor of
     /// h (set from all the gas) and the gravity's |a_old| and kept tree.

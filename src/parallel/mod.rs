@@ -47,7 +47,7 @@ pub trait Comm: Send + Sync {
     fn all_to_all(&self, send: &[Vec<f64>]) -> Vec<Vec<f64>>;
     /// [`Comm::all_to_all`] taking the buffers, so that large ones are freed as they are sent
     /// (one rank: moved back unchanged). What grid transposes use.
-    fn exchange(&self, send: Vec<Vec<f64>>) -> Vec<Vec<f64>> {
+    fn all_to_all_owned(&self, send: Vec<Vec<f64>>) -> Vec<Vec<f64>> {
         if self.size() == 1 {
             send
         } else {

@@ -82,12 +82,12 @@ impl Comm for MpiWorld {
     }
 
     fn all_to_all(&self, send: &[Vec<f64>]) -> Vec<Vec<f64>> {
-        self.exchange(send.to_vec())
+        self.all_to_all_owned(send.to_vec())
     }
 
     /// The buffers are joined into one as they are freed, and the received words split off one
     /// sender at a time from the end, so at most about twice the words exchanged are held.
-    fn exchange(&self, send: Vec<Vec<f64>>) -> Vec<Vec<f64>> {
+    fn all_to_all_owned(&self, send: Vec<Vec<f64>>) -> Vec<Vec<f64>> {
         assert_eq!(send.len(), self.size, "one buffer per destination rank");
         let t0 = std::time::Instant::now();
         let w = comm();

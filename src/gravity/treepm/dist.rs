@@ -40,6 +40,11 @@ impl CutLongRange {
         CutLongRange { params, slab, solved: false, constants: params.constants(m_tot), m_tot }
     }
 
+    /// A long range with the same parameters and total mass, not yet solved.
+    pub fn fresh(&self, comm: &dyn Comm) -> Self {
+        Self::new(self.params, comm, self.m_tot)
+    }
+
     /// Add the long range to the short-range accelerations `acc` and potentials `pot` of this
     /// rank's `active` particles of `p` (in the order of `active`). `order` holds each local
     /// particle's one-rank index; `active_total` and `n_total` count the active and all
