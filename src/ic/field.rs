@@ -291,10 +291,19 @@ pub fn measure_power(spec: &[C64], grid: &Grid, nbins: usize) -> Vec<PowerBin> {
 pub fn sigma2_tophat_of_spectrum(spec: &[C64], grid: &Grid, r: f64) -> f64 {
     let mut s = 0.0;
     for (j, m, wt) in grid.half_modes().filter(|(_, m, _)| *m != [0, 0, 0]) {
-        let w = crate::cosmology::power::top_hat_window(norm(grid.k_vec(m)) * r);
-        s += wt * spec[j].norm_sqr() * w * w;
+        s += tophat_term(grid, m, wt, spec[j], r);
     }
     s
+}
+
+/// The term of mode `m` (weight `wt` in the full k sum, coefficient `c`) in
+/// [`sigma2_tophat_of_spectrum`]: wt |c|² W²(kR), zero for k = 0.
+pub fn tophat_term(grid: &Grid, m: [i64; 3], wt: f64, c: C64, r: f64) -> f64 {
+    if m == [0, 0, 0] {
+        return 0.0;
+    }
+    let w = crate::cosmology::power::top_hat_window(norm(grid.k_vec(m)) * r);
+    wt * c.norm_sqr() * w * w
 }
 
 /// Multiply a half spectrum by a real isotropic window `w(|k|)` (a convolution in real space).

@@ -126,8 +126,8 @@ impl Slabs {
             .collect();
         drop(spec);
         let planes = self.x_range().len();
-        // per owned x-plane, its n lines of nh coefficients (freed plane by plane below)
         let got = comm.all_to_all_owned(send);
+        // per owned x-plane, its n lines of nh coefficients (freed plane by plane below)
         let mut lines = vec![vec![C64::new(0.0, 0.0); n * nhz]; planes];
         for (p, words) in got.into_iter().enumerate() {
             let (z0, nz) = (self.zs[p], self.zs[p + 1] - self.zs[p]);
@@ -141,11 +141,12 @@ impl Slabs {
         let zfft = RealFftPlanner::<f64>::new().plan_fft_inverse(n);
         let mut real = Vec::with_capacity(planes * n * n);
         for mut pl in lines {
-            let mut out = vec![0.0; n * n];
-            out.par_chunks_mut(n)
+            let start = real.len();
+            real.resize(start + n * n, 0.0);
+            real[start..]
+                .par_chunks_mut(n)
                 .zip(pl.par_chunks_mut(nhz))
                 .for_each_init(Vec::new, |scratch, (o, inp)| fft::z_inverse_line(inp, o, zfft.as_ref(), scratch));
-            real.extend_from_slice(&out);
         }
         real
     }

@@ -329,9 +329,10 @@ pub fn generate(cfg: &Config, comm: &dyn Comm) -> anyhow::Result<(Particles, IcI
 /// one at a time from it ([`LinearField::psi1`]).
 struct LinearField<'a> {
     slabs: slab::Slabs,
-    /// δ_k of mode m (a pure function of the mode: each displacement component draws its own
-    /// copy of the spectrum rather than keeping one).
-    delta: Box<dyn Fn([i64; 3]) -> super::fft::C64 + Sync + 'a>,
+    /// The grid, spectrum and random seed that δ_k is drawn from ([`LinearField::delta`]).
+    grid: &'a Grid,
+    power: &'a PowerSpectrum,
+    seed: u64,
     /// Second-order displacement field (`ic.lpt_order = 2`), whole on every rank.
     psi2: Option<[slab::Window; 3]>,
     /// Growth factor D and rate f at z_init.
@@ -349,21 +350,28 @@ impl<'a> LinearField<'a> {
     /// The realisation of `run.seed` on `grid` at scale factor `a`, shared over `comm`
     /// (collective).
     fn new(cfg: &Config, grid: &'a Grid, power: &'a PowerSpectrum, cosmo: &Cosmology, a: f64, comm: &dyn Comm) -> Self {
-        let p = |k: f64| power.p(k);
         let slabs = slab::Slabs::new(grid.n, comm);
-        let seed = cfg.run.seed;
-        let delta = Box::new(move |m| field::scalar_mode(grid, seed, &|k: f64| power.p(k), 0.0, f64::INFINITY, m));
+        let d1 = cosmo.growth(a);
+        let om_a = cosmo.omega_m_at(a);
+        let mut me = LinearField {
+            slabs,
+            grid,
+            power,
+            seed: cfg.run.seed,
+            psi2: None,
+            d1,
+            f1: cosmo.growth_rate(a),
+            d2: -3.0 / 7.0 * d1 * d1 * om_a.powf(-1.0 / 143.0),
+            f2: 2.0 * om_a.powf(6.0 / 11.0),
+            sigma8_measured: 0.0,
+            sigma8_grid: 0.0,
+        };
         let r8 = 8.0 / cfg.cosmology.hubble;
-        let sigma8_measured = slabs
-            .sum_modes(comm, grid, &slabs.spectrum(grid, &delta), |m, wt, c| {
-                if m == [0, 0, 0] {
-                    return 0.0;
-                }
-                let w = crate::cosmology::power::top_hat_window(field::norm(grid.k_vec(m)) * r8);
-                wt * c.norm_sqr() * w * w
-            })
-            .sqrt();
-        let sigma8_grid = field::expected_mean_square(
+        let delta = me.slabs.spectrum(grid, |m| me.delta(m));
+        me.sigma8_measured =
+            me.slabs.sum_modes(comm, grid, &delta, |m, wt, c| field::tophat_term(grid, m, wt, c, r8)).sqrt();
+        drop(delta);
+        me.sigma8_grid = field::expected_mean_square(
             grid,
             |k| {
                 let w = crate::cosmology::power::top_hat_window(k * r8);
@@ -373,34 +381,28 @@ impl<'a> LinearField<'a> {
             f64::INFINITY,
         )
         .sqrt();
-        let psi2 = (cfg.ic.lpt_order == 2).then(|| {
-            let spec = field::gaussian_scalar_spectrum(grid, cfg.run.seed, p, 0.0, f64::INFINITY);
+        me.psi2 = (cfg.ic.lpt_order == 2).then(|| {
+            let spec = field::gaussian_scalar_spectrum(grid, me.seed, |k| power.p(k), 0.0, f64::INFINITY);
             field::second_order_gradient(&spec, grid).map(|f| slab::Window::whole(f, grid.n))
         });
-        let d1 = cosmo.growth(a);
-        let om_a = cosmo.omega_m_at(a);
-        LinearField {
-            slabs,
-            delta,
-            psi2,
-            d1,
-            f1: cosmo.growth_rate(a),
-            d2: -3.0 / 7.0 * d1 * d1 * om_a.powf(-1.0 / 143.0),
-            f2: 2.0 * om_a.powf(6.0 / 11.0),
-            sigma8_measured,
-            sigma8_grid,
-        }
+        me
+    }
+
+    /// δ_k of mode m: a pure function of the mode, so each displacement component draws its own
+    /// copy of the spectrum rather than keeping one.
+    fn delta(&self, m: [i64; 3]) -> super::fft::C64 {
+        field::scalar_mode(self.grid, self.seed, &|k: f64| self.power.p(k), 0.0, f64::INFINITY, m)
     }
 
     /// Component `c` of the Zel'dovich displacement at unit growth on this rank's x-planes with
     /// `ghost` planes each side (collective): what [`field::zeldovich_displacement`] gives.
-    fn psi1(&self, c: usize, grid: &Grid, ghost: usize, comm: &dyn Comm) -> slab::Window {
-        let s = &self.slabs;
+    fn psi1(&self, c: usize, ghost: usize, comm: &dyn Comm) -> slab::Window {
+        let (s, grid) = (&self.slabs, self.grid);
         let spec = s.spectrum(grid, |m| {
             if m == [0, 0, 0] {
                 return super::fft::C64::new(0.0, 0.0);
             }
-            field::zeldovich_factor(grid.k_vec(m), c) * (self.delta)(m)
+            field::zeldovich_factor(grid.k_vec(m), c) * self.delta(m)
         });
         s.window(comm, s.to_real(comm, spec), ghost)
     }
@@ -509,7 +511,7 @@ impl Mover<'_> {
         let mut rv = vec![([0.0; 3], [0.0; 3]); pts.len()];
         let mut dx = vec![[0.0; 3]; pts.len()];
         for c in 0..3 {
-            let psi1 = self.field.psi1(c, self.grid, ghost, comm);
+            let psi1 = self.field.psi1(c, ghost, comm);
             let words: Vec<f64> = mine
                 .par_iter()
                 .flat_map_iter(|&i| {
