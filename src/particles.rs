@@ -176,6 +176,34 @@ impl Particles {
         self.softening.reserve(n);
     }
 
+    /// Keep only the particles `range` of this set (in their order; the gas among them stays
+    /// first) and give back the memory of the others: a rank's share of a set every rank
+    /// holds. Panics if `range` reaches past the end.
+    pub fn keep_range(&mut self, range: std::ops::Range<usize>) {
+        fn keep<T>(v: &mut Vec<T>, r: &std::ops::Range<usize>) {
+            v.truncate(r.end);
+            v.drain(..r.start);
+            v.shrink_to_fit();
+        }
+        assert!(range.start <= range.end && range.end <= self.len(), "range {range:?} of {} particles", self.len());
+        let ng = self.n_gas();
+        let gas = range.start.min(ng)..range.end.min(ng);
+        keep(&mut self.kind, &range);
+        keep(&mut self.id, &range);
+        keep(&mut self.mass, &range);
+        keep(&mut self.pos, &range);
+        keep(&mut self.vel, &range);
+        keep(&mut self.acc, &range);
+        keep(&mut self.pot, &range);
+        keep(&mut self.softening, &range);
+        let g = &mut self.gas;
+        for v in [&mut g.u, &mut g.du_dt, &mut g.rho, &mut g.h, &mut g.div_b, &mut g.div_v, &mut g.curl_v, &mut g.psi] {
+            keep(v, &gas);
+        }
+        keep(&mut g.b, &gas);
+        keep(&mut g.db_dt, &gas);
+    }
+
     /// Append one particle; gas must be pushed before any other kind (order is checked).
     pub fn push(&mut self, kind: Kind, id: u64, mass: f64, pos: [f64; 3], vel: [f64; 3]) {
         debug_assert!(self.kind.last().is_none_or(|k| *k <= kind), "push out of kind order");
@@ -294,6 +322,23 @@ mod tests {
         assert_eq!(p.n_gas(), 2);
         assert_eq!(p.total_mass(Kind::Gas), 2.0);
         p.validate().unwrap();
+    }
+
+    /// A kept range holds those particles' every column, the gas fields of its gas only.
+    #[test]
+    fn keep_range_keeps_the_range_and_its_gas() {
+        for (r, ids, ng) in [(1..3, vec![2, 3], 1), (0..2, vec![1, 2], 2), (2..4, vec![3, 4], 0), (1..1, vec![], 0)] {
+            let mut p = sample();
+            p.gas.u = vec![10.0, 20.0];
+            p.pos[2] = [7.0; 3];
+            p.keep_range(r.clone());
+            assert_eq!(p.id, ids, "{r:?}");
+            assert_eq!(p.n_gas(), ng, "{r:?}");
+            p.validate().unwrap();
+            if r == (1..3) {
+                assert_eq!((p.gas.u.clone(), p.pos[1], p.mass.clone()), (vec![20.0], [7.0; 3], vec![1.0, 20.0]));
+            }
+        }
     }
 
     #[test]

@@ -385,6 +385,13 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunReport> {
     if saved.is_none() && !cut {
         rc.initial_potential(&mut particles, rc.new_solver()?, t_start_run);
     }
+    // A fresh cut run keeps only its share from here; the first cut moves them to their owners.
+    let first = (saved.is_none() && cut).then(|| {
+        let world = crate::parallel::world();
+        let share = crate::integrate::share_of(particles.len(), world.rank(), world.size());
+        particles.keep_range(share.clone());
+        share.start as u64
+    });
     let mut integ = rc.integrator(particles, t_start_run)?;
     // `saved` is consumed here: the decoded checkpoint is the size of the state.
     let (energies, next_output, resume_at) = match saved {
@@ -400,7 +407,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunReport> {
         None => {
             if let Some(g) = gravity {
                 log::info!("the particles are cut among {} ranks (run.domains)", crate::parallel::world().size());
-                integ = integ.on_domains(crate::parallel::world(), g)?;
+                integ = integ.on_domains_from_share(crate::parallel::world(), g, first.expect("a share"))?;
                 integ.set_starting_potential(rc.potential_divisor(t_start_run));
             }
             (Vec::new(), 0, None)
@@ -582,7 +589,8 @@ impl RunCtx<'_> {
         if let Some(g) = &gravity {
             log::info!("gravity: {}", g.name());
         }
-        let mut integ = Integrator::new(particles, &cfg_run, gravity, Boundary::open())?;
+        // (a rank's share when cut: what depends on all particles is decided over the ranks)
+        let mut integ = Integrator::new_on(particles, &cfg_run, gravity, Boundary::open(), crate::parallel::world())?;
         match &self.cosmo {
             Some(c) if self.periodic => {
                 integ = integ.with_comoving(Comoving { cosmo: *c, h0: c.h0_code(&units), box_size })?;

@@ -206,6 +206,46 @@ impl Columns for Rebuild<'_> {
     }
 }
 
+/// The one-rank indices of rank `rank`'s share of `n` particles among `ranks`: consecutive
+/// pieces in rank order, their sizes differing by one at most (the first `n % ranks` one larger).
+pub fn share_of(n: usize, rank: usize, ranks: usize) -> std::ops::Range<usize> {
+    let (each, extra) = (n / ranks, n % ranks);
+    let start = rank * each + rank.min(extra);
+    start..start + each + usize::from(rank < extra)
+}
+
+/// The particles and gas particles of all ranks, after checking that the shares (this rank's:
+/// `n` particles, `ng` of them gas, from one-rank index `first`) follow each other in rank order
+/// and that all the gas comes before the rest. Every rank gets the same answer. Collective.
+fn shares_in_order(comm: &dyn Comm, first: u64, n: usize, ng: usize) -> Result<(usize, usize), String> {
+    let all = comm.all_gather(&[first as f64, n as f64, ng as f64]);
+    let (mut next, mut gas, mut past_gas) = (0u64, 0usize, false);
+    for (r, s) in all.chunks(3).enumerate() {
+        let (first, n, ng) = (s[0] as u64, s[1] as usize, s[2] as usize);
+        if first != next {
+            return Err(format!("rank {r}'s share starts at particle {first}, not at {next} where rank {r} - 1's ends"));
+        }
+        if past_gas && ng > 0 {
+            return Err(format!("rank {r}'s share holds gas after another rank's dark matter (gas comes first)"));
+        }
+        past_gas |= n > ng;
+        (next, gas) = (next + n as u64, gas + ng);
+    }
+    Ok((next as usize, gas))
+}
+
+/// The sum of every rank's `values` in one-rank order (rank 0's first, each added in turn as
+/// one rank's `iter().sum()` adds them), so it is one rank's sum bit for bit. Collective: one
+/// all-gather of a word per rank.
+fn chained_sum(comm: &dyn Comm, values: &[f64]) -> f64 {
+    let mut carry = 0.0;
+    for r in 0..comm.size() {
+        let mine = if r == comm.rank() { values.iter().fold(carry, |s, &m| s + m) } else { 0.0 };
+        carry = comm.all_gather(&[mine])[r];
+    }
+    carry
+}
+
 /// Smallest cell the cut may split without gravity (any cut serves the SPH loops).
 const HYDRO_MIN_SPLIT: usize = 16;
 
@@ -215,15 +255,57 @@ impl Integrator {
     /// bit (module docs). Self-gravity must be the tree solver or TreePM, with its parameters
     /// `gravity` (TreePM: in the periodic box of [`Integrator::with_comoving`] or of the
     /// boundary). Call it before the first step, after the other set-up calls; every rank passes
-    /// the same particles. Collective.
-    pub fn on_domains(mut self, comm: &dyn Comm, gravity: Option<DomainGravity>) -> Result<Self, IntegrateError> {
+    /// the same particles, and keeps its [`share_of`] before the cut
+    /// ([`Integrator::on_domains_from_share`] starts from the shares alone). Collective.
+    pub fn on_domains(self, comm: &dyn Comm, gravity: Option<DomainGravity>) -> Result<Self, IntegrateError> {
         if comm.size() == 1 {
             return Ok(self);
         }
+        let share = share_of(self.p.len(), comm.rank(), comm.size());
+        let mut me = self.cut_setup(comm, gravity, None)?;
+        let own: Vec<u64> = (0..me.p.len() as u64).collect();
+        let src = Rebuild::order(&own, |i| share.contains(&i), &[]);
+        me.rebuild(src, Vec::new());
+        me.first_cut()
+    }
+
+    /// [`Integrator::on_domains`] from this rank's share of the particles alone: rank r holds
+    /// the particles of the one-rank order from index `first` on, rank r + 1's follow them,
+    /// and the gas of all ranks comes first (each rank's share of a gas-first set cut into
+    /// consecutive pieces, as [`share_of`] cuts it; empty shares are allowed). The integrator is
+    /// set up from the share with [`Integrator::new_on`]. The particles end as those of
+    /// [`Integrator::on_domains`] on the whole set, bit for bit. Collective.
+    pub fn on_domains_from_share(
+        self,
+        comm: &dyn Comm,
+        gravity: Option<DomainGravity>,
+        first: u64,
+    ) -> Result<Self, IntegrateError> {
+        if comm.size() == 1 && first == 0 {
+            return Ok(self);
+        }
+        self.cut_setup(comm, gravity, Some(first))?.first_cut()
+    }
+
+    /// The cut's state, its costs even and its domain not yet cut: for the whole set on every
+    /// rank (`share` None), or for the shares of all ranks, this rank's from one-rank index
+    /// `share` (checked to be consecutive and gas-first).
+    fn cut_setup(
+        mut self,
+        comm: &dyn Comm,
+        gravity: Option<DomainGravity>,
+        share: Option<u64>,
+    ) -> Result<Self, IntegrateError> {
         let refuse = |why: &str| Err(IntegrateError::Setup(format!("the particles cannot be cut among ranks: {why}")));
         if self.initialised || self.steps > 0 {
             return refuse("the integrator has already stepped");
         }
+        let (n, ng) = (self.p.len(), self.p.n_gas());
+        let (first, (n_total, ng_total)) = match share.map(|first| (first, shares_in_order(comm, first, n, ng))) {
+            None => (0, (n, ng)),
+            Some((first, Ok(totals))) => (first, totals),
+            Some((_, Err(why))) => return refuse(&why),
+        };
         let gravity = match (self.gravity.is_some(), gravity) {
             (false, _) => None,
             (true, Some(DomainGravity::TreePm(prm))) if self.boundary != Boundary::periodic([prm.box_size; 3]) => {
@@ -232,40 +314,52 @@ impl Integrator {
             (true, Some(spec)) => {
                 // the one-rank TreePM sums the masses in this order at every call
                 let long = match spec {
-                    DomainGravity::TreePm(prm) => Some(CutLongRange::new(prm, comm, self.p.mass.iter().sum())),
+                    DomainGravity::TreePm(prm) => {
+                        let m_tot = if share.is_some() { chained_sum(comm, &self.p.mass) } else { self.p.mass.iter().sum() };
+                        Some(CutLongRange::new(prm, comm, m_tot))
+                    }
                     DomainGravity::Tree(_) => None,
                 };
-                Some(CutGravity {
-                    solver: DistTreeGravity::new(),
-                    prm: spec.walk(),
-                    a_old: vec![0.0; self.p.len()],
-                    long,
-                })
+                Some(CutGravity { solver: DistTreeGravity::new(), prm: spec.walk(), a_old: vec![0.0; n], long })
             }
             (true, None) => return refuse(
                 "on domains self-gravity must be the tree solver or TreePM (gravity.solver = \"tree\" or \"treepm\")",
             ),
         };
-        self.check_overlaps()?; // on the whole set, which every rank holds still
         self.gravity = None;
-        let (n, ng) = (self.p.len(), self.p.n_gas());
         let cube = Cube { center: [0.0; 3], half: 0.0 };
         self.domains = Some(Box::new(Domains {
             comm: comm.handle(),
-            n_total: n,
-            ng_total: ng,
-            idx: (0..n as u64).collect(),
+            n_total,
+            ng_total,
+            idx: (first..first + n as u64).collect(),
             cost: vec![1.0; n],
             gravity,
             domain: Domain { cube, cuts: Vec::new() },
         }));
-        // each rank starts from every size-th particle; the first cut moves them to their owners
-        let (rank, size) = (comm.rank(), comm.size());
         self.size_gas_state();
-        let own: Vec<u64> = (0..n as u64).collect();
-        let src = Rebuild::order(&own, |i| i % size == rank, &[]);
-        self.rebuild(src, Vec::new());
+        Ok(self)
+    }
+
+    /// The first cut, then the check that no two gas particles share a position (they share
+    /// a key, so a rank; one rank's check of all its gas). Collective.
+    fn first_cut(mut self) -> Result<Self, IntegrateError> {
         self.recut();
+        let d = self.domains.as_ref().expect("cut");
+        // the overlap of the smallest one-rank index, so every rank reports the same one
+        let mine = match self.check_overlaps() {
+            Err(IntegrateError::Overlap { a, b, pos }) => {
+                let at = self.p.id.iter().position(|&id| id == a).map_or(0, |i| d.idx[i]);
+                vec![at as f64, a as f64, b as f64, pos[0], pos[1], pos[2]]
+            }
+            _ => vec![f64::INFINITY; 6],
+        };
+        let all = d.comm.all_gather(&mine);
+        let first = all.chunks(6).min_by(|x, y| x[0].total_cmp(&y[0])).expect("one rank at least");
+        if first[0].is_finite() {
+            let (a, b) = (first[1] as u64, first[2] as u64);
+            return Err(IntegrateError::Overlap { a, b, pos: [first[3], first[4], first[5]] });
+        }
         Ok(self)
     }
 
@@ -863,11 +957,16 @@ mod tests {
         }
     }
 
+    /// [`treepm_box_on`] from the whole set on every rank.
+    fn treepm_box(comm: &dyn Comm) -> (Integrator, Config, DomainGravity) {
+        treepm_box_on(comm, false)
+    }
+
     /// Gas on a jittered lattice and clustered dark matter in a periodic unit box with TreePM
     /// (a 32³ mesh, re-solved when 60% of all particles are active, so that the steps after a
     /// restart inside a block read the restored potential), set up on `comm`: cut when it has
-    /// several ranks.
-    fn treepm_box(comm: &dyn Comm) -> (Integrator, Config, DomainGravity) {
+    /// several ranks, from the whole set on every rank or (`from_share`) from each rank's share.
+    fn treepm_box_on(comm: &dyn Comm, from_share: bool) -> (Integrator, Config, DomainGravity) {
         let text = "[run]\nunits = \"dimensionless\"\ncosmological = false\n[sph]\nn_neighbours = 40.0\n\
             grad_h = true\n[gravity]\nsolver = \"treepm\"\nbox_size = 1.0\npm_grid = 32\npm_min_active = 0.6\n\
             softening_gas = 0.01\nsoftening_dm = 0.01\ntree_rebuild_fraction = 0.5\n[timestep]\ncourant = 0.3\n\
@@ -891,8 +990,16 @@ mod tests {
         assign_softening(&mut p, &cfg.gravity);
         let spec = DomainGravity::from_config(&cfg.gravity, 1.0, 1.0).expect("TreePM");
         let solver = solver_from_config(&cfg.gravity, 1.0);
-        let integ = Integrator::new(p, &cfg, solver, Boundary::periodic([1.0; 3])).expect("set up");
-        (integ.on_domains(comm, Some(spec)).expect("cut"), cfg, spec)
+        let integ = if from_share {
+            let share = share_of(p.len(), comm.rank(), comm.size());
+            p.keep_range(share.clone());
+            let integ = Integrator::new_on(p, &cfg, solver, Boundary::periodic([1.0; 3]), comm).expect("set up");
+            integ.on_domains_from_share(comm, Some(spec), share.start as u64)
+        } else {
+            let integ = Integrator::new(p, &cfg, solver, Boundary::periodic([1.0; 3])).expect("set up");
+            integ.on_domains(comm, Some(spec))
+        };
+        (integ.expect("cut"), cfg, spec)
     }
 
     /// A periodic TreePM box cut among 2 and 3 ranks (the mesh in slabs, solved at block starts
@@ -913,13 +1020,13 @@ mod tests {
                 assert_eq!((g.1, g.2), (want.1, want.2), "{what}: energies and steps");
             }
         };
-        for ranks in [2, 3] {
+        for (ranks, from_share) in [(2, false), (3, false), (2, true), (3, true)] {
             let got = run_local(ranks, |comm| {
-                let mut integ = treepm_box(comm).0;
+                let mut integ = treepm_box_on(comm, from_share).0;
                 integ.advance_to(t_end).expect("cut");
                 outcome(&integ, integ.steps())
             });
-            check(got, &format!("{ranks} ranks"));
+            check(got, &format!("{ranks} ranks, from shares: {from_share}"));
         }
         let saved = run_local(2, |comm| {
             let mut integ = treepm_box(comm).0;
@@ -956,6 +1063,77 @@ mod tests {
                 assert_eq!(got.1, want.1, "{ranks} ranks: energies");
                 assert_eq!(got.2, want.2, "{ranks} ranks: woken");
             }
+        }
+    }
+
+    /// A share of `p` on each rank of `comm` set up by [`Integrator::new_on`] (dimensionless,
+    /// no gravity) and cut from the shares, with `first` shifted by `shift` on rank 1.
+    fn cut_from_shares(comm: &dyn Comm, mut p: Particles, shift: i64) -> Result<Integrator, IntegrateError> {
+        let cfg = Config::from_str_with("[run]\nunits = \"dimensionless\"\ncosmological = false\n", "<t>", &[])
+            .expect("config");
+        let share = share_of(p.len(), comm.rank(), comm.size());
+        p.keep_range(share.clone());
+        let first = share.start as i64 + if comm.rank() == 1 { shift } else { 0 };
+        let integ = Integrator::new_on(p, &cfg, None, Boundary::periodic([1.0; 3]), comm)?;
+        integ.on_domains_from_share(comm, None, first as u64)
+    }
+
+    /// Gas on a jittered 6³ lattice in the unit box, with a field on the first particle only.
+    fn lattice_one_field() -> Particles {
+        let mut p = Particles::new(3);
+        for i in 0..216 {
+            let c = [i % 6, (i / 6) % 6, i / 36].map(|c| (c as f64 + 0.5) / 6.0 + (i % 7) as f64 * 1e-3);
+            p.push(Kind::Gas, i as u64, 1.0 / 216.0, c, [0.0; 3]);
+            p.gas.u[i] = 1.0;
+        }
+        p.gas.b[0] = [1e-3, 0.0, 0.0];
+        p
+    }
+
+    /// Two gas particles at one position stop the integrator before its first step, naming
+    /// them (one rank).
+    #[test]
+    fn gas_particles_at_one_position_are_refused() {
+        let cfg = Config::from_str_with("[run]\nunits = \"dimensionless\"\ncosmological = false\n", "<t>", &[])
+            .expect("config");
+        let mut p = lattice_one_field();
+        p.pos[200] = p.pos[3];
+        let mut integ = Integrator::new(p, &cfg, None, Boundary::periodic([1.0; 3])).expect("set up");
+        match integ.step() {
+            Err(IntegrateError::Overlap { a: 3, b: 200, .. }) => {}
+            other => panic!("expected the overlap of particles 3 and 200, got {:?}", other.err()),
+        }
+    }
+
+    /// From shares, every rank decides alike what depends on all particles (MHD runs though
+    /// only rank 0's share carries a field); shares out of order, and two gas particles at one
+    /// position in different shares, are errors on every rank that say so.
+    #[test]
+    fn cut_from_shares_decides_over_all_ranks_and_refuses_bad_shares() {
+        for got in run_local(3, |comm| cut_from_shares(comm, lattice_one_field(), 0).map(|i| i.mhd.is_some())) {
+            assert_eq!(got.expect("cut"), true, "MHD runs on every rank");
+        }
+        for e in run_local(3, |comm| cut_from_shares(comm, lattice_one_field(), 1).err().map(|e| e.to_string())) {
+            assert!(e.unwrap_or_default().contains("rank 1's share starts at particle 73, not at 72"));
+        }
+        let mut p = lattice_one_field();
+        p.pos[200] = p.pos[3];
+        for e in run_local(3, |comm| cut_from_shares(comm, p.clone(), 0).err()) {
+            match e {
+                Some(IntegrateError::Overlap { a, b, .. }) => assert_eq!((a.min(b), a.max(b)), (3, 200)),
+                other => panic!("expected the overlap of particles 3 and 200, got {other:?}"),
+            }
+        }
+    }
+
+    #[test]
+    fn shares_are_consecutive_and_even() {
+        for (n, ranks) in [(0, 2), (5, 3), (216, 3), (7, 7), (3, 5)] {
+            let shares: Vec<_> = (0..ranks).map(|r| share_of(n, r, ranks)).collect();
+            assert_eq!(shares[0].start, 0);
+            assert_eq!(shares[ranks - 1].end, n);
+            assert!(shares.windows(2).all(|w| w[0].end == w[1].start), "{shares:?}");
+            assert!(shares.iter().all(|s| s.len() == n / ranks || s.len() == n / ranks + 1), "{shares:?}");
         }
     }
 }

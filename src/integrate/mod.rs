@@ -62,6 +62,7 @@ pub use frame::{Comoving, HubbleFlow};
 
 mod domains;
 pub use domains::selfcheck as selfcheck_domains;
+pub use domains::share_of;
 mod frame;
 mod loops;
 use loops::Loops;
@@ -263,10 +264,24 @@ impl Integrator {
     /// `run.max_steps`). `gravity` is called for the active particles of every step (None =
     /// no self-gravity). Positions on periodic axes are wrapped into `[0, L)`.
     pub fn new(
+        particles: Particles,
+        cfg: &Config,
+        gravity: Option<Box<dyn GravitySolver>>,
+        boundary: Boundary,
+    ) -> Result<Self, IntegrateError> {
+        Self::new_on(particles, cfg, gravity, boundary, &crate::parallel::Serial)
+    }
+
+    /// [`Integrator::new`] from this rank's share of the particles, which the ranks of `comm`
+    /// hold between them (for [`Integrator::on_domains_from_share`]): what depends on every
+    /// particle (whether MHD runs, the softening floor of h) is decided over all ranks, alike
+    /// on each. Collective; on one rank it is [`Integrator::new`].
+    pub fn new_on(
         mut particles: Particles,
         cfg: &Config,
         gravity: Option<Box<dyn GravitySolver>>,
         boundary: Boundary,
+        comm: &dyn crate::parallel::Comm,
     ) -> Result<Self, IntegrateError> {
         particles.validate()?;
         if !(1..=3).contains(&particles.dim) {
@@ -280,9 +295,11 @@ impl Integrator {
         let par = SphParams::from_config(&cfg.sph, particles.dim);
         let levels = cfg.timestep.max_levels as u32;
         // MHD runs when enabled and some gas particle carries a field (hydro problems skip it)
-        let has_field = particles.gas.b.iter().any(|b| b.iter().any(|c| *c != 0.0));
+        let has_field = comm.any(particles.gas.b.iter().any(|b| b.iter().any(|c| *c != 0.0)));
         // GADGET-2's MinGasHsml = MinGasHsmlFractional · 2.8 ε_gas bounds the kernel support 2h
-        let eps_gas = particles.softening[..ng].iter().copied().fold(f64::INFINITY, f64::min);
+        let mut eps_gas = [particles.softening[..ng].iter().copied().fold(f64::INFINITY, f64::min)];
+        comm.all_reduce(&mut eps_gas, crate::parallel::Reduce::Min);
+        let eps_gas = eps_gas[0];
         let h_floor = if cfg.sph.h_min_softening > 0.0 && eps_gas.is_finite() {
             cfg.sph.h_min_softening * 1.4 * eps_gas
         } else {
@@ -603,12 +620,17 @@ impl Integrator {
         }
     }
 
+    /// An error naming the first gas particle (in this rank's order) that shares its position
+    /// with another: SPH cannot separate them (their kernel gradient vanishes).
     fn check_overlaps(&self) -> Result<(), IntegrateError> {
+        // a separation this small is a shared position; its square must not underflow to 0,
+        // or the walk's node test (distance² < r²) would enter no node at all
+        const SAME: f64 = 1e-150;
         let ng = self.p.n_gas();
         let tree = Tree::build(&self.p.pos[..ng], &vec![0.0; ng], None, self.boundary);
         let mut hits = Vec::new();
         for a in 0..ng {
-            tree.within(self.p.pos[a], 1e-300, &mut hits);
+            tree.within(self.p.pos[a], SAME, &mut hits);
             if let Some(h) = hits.iter().find(|h| h.j != a) {
                 return Err(IntegrateError::Overlap { a: self.p.id[a], b: self.p.id[h.j], pos: self.p.pos[a] });
             }
