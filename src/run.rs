@@ -296,15 +296,25 @@ impl std::fmt::Display for Stopped {
 
 impl std::error::Error for Stopped {}
 
+/// A fresh run's initial particles, frame and box: its particles, cosmological frame, periodic
+/// box side, and (`share`: a cut run) the one-rank index of this rank's first particle.
+struct Initial {
+    particles: Particles,
+    frame: Option<Frame>,
+    box_size: f64,
+    first: Option<u64>,
+}
+
 /// Initial particles, cosmological frame and periodic box side of a fresh (not restarted) run.
-fn initial_state(
-    cfg: &Config,
-    opts: &RunOptions,
-    units: &UnitSystem,
-    periodic: bool,
-) -> Result<(Particles, Option<Frame>, f64)> {
+/// With `share` (a run cut among the ranks) each rank keeps only its share of the one-rank
+/// order ([`crate::integrate::share_of`]): an IC file is read by ranges (GADGET binaries; an
+/// HDF5 file is read whole, then cut), and what depends on every particle (the softenings'
+/// mass scale, the field check) is reduced over the ranks.
+fn initial_state(cfg: &Config, opts: &RunOptions, units: &UnitSystem, periodic: bool, share: bool) -> Result<Initial> {
+    let world = crate::parallel::world();
+    let keep = |n: usize| if share { crate::integrate::share_of(n, world.rank(), world.size()) } else { 0..n };
     let mut box_size = cfg.gravity.box_size;
-    let (mut particles, frame) = match cfg.ic.kind {
+    let (mut particles, frame, first) = match cfg.ic.kind {
         IcKind::File => {
             if cfg.run.cosmological && !periodic {
                 bail!(
@@ -313,8 +323,9 @@ fn initial_state(
                 );
             }
             let path = opts.base_dir.join(&cfg.ic.file);
-            let (mut p, mut meta) = io::read_any(&path)?;
-            log::info!("read {} particles from {} ({})", p.len(), path.display(), meta.source);
+            let (mut p, mut meta, range) = io::read_any_share(&path, keep)?;
+            let total = sum_over_world(p.len());
+            log::info!("read {total} particles from {} ({})", path.display(), meta.source);
             if periodic {
                 // The file's h-units (GADGET kpc/h, 1e10 Msun/h) with the run's h.
                 let file_box = meta.box_size / cfg.cosmology.hubble;
@@ -324,23 +335,25 @@ fn initial_state(
                 }
                 set_initial_gas_energy(&mut p, cfg, units);
             }
-            (p, None)
+            (p, None, share.then_some(range.start as u64))
         }
         _ => {
-            let (p, info) = crate::ic::generate_on(cfg, crate::parallel::world())?;
+            let (mut p, info) = crate::ic::generate_on(cfg, world)?;
             for line in info.lines() {
                 log::info!("ic: {line}");
             }
-            (p, ic_frame(cfg, &info).map(|f| f.0))
+            let range = keep(p.len());
+            if share {
+                p.keep_range(range.clone());
+            }
+            (p, ic_frame(cfg, &info).map(|f| f.0), share.then_some(range.start as u64))
         }
     };
-    if cfg.mhd.enabled && particles.gas.b.iter().any(|b| *b != [0.0; 3]) {
-        for w in crate::mhd::check_field(&particles, units.magnetic_gauss())? {
-            log::warn!("{w}");
-        }
+    if cfg.mhd.enabled && world.any(particles.gas.b.iter().any(|b| *b != [0.0; 3])) {
+        check_initial_field(&particles, units, share)?;
     }
-    if cfg.gravity.collisionless_gas && particles.n_gas() > 0 {
-        log::info!("gravity.collisionless_gas: {} gas particles become collisionless", particles.n_gas());
+    if cfg.gravity.collisionless_gas && world.any(particles.n_gas() > 0) {
+        log::info!("gravity.collisionless_gas: the gas particles become collisionless");
         let mut q = Particles::new(particles.dim);
         for i in 0..particles.len() {
             let kind = if i < particles.n_gas() { crate::particles::Kind::DarkMatter } else { particles.kind[i] };
@@ -348,7 +361,35 @@ fn initial_state(
         }
         particles = q;
     }
-    Ok((particles, frame, box_size))
+    Ok(Initial { particles, frame, box_size, first })
+}
+
+/// The particles of all ranks when each holds a share (collective).
+fn sum_over_world(n: usize) -> usize {
+    let mut x = [n as f64];
+    crate::parallel::world().all_reduce(&mut x, crate::parallel::Reduce::Sum);
+    x[0] as usize
+}
+
+/// [`crate::mhd::check_field`] of the initial field; of all ranks' shares when `share`
+/// (each checks its own gas, the largest |B| is found over all).
+fn check_initial_field(p: &Particles, units: &UnitSystem, share: bool) -> Result<()> {
+    let warnings = if share {
+        let world = crate::parallel::world();
+        if sum_over_world(p.n_gas()) == 0 {
+            Err(crate::mhd::FieldError::NoGas)?;
+        }
+        let (bmax, id) = crate::mhd::field_peak(p)?;
+        let all = world.all_gather(&[bmax, id as f64]);
+        let peak = all.chunks(2).fold([f64::NEG_INFINITY, 0.0], |a, b| if b[0] > a[0] { [b[0], b[1]] } else { a });
+        crate::mhd::field_warnings(peak[0], peak[1] as u64, units.magnetic_gauss())
+    } else {
+        crate::mhd::check_field(p, units.magnetic_gauss())?
+    };
+    for w in warnings {
+        log::warn!("{w}");
+    }
+    Ok(())
 }
 
 /// Run a simulation as configured.
@@ -364,17 +405,22 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunReport> {
     // Initial conditions (or the checkpoint).
     let restart_dir = opts.out.join("restart");
     let saved = if opts.restart { Some(read_checkpoint(&opts.out, &restart_dir, cut)?) } else { None };
-    let (mut particles, frame, box_size) = match &saved {
+    // A fresh cut run holds only its share from here; the first cut moves them to their owners.
+    let Initial { mut particles, frame, box_size, first } = match &saved {
         Some(s) => {
             let p = s.integrator.record("particles").and_then(crate::io::checkpoint::particles_from_record);
-            (p.map_err(anyhow::Error::msg).context("reading the checkpoint's particles")?, s.frame, s.box_size)
+            let particles = p.map_err(anyhow::Error::msg).context("reading the checkpoint's particles")?;
+            Initial { particles, frame: s.frame, box_size: s.box_size, first: None }
         }
-        None => initial_state(cfg, opts, &units, periodic)?,
+        None => initial_state(cfg, opts, &units, periodic, cut)?,
     };
     if periodic && box_size <= 0.0 {
         bail!("a periodic box needs its side: set gravity.box_size (comoving, code length units)");
     }
-    crate::gravity::assign_softening_for_run(&mut particles, cfg);
+    // (replicated, every rank holds every particle: the minima over ranks are each rank's)
+    let mut minima = crate::gravity::mass_minima(&particles);
+    crate::parallel::world().all_reduce(&mut minima, crate::parallel::Reduce::Min);
+    crate::gravity::assign_softening_for_run_with(&mut particles, cfg, minima);
     let rc = RunCtx { cfg, opts, units, cosmo, periodic, frame, box_size, restart_dir };
     // the self-gravity on domains (None: no self-gravity)
     let gravity = cut.then(|| crate::gravity::DomainGravity::from_config(&cfg.gravity, units.g, box_size));
@@ -385,13 +431,6 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunReport> {
     if saved.is_none() && !cut {
         rc.initial_potential(&mut particles, rc.new_solver()?, t_start_run);
     }
-    // A fresh cut run keeps only its share from here; the first cut moves them to their owners.
-    let first = (saved.is_none() && cut).then(|| {
-        let world = crate::parallel::world();
-        let share = crate::integrate::share_of(particles.len(), world.rank(), world.size());
-        particles.keep_range(share.clone());
-        share.start as u64
-    });
     let mut integ = rc.integrator(particles, t_start_run)?;
     // `saved` is consumed here: the decoded checkpoint is the size of the state.
     let (energies, next_output, resume_at) = match saved {
@@ -819,6 +858,7 @@ fn analyse_run(cfg: &Config, out: &Path, n_outputs: usize) -> Result<()> {
 /// Gas with u = 0 in a periodic-box IC file (GADGET-2's convention) gets the temperature
 /// `ic.t_init_k` (GADGET-2's InitGasTemp; 0 = the CMB-coupled/adiabatic temperature at z_init),
 /// with the neutral mean molecular weight 4/(1 + 3 X), X = 0.76, below 10⁴ K (ionised above).
+/// Collective (the count logged is of all ranks).
 fn set_initial_gas_energy(p: &mut Particles, cfg: &Config, units: &UnitSystem) {
     let t = if cfg.ic.t_init_k > 0.0 {
         cfg.ic.t_init_k
@@ -835,6 +875,7 @@ fn set_initial_gas_energy(p: &mut Particles, cfg: &Config, units: &UnitSystem) {
             set += 1;
         }
     }
+    let set = sum_over_world(set); // (of all ranks' shares; collective)
     if set > 0 {
         log::info!("{set} gas particles without u get T = {t} K (u = {u:.4e} code units)");
     }

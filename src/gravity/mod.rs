@@ -183,12 +183,24 @@ pub fn type_softening(cfg: &GravityConfig, kind: Kind) -> f64 {
 /// zooms do: a heavy boundary particle then scatters high-resolution matter no more than the
 /// dark matter does. "auto" is "fixed" here; [`assign_softening_for_run`] resolves it.
 pub fn assign_softening(p: &mut Particles, cfg: &GravityConfig) {
-    let m_dm = p.mass[p.range(Kind::DarkMatter)].iter().cloned().fold(f64::INFINITY, f64::min);
+    let minima = mass_minima(p);
+    assign_softening_with(p, cfg, minima);
+}
+
+/// The smallest mass of each kind of [`Kind::ALL`] (infinite for a kind `p` lacks): what
+/// [`assign_softening`] scales by, to be reduced over the ranks when each holds a share.
+pub fn mass_minima(p: &Particles) -> [f64; 3] {
+    Kind::ALL.map(|kind| p.mass[p.range(kind)].iter().cloned().fold(f64::INFINITY, f64::min))
+}
+
+/// [`assign_softening`] scaled by the smallest masses `minima` of each kind of all the
+/// particles ([`mass_minima`]), of which `p` may be a share.
+pub fn assign_softening_with(p: &mut Particles, cfg: &GravityConfig, minima: [f64; 3]) {
+    let m_dm = minima[1];
     let scaled_boundary = cfg.boundary_softening == BoundarySoftening::MassScaled && m_dm.is_finite();
-    for kind in Kind::ALL {
+    for (kind, m_min) in Kind::ALL.into_iter().zip(minima) {
         let r = p.range(kind);
         let eps = type_softening(cfg, kind);
-        let m_min = p.mass[r.clone()].iter().cloned().fold(f64::INFINITY, f64::min);
         for i in r {
             p.softening[i] = if kind == Kind::Boundary && scaled_boundary {
                 cfg.softening_dm * (p.mass[i] / m_dm).cbrt()
@@ -217,6 +229,12 @@ pub fn resolved_gravity(cfg: &Config) -> GravityConfig {
 /// [`assign_softening`] with the run's resolved `[gravity]` ([`resolved_gravity`]).
 pub fn assign_softening_for_run(p: &mut Particles, cfg: &Config) {
     assign_softening(p, &resolved_gravity(cfg));
+}
+
+/// [`assign_softening_for_run`] scaled by the smallest masses `minima` of all the particles,
+/// of which `p` may be a share ([`assign_softening_with`]).
+pub fn assign_softening_for_run_with(p: &mut Particles, cfg: &Config, minima: [f64; 3]) {
+    assign_softening_with(p, &resolved_gravity(cfg), minima);
 }
 
 /// Gravitational potential energy W = ½ Σ m_i Φ_i, with Φ the potential of every particle

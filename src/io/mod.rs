@@ -218,6 +218,21 @@ pub fn rescale_hubble(p: &mut Particles, meta: &mut SnapshotMeta, hubble: f64) {
 
 /// Read any supported file: frozenflux/GADGET HDF5 or GADGET format-1/2 binary (detected from the bytes).
 pub fn read_any(path: &Path) -> Result<(Particles, SnapshotMeta), IoError> {
+    match read_any_kind(path)? {
+        FileKind::Hdf5 => read_snapshot(path),
+        FileKind::Gadget => gadget1::read(path),
+    }
+}
+
+/// The formats [`read_any`] reads.
+#[derive(Debug, PartialEq, Eq)]
+enum FileKind {
+    Hdf5,
+    Gadget,
+}
+
+/// A file's format, told from its first bytes (an error for neither).
+fn read_any_kind(path: &Path) -> Result<FileKind, IoError> {
     let os = |source| IoError::Os { file: path.to_path_buf(), source };
     let mut head = [0u8; 8];
     let n = {
@@ -226,12 +241,28 @@ pub fn read_any(path: &Path) -> Result<(Particles, SnapshotMeta), IoError> {
         f.read(&mut head).map_err(os)?
     };
     if n >= 8 && head == *b"\x89HDF\r\n\x1a\n" {
-        read_snapshot(path)
+        Ok(FileKind::Hdf5)
     } else if n >= 4 && gadget1::looks_like_gadget(&head[..4]) {
-        gadget1::read(path)
+        Ok(FileKind::Gadget)
     } else {
         Err(IoError::UnknownFormat { file: path.to_path_buf(), detail: format!("first bytes {:02x?}", &head[..n]) })
     }
+}
+
+/// [`read_any`] of the particles `share(n)` of a file of `n` particles (in the order of a whole
+/// read), and the range: a GADGET binary is read by ranges ([`gadget1::read_share`]), an HDF5
+/// file is read whole and then cut.
+pub fn read_any_share(
+    path: &Path,
+    share: impl FnOnce(usize) -> std::ops::Range<usize>,
+) -> Result<(Particles, SnapshotMeta, std::ops::Range<usize>), IoError> {
+    if read_any_kind(path)? == FileKind::Gadget {
+        return gadget1::read_share(path, share);
+    }
+    let (mut p, meta) = read_any(path)?;
+    let range = share(p.len());
+    p.keep_range(range.clone());
+    Ok((p, meta, range))
 }
 
 #[cfg(test)]

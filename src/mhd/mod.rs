@@ -228,8 +228,15 @@ pub fn check_field(p: &crate::particles::Particles, gauss_per_unit: f64) -> Resu
     if p.n_gas() == 0 {
         return Err(FieldError::NoGas);
     }
+    let (bmax, id) = field_peak(p)?;
+    Ok(field_warnings(bmax, id, gauss_per_unit))
+}
+
+/// The largest |B| of the gas of `p` (code units) and its particle's id ((0, 0) without gas),
+/// after checking that every component is finite: [`check_field`]'s reading of one rank's share.
+pub fn field_peak(p: &crate::particles::Particles) -> Result<(f64, u64), FieldError> {
     let mut bmax: f64 = 0.0;
-    let mut at = 0;
+    let mut at = None;
     for (i, b) in p.gas.b.iter().enumerate() {
         for (c, v) in b.iter().enumerate() {
             if !v.is_finite() {
@@ -237,21 +244,26 @@ pub fn check_field(p: &crate::particles::Particles, gauss_per_unit: f64) -> Resu
             }
         }
         let m = pair::dot(*b, *b).sqrt();
-        if m > bmax {
+        if m > bmax || at.is_none() {
             bmax = m;
-            at = i;
+            at = Some(i);
         }
     }
-    let mut warnings = Vec::new();
+    Ok((bmax, at.map_or(0, |i| p.id[i])))
+}
+
+/// [`check_field`]'s warnings for a field whose largest |B| is `bmax` (code units), on the
+/// particle with id `id`.
+pub fn field_warnings(bmax: f64, id: u64, gauss_per_unit: f64) -> Vec<String> {
     let g = bmax * gauss_per_unit;
     if g > 1e-3 {
-        warnings.push(format!(
-            "magnetic field up to {g:.3e} G (particle id {}) is absurd for a cluster (≲ 1e-5 G): \
-             is the field in the code's unit ({gauss_per_unit:.4e} G) rather than in Gauss, or µG given as G?",
-            p.id[at]
-        ));
+        vec![format!(
+            "magnetic field up to {g:.3e} G (particle id {id}) is absurd for a cluster (≲ 1e-5 G): \
+             is the field in the code's unit ({gauss_per_unit:.4e} G) rather than in Gauss, or µG given as G?"
+        )]
+    } else {
+        Vec::new()
     }
-    Ok(warnings)
 }
 
 #[cfg(test)]
