@@ -223,7 +223,9 @@ fn shares_in_order(comm: &dyn Comm, first: u64, n: usize, ng: usize) -> Result<(
     for (r, s) in all.chunks(3).enumerate() {
         let (first, n, ng) = (s[0] as u64, s[1] as usize, s[2] as usize);
         if first != next {
-            return Err(format!("rank {r}'s share starts at particle {first}, not at {next} where rank {r} - 1's ends"));
+            return Err(format!(
+                "rank {r}'s share starts at particle {first}, not at {next} where rank {r} - 1's ends"
+            ));
         }
         if past_gas && ng > 0 {
             return Err(format!("rank {r}'s share holds gas after another rank's dark matter (gas comes first)"));
@@ -315,7 +317,8 @@ impl Integrator {
                 // the one-rank TreePM sums the masses in this order at every call
                 let long = match spec {
                     DomainGravity::TreePm(prm) => {
-                        let m_tot = if share.is_some() { chained_sum(comm, &self.p.mass) } else { self.p.mass.iter().sum() };
+                        let m_tot =
+                            if share.is_some() { chained_sum(comm, &self.p.mass) } else { self.p.mass.iter().sum() };
                         Some(CutLongRange::new(prm, comm, m_tot))
                     }
                     DomainGravity::Tree(_) => None,

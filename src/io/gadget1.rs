@@ -174,7 +174,12 @@ impl<B: Bytes + ?Sized> Records<'_, B> {
     /// told by the block's size), read from the file alone.
     fn floats(&self, block: Range<usize>, count: usize, what: &str, values: Range<usize>) -> Result<Vec<f64>, String> {
         let w = width(block.len(), count).ok_or_else(|| {
-            format!("{what} block has {} bytes; {count} values need {} (float) or {} (double)", block.len(), 4 * count, 8 * count)
+            format!(
+                "{what} block has {} bytes; {count} values need {} (float) or {} (double)",
+                block.len(),
+                4 * count,
+                8 * count
+            )
         })?;
         let bytes = self.data.get(block.start + w * values.start..block.start + w * values.end)?;
         Ok(match w {
@@ -186,7 +191,12 @@ impl<B: Bytes + ?Sized> Records<'_, B> {
     /// The ids `values` of the ID block of `count` ids (32 or 64 bits, told by its size).
     fn ids(&self, block: Range<usize>, count: usize, values: Range<usize>) -> Result<Vec<u64>, String> {
         let w = width(block.len(), count).ok_or_else(|| {
-            format!("ID block has {} bytes; {count} ids need {} (32-bit) or {} (64-bit)", block.len(), 4 * count, 8 * count)
+            format!(
+                "ID block has {} bytes; {count} ids need {} (32-bit) or {} (64-bit)",
+                block.len(),
+                4 * count,
+                8 * count
+            )
         })?;
         let bytes = self.data.get(block.start + w * values.start..block.start + w * values.end)?;
         Ok(match w {
@@ -331,7 +341,10 @@ fn particles_of<B: Bytes + ?Sized>(
     // the MASS block holds the particles of the types without a MassTable entry, in turn
     let type_start: Vec<usize> = (0..=6).map(|t| header.npart[..t].iter().map(|&x| x as usize).sum()).collect();
     let in_mass_block = |k: usize| -> usize {
-        (0..6).filter(|&t| header.mass[t] == 0.0).map(|t| k.clamp(type_start[t], type_start[t + 1]) - type_start[t]).sum()
+        (0..6)
+            .filter(|&t| header.mass[t] == 0.0)
+            .map(|t| k.clamp(type_start[t], type_start[t + 1]) - type_start[t])
+            .sum()
     };
     let (km0, km1) = (in_mass_block(range.start), in_mass_block(range.end));
     let n_mass = in_mass_block(n);
@@ -343,7 +356,8 @@ fn particles_of<B: Bytes + ?Sized>(
         Some(blk) => rec.floats(blk.clone(), ngas, what, gas.clone()).map(Some),
         None => Ok(None),
     };
-    let (u, rho, hsml) = (gas_block(&b.u, "U")?.unwrap_or_default(), gas_block(&b.rho, "RHO")?, gas_block(&b.hsml, "HSML")?);
+    let (u, rho, hsml) =
+        (gas_block(&b.u, "U")?.unwrap_or_default(), gas_block(&b.rho, "RHO")?, gas_block(&b.hsml, "HSML")?);
 
     let (a, hub) = frame_of(header);
     let (lscale, vscale, mscale) = (a / hub, a.sqrt(), 1.0 / hub);
