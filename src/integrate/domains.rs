@@ -1114,7 +1114,7 @@ mod tests {
     #[test]
     fn cut_from_shares_decides_over_all_ranks_and_refuses_bad_shares() {
         for got in run_local(3, |comm| cut_from_shares(comm, lattice_one_field(), 0).map(|i| i.mhd.is_some())) {
-            assert_eq!(got.expect("cut"), true, "MHD runs on every rank");
+            assert!(got.expect("cut"), "MHD runs on every rank");
         }
         for e in run_local(3, |comm| cut_from_shares(comm, lattice_one_field(), 1).err().map(|e| e.to_string())) {
             assert!(e.unwrap_or_default().contains("rank 1's share starts at particle 73, not at 72"));
