@@ -95,22 +95,43 @@ pub(super) trait Columns {
     fn col<T: Pack + Copy>(&mut self, v: &mut Vec<T>, gas_only: bool);
 }
 
+/// Reads every per-particle array once, in the order of [`Columns`].
+trait ReadColumns {
+    fn read<T: Pack + Copy>(&mut self, v: &[T], gas_only: bool);
+}
+
+/// Every column of the particle set `$p`, in a fixed order, through `$c.$method(column,
+/// gas_only)`: borrowed mutably with `mut` ([`Columns`]), else shared ([`ReadColumns`]). One
+/// list for both, so that a gather packs the columns in the order a rebuild unpacks them.
+macro_rules! particle_columns {
+    ($p:expr, $c:expr, $method:ident $(, $m:ident)?) => {{
+        $c.$method(&$($m)? $p.kind, false);
+        $c.$method(&$($m)? $p.id, false);
+        $c.$method(&$($m)? $p.mass, false);
+        $c.$method(&$($m)? $p.pos, false);
+        $c.$method(&$($m)? $p.vel, false);
+        $c.$method(&$($m)? $p.acc, false);
+        $c.$method(&$($m)? $p.pot, false);
+        $c.$method(&$($m)? $p.softening, false);
+        let g = &$($m)? $p.gas;
+        for v in [&$($m)? g.u, &$($m)? g.du_dt, &$($m)? g.rho, &$($m)? g.h, &$($m)? g.div_b, &$($m)? g.div_v,
+            &$($m)? g.curl_v, &$($m)? g.psi]
+        {
+            $c.$method(v, true);
+        }
+        $c.$method(&$($m)? g.b, true);
+        $c.$method(&$($m)? g.db_dt, true);
+    }};
+}
+
 /// Every column of the particle set.
 fn visit_particles<C: Columns>(p: &mut Particles, c: &mut C) {
-    c.col(&mut p.kind, false);
-    c.col(&mut p.id, false);
-    c.col(&mut p.mass, false);
-    c.col(&mut p.pos, false);
-    c.col(&mut p.vel, false);
-    c.col(&mut p.acc, false);
-    c.col(&mut p.pot, false);
-    c.col(&mut p.softening, false);
-    let g = &mut p.gas;
-    for v in [&mut g.u, &mut g.du_dt, &mut g.rho, &mut g.h, &mut g.div_b, &mut g.div_v, &mut g.curl_v, &mut g.psi] {
-        c.col(v, true);
-    }
-    c.col(&mut g.b, true);
-    c.col(&mut g.db_dt, true);
+    particle_columns!(p, c, col, mut);
+}
+
+/// Every column of the particle set, read only.
+fn read_particles<C: ReadColumns>(p: &Particles, c: &mut C) {
+    particle_columns!(p, c, read);
 }
 
 /// Where a particle of a new order comes from: this rank's particle i, or particle j of the
@@ -144,12 +165,18 @@ impl<'a> Pick<'a> {
     }
 }
 
-impl Columns for Pick<'_> {
-    fn col<T: Pack + Copy>(&mut self, v: &mut Vec<T>, gas_only: bool) {
+impl ReadColumns for Pick<'_> {
+    fn read<T: Pack + Copy>(&mut self, v: &[T], gas_only: bool) {
         for (sel, out) in self.sel.iter().zip(&mut self.out) {
             let n = if gas_only { sel.partition_point(|&i| i < self.n_gas) } else { sel.len() };
             sel[..n].iter().for_each(|&i| v[i].pack(out));
         }
+    }
+}
+
+impl Columns for Pick<'_> {
+    fn col<T: Pack + Copy>(&mut self, v: &mut Vec<T>, gas_only: bool) {
+        self.read(v, gas_only);
     }
 }
 
@@ -653,12 +680,12 @@ impl Integrator {
         let Some(d) = &self.domains else { return Some(Cow::Borrowed(&self.p)) };
         let everyone = [(0..self.p.len()).collect::<Vec<usize>>()];
         let mut pick = Pick::new(&everyone, self.p.n_gas(), &d.idx);
-        visit_particles(&mut self.p.clone(), &mut pick);
-        let mine = pick.out.pop().expect("one block");
-        drop(pick);
         // every rank's block after its length, in one buffer (read in place)
-        let block = [&[f64::from_bits(mine.len() as u64)], &mine[..]].concat();
-        drop(mine);
+        pick.out[0].insert(0, 0.0);
+        read_particles(&self.p, &mut pick);
+        let mut block = pick.out.pop().expect("one block");
+        drop(pick);
+        block[0] = f64::from_bits(block.len() as u64 - 1);
         let got = if root_only { d.comm.gather_to_root(&block) } else { d.comm.all_gather(&block) };
         drop(block);
         if root_only && d.comm.rank() != 0 {
@@ -680,8 +707,9 @@ impl Integrator {
     }
 
     /// Σ `term(i)` over the particles, added in the one-rank order: here, or (cut) over all
-    /// ranks' particles, their terms gathered (collective). Terms of 0 change no sum, so a term
-    /// that only some particles have (the gas's) may be 0 for the others.
+    /// ranks' particles, their terms gathered onto rank 0, which adds them and sends the sums
+    /// to every rank (collective; only rank 0 holds a row per particle). Terms of 0 change no
+    /// sum, so a term that only some particles have (the gas's) may be 0 for the others.
     pub(super) fn sum_in_one_rank_order<const K: usize>(&self, term: impl Fn(usize) -> [f64; K]) -> [f64; K] {
         let mut sum = [0.0; K];
         let mut add = |t: &[f64]| sum.iter_mut().zip(t).for_each(|(s, t)| *s += t);
@@ -694,11 +722,16 @@ impl Integrator {
             x.pack(&mut w);
             w.extend(term(i));
         }
-        let all = d.comm.all_gather(&w);
-        let mut rows: Vec<&[f64]> = all.chunks_exact(K + 1).collect();
-        rows.sort_unstable_by_key(|r| r[0].to_bits()); // (the index travels as its bits)
-        rows.iter().for_each(|r| add(&r[1..]));
-        sum
+        let all = d.comm.gather_to_root(&w);
+        drop(w);
+        let root = d.comm.rank() == 0;
+        if root {
+            let mut rows: Vec<&[f64]> = all.chunks_exact(K + 1).collect();
+            rows.sort_unstable_by_key(|r| r[0].to_bits()); // (the index travels as its bits)
+            rows.iter().for_each(|r| add(&r[1..]));
+        }
+        let got = d.comm.all_gather(if root { &sum[..] } else { &[] });
+        std::array::from_fn(|k| got[k])
     }
 
     /// [`crate::sph::density::initial_h`] over the gas of all ranks when some particle of `set`

@@ -51,9 +51,10 @@ pub fn run(args: &super::ProblemArgs) -> anyhow::Result<Summary> {
     }
     std::fs::create_dir_all(&args.out)?;
     write_energies(&args.out, &rows)?;
-    let whole = integ.whole();
-    write_final_csv(&args.out, &whole, &integ.pressure_of(&whole), 1.0)?;
-    drop(whole);
+    // (cut: gathered onto rank 0 alone, which writes)
+    if let Some(whole) = integ.whole_on_root() {
+        write_final_csv(&args.out, &whole, &integ.pressure_of(&whole), 1.0)?;
+    }
     let series: Vec<(String, Vec<(f64, f64)>)> = [
         ("kinetic", rows.iter().map(|r| (r.t, r.kinetic)).collect::<Vec<_>>()),
         ("thermal", rows.iter().map(|r| (r.t, r.thermal)).collect()),

@@ -220,8 +220,10 @@ pub fn evolve_and_write(
         integ.advance_to(t_end * k as f64 / n_out as f64)?;
         rows.push(integ.energies());
     }
-    let whole = integ.whole();
-    output::write_final_csv(out, &whole, &integ.pressure_of(&whole), b_scale)?;
+    // (cut: gathered onto rank 0 alone, which writes)
+    if let Some(whole) = integ.whole_on_root() {
+        output::write_final_csv(out, &whole, &integ.pressure_of(&whole), b_scale)?;
+    }
     output::write_energies(out, &rows)?;
     Ok(rows)
 }

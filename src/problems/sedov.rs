@@ -100,7 +100,12 @@ pub fn run(args: &ProblemArgs) -> anyhow::Result<Summary> {
     let p0 = integ.momentum();
     let rows = super::evolve_and_write(&mut integ, t_end, 20, &args.out, 1.0)?;
     let p1 = integ.momentum();
-    let parts = integ.whole();
+    // cut: the particles are gathered onto rank 0, which analyses and reports; the other
+    // ranks end with a bare summary (not written: only rank 0 writes)
+    let Some(parts) = integ.whole_on_root() else {
+        let bare = Summary { problem: "sedov".into(), ..Default::default() };
+        return Ok(bare.finish(integ.time(), integ.steps(), start, &args.out)?);
+    };
     let pressure = integ.pressure_of(&parts);
 
     let exact = Sedov::new(gamma);

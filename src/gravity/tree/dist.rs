@@ -425,9 +425,10 @@ impl View {
                 w
             })
             .collect();
-        let got = comm.all_to_all(&send);
+        // (the buffers are freed as they are sent, and each rank's words once unpacked)
+        let got = comm.all_to_all_owned(send);
         let lets: Vec<Vec<Rec>> = got
-            .iter()
+            .into_iter()
             .map(|words| {
                 let mut w = &words[..];
                 let mut v = Vec::new();
