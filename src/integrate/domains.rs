@@ -92,12 +92,12 @@ struct CutGravity {
 /// Visits every per-particle array once, in a fixed order, saying whether it holds the gas
 /// only (the first n_gas particles) or every particle.
 pub(super) trait Columns {
-    fn col<T: Pack + Copy>(&mut self, v: &mut Vec<T>, gas_only: bool);
+    fn col<T: Pack + Copy + 'static>(&mut self, v: &mut Vec<T>, gas_only: bool);
 }
 
 /// Reads every per-particle array once, in the order of [`Columns`].
 trait ReadColumns {
-    fn read<T: Pack + Copy>(&mut self, v: &[T], gas_only: bool);
+    fn read<T: Pack + Copy + 'static>(&mut self, v: &[T], gas_only: bool);
 }
 
 /// Every column of the particle set `$p`, in a fixed order, through `$c.$method(column,
@@ -166,7 +166,7 @@ impl<'a> Pick<'a> {
 }
 
 impl ReadColumns for Pick<'_> {
-    fn read<T: Pack + Copy>(&mut self, v: &[T], gas_only: bool) {
+    fn read<T: Pack + Copy + 'static>(&mut self, v: &[T], gas_only: bool) {
         for (sel, out) in self.sel.iter().zip(&mut self.out) {
             let n = if gas_only { sel.partition_point(|&i| i < self.n_gas) } else { sel.len() };
             sel[..n].iter().for_each(|&i| v[i].pack(out));
@@ -175,7 +175,7 @@ impl ReadColumns for Pick<'_> {
 }
 
 impl Columns for Pick<'_> {
-    fn col<T: Pack + Copy>(&mut self, v: &mut Vec<T>, gas_only: bool) {
+    fn col<T: Pack + Copy + 'static>(&mut self, v: &mut Vec<T>, gas_only: bool) {
         self.read(v, gas_only);
     }
 }
@@ -220,7 +220,7 @@ impl Rebuild<'_> {
 }
 
 impl Columns for Rebuild<'_> {
-    fn col<T: Pack + Copy>(&mut self, v: &mut Vec<T>, gas_only: bool) {
+    fn col<T: Pack + Copy + 'static>(&mut self, v: &mut Vec<T>, gas_only: bool) {
         let got: Vec<Vec<T>> = (self.blocks.iter_mut())
             .map(|b| (0..if gas_only { b.n_gas } else { b.n }).map(|_| T::unpack(&mut b.words)).collect())
             .collect();
@@ -273,6 +273,48 @@ fn chained_sum(comm: &dyn Comm, values: &[f64]) -> f64 {
         carry = comm.all_gather(&[mine])[r];
     }
     carry
+}
+
+/// Gathers each column read from this rank's particles (a collective per column) and, where
+/// the gather lands, puts the column of all ranks in the one-rank order `src` ((rank, local
+/// index) per particle; the gas first) into `cols`, one boxed `Vec<T>` per column, for [`Fill`].
+struct GatherColumns<'a, G: Fn(&[f64]) -> Vec<f64>> {
+    gather: &'a G,
+    /// Each rank's particles and gas particles (empty where the gather does not land).
+    counts: Vec<(usize, usize)>,
+    src: Vec<(usize, usize)>,
+    n_gas: usize,
+    cols: Vec<Box<dyn std::any::Any>>,
+}
+
+impl<G: Fn(&[f64]) -> Vec<f64>> ReadColumns for GatherColumns<'_, G> {
+    fn read<T: Pack + Copy + 'static>(&mut self, v: &[T], gas_only: bool) {
+        let mut words = Vec::new();
+        v.iter().for_each(|x| x.pack(&mut words));
+        let got = (self.gather)(&words);
+        drop(words);
+        if self.counts.is_empty() {
+            return;
+        }
+        let mut w = &got[..];
+        let per_rank: Vec<Vec<T>> = (self.counts.iter())
+            .map(|&(n, n_gas)| (0..if gas_only { n_gas } else { n }).map(|_| T::unpack(&mut w)).collect())
+            .collect();
+        drop(got);
+        let n = if gas_only { self.n_gas } else { self.src.len() };
+        let col: Vec<T> = self.src[..n].iter().map(|&(r, j)| per_rank[r][j]).collect();
+        self.cols.push(Box::new(col));
+    }
+}
+
+/// Moves the columns [`GatherColumns`] made into a particle set, in the same order.
+struct Fill<I: Iterator<Item = Box<dyn std::any::Any>>>(I);
+
+impl<I: Iterator<Item = Box<dyn std::any::Any>>> Columns for Fill<I> {
+    fn col<T: Pack + Copy + 'static>(&mut self, v: &mut Vec<T>, _gas_only: bool) {
+        let col = self.0.next().expect("a gathered column for each column");
+        *v = *col.downcast::<Vec<T>>().expect("the columns in the order they were gathered");
+    }
 }
 
 /// Smallest cell the cut may split without gravity (any cut serves the SPH loops).
@@ -675,34 +717,37 @@ impl Integrator {
         self.gathered(true)
     }
 
-    /// [`Integrator::whole`], gathered onto rank 0 alone when `root_only`.
+    /// [`Integrator::whole`], gathered onto rank 0 alone when `root_only`: column by column
+    /// ([`GatherColumns`]), so that a rank holds the words of one column besides the particles.
     fn gathered(&self, root_only: bool) -> Option<Cow<'_, Particles>> {
         let Some(d) = &self.domains else { return Some(Cow::Borrowed(&self.p)) };
-        let everyone = [(0..self.p.len()).collect::<Vec<usize>>()];
-        let mut pick = Pick::new(&everyone, self.p.n_gas(), &d.idx);
-        // every rank's block after its length, in one buffer (read in place)
-        pick.out[0].insert(0, 0.0);
-        read_particles(&self.p, &mut pick);
-        let mut block = pick.out.pop().expect("one block");
-        drop(pick);
-        block[0] = f64::from_bits(block.len() as u64 - 1);
-        let got = if root_only { d.comm.gather_to_root(&block) } else { d.comm.all_gather(&block) };
-        drop(block);
-        if root_only && d.comm.rank() != 0 {
+        let comm = &*d.comm;
+        let gather = |w: &[f64]| if root_only { comm.gather_to_root(w) } else { comm.all_gather(w) };
+        // each rank's counts and one-rank indices, then the order of all ranks' particles
+        let mut head = Vec::with_capacity(self.p.len() + 2);
+        self.p.len().pack(&mut head);
+        self.p.n_gas().pack(&mut head);
+        d.idx.iter().for_each(|x| x.pack(&mut head));
+        let got = gather(&head);
+        drop(head);
+        let keep = !root_only || comm.rank() == 0;
+        let (mut counts, mut order) = (Vec::new(), Vec::new());
+        let mut w = &got[..];
+        for r in 0..if keep { comm.size() } else { 0 } {
+            let (n, n_gas) = (usize::unpack(&mut w), usize::unpack(&mut w));
+            order.extend((0..n).map(|j| (u64::unpack(&mut w), r, j)));
+            counts.push((n, n_gas));
+        }
+        drop(got);
+        order.sort_unstable_by_key(|e| e.0);
+        let src: Vec<(usize, usize)> = order.into_iter().map(|e| (e.1, e.2)).collect();
+        let mut g = GatherColumns { gather: &gather, counts, src, n_gas: d.ng_total, cols: Vec::new() };
+        read_particles(&self.p, &mut g);
+        if !keep {
             return None;
         }
-        let mut rest = &got[..];
-        let blocks = std::iter::from_fn(|| {
-            let (len, tail) = rest.split_first()?;
-            let (block, tail) = tail.split_at(len.to_bits() as usize);
-            rest = tail;
-            Some(block)
-        });
-        let (blocks, got_idx) = open_blocks(blocks);
-        let src = Rebuild::order(&[], |_| false, &got_idx);
-        let mut rebuild = Rebuild { src: src.into_iter().map(|e| e.1).collect(), n_gas: d.ng_total, blocks };
         let mut p = Particles::new(self.p.dim);
-        visit_particles(&mut p, &mut rebuild);
+        visit_particles(&mut p, &mut Fill(g.cols.into_iter()));
         Some(Cow::Owned(p))
     }
 
@@ -1124,6 +1169,45 @@ mod tests {
         }
         p.gas.b[0] = [1e-3, 0.0, 0.0];
         p
+    }
+
+    /// Gas in one corner and dark matter everywhere, cut among 3 ranks: some ranks hold no
+    /// gas, take part in the SPH loops' exchanges all the same, and the run ends with the
+    /// one-rank bits (a rank without gas that skipped the loops would leave the others waiting).
+    #[test]
+    fn ranks_without_gas_keep_step_with_the_others() {
+        let run = |comm: &dyn Comm| {
+            let (mut integ, cfg, tree) = evrard_setup(&crate::parallel::Serial, 300, &[]).expect("set up");
+            let mut p = integ.whole().into_owned();
+            let ng = p.n_gas();
+            for (i, x) in p.pos.iter_mut().enumerate().take(ng) {
+                *x = [0.1 * x[0] - 0.9, 0.1 * x[1] - 0.9, 0.1 * x[2] - 0.9 + 1e-9 * i as f64];
+            }
+            let dm = crate::gravity::samples::clustered_box(900, 3);
+            for (i, &x) in dm.pos.iter().enumerate() {
+                p.push(
+                    Kind::DarkMatter,
+                    10_000 + i as u64,
+                    1.0 / 900.0,
+                    [2.0 * x[0] - 1.0, 2.0 * x[1] - 1.0, 2.0 * x[2] - 1.0],
+                    [0.0; 3],
+                );
+            }
+            assign_softening(&mut p, &cfg.gravity);
+            let solver = solver_from_config(&cfg.gravity, 1.0);
+            integ = Integrator::new(p, &cfg, solver, Boundary::open()).expect("set up");
+            let mut integ = integ.on_domains(comm, Some(tree.into())).expect("cut");
+            let gasless = integ.sum_over_ranks(u64::from(integ.p.n_gas() == 0));
+            integ.advance_to(0.02).expect("steps");
+            (outcome(&integ, integ.steps()), gasless)
+        };
+        let (want, _) = run(&crate::parallel::Serial);
+        for (got, gasless) in run_local(3, run) {
+            assert!(gasless > 0, "the test needs a rank without gas");
+            let differ = got.0.iter().zip(&want.0).filter(|(a, b)| a != b).count();
+            assert_eq!(differ, 0, "{differ} of {} particles differ", want.0.len());
+            assert_eq!((got.1, got.2), (want.1, want.2), "energies and steps");
+        }
     }
 
     /// Two gas particles at one position stop the integrator before its first step, naming

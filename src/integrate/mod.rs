@@ -645,7 +645,8 @@ impl Integrator {
         let ng = self.p.n_gas();
         let gas_active: Vec<usize> = active.iter().copied().filter(|&i| i < ng && !self.fixed[i]).collect();
         let clock = crate::parallel::WorkClock::start();
-        if ng > 0 {
+        // (cut: a rank whose domain holds no gas still takes part in the loops' exchanges)
+        if self.n_gas_total() > 0 {
             self.sph_step(&gas_active);
         }
         self.note_sph_cost(active, &gas_active, clock.seconds());
