@@ -170,18 +170,27 @@ impl<B: Bytes + ?Sized> Records<'_, B> {
         Ok(start + 4..start + 4 + n)
     }
 
+    /// The bytes of the values `values` of `block`, which holds `count` values of 4 or 8 bytes
+    /// (told by its size: else an error naming the block `what`, its `noun` and the two kinds
+    /// `kinds`), read from the file alone; with the width.
+    fn values(
+        &self,
+        block: Range<usize>,
+        count: usize,
+        values: Range<usize>,
+        (what, noun, kinds): (&str, &str, [&str; 2]),
+    ) -> Result<(usize, Cow<'_, [u8]>), String> {
+        let w = width(block.len(), count).ok_or_else(|| {
+            let (len, [four, eight]) = (block.len(), kinds);
+            format!("{what} block has {len} bytes; {count} {noun} need {} {four} or {} {eight}", 4 * count, 8 * count)
+        })?;
+        Ok((w, self.data.get(block.start + w * values.start..block.start + w * values.end)?))
+    }
+
     /// The values `values` of a float block of `count` values (single or double precision,
     /// told by the block's size), read from the file alone.
     fn floats(&self, block: Range<usize>, count: usize, what: &str, values: Range<usize>) -> Result<Vec<f64>, String> {
-        let w = width(block.len(), count).ok_or_else(|| {
-            format!(
-                "{what} block has {} bytes; {count} values need {} (float) or {} (double)",
-                block.len(),
-                4 * count,
-                8 * count
-            )
-        })?;
-        let bytes = self.data.get(block.start + w * values.start..block.start + w * values.end)?;
+        let (w, bytes) = self.values(block, count, values, (what, "values", ["(float)", "(double)"]))?;
         Ok(match w {
             4 => bytes.chunks_exact(4).map(|c| f32::from_be_bytes(word(c, self.big)) as f64).collect(),
             _ => bytes.chunks_exact(8).map(|c| f64::from_be_bytes(word(c, self.big))).collect(),
@@ -190,15 +199,7 @@ impl<B: Bytes + ?Sized> Records<'_, B> {
 
     /// The ids `values` of the ID block of `count` ids (32 or 64 bits, told by its size).
     fn ids(&self, block: Range<usize>, count: usize, values: Range<usize>) -> Result<Vec<u64>, String> {
-        let w = width(block.len(), count).ok_or_else(|| {
-            format!(
-                "ID block has {} bytes; {count} ids need {} (32-bit) or {} (64-bit)",
-                block.len(),
-                4 * count,
-                8 * count
-            )
-        })?;
-        let bytes = self.data.get(block.start + w * values.start..block.start + w * values.end)?;
+        let (w, bytes) = self.values(block, count, values, ("ID", "ids", ["(32-bit)", "(64-bit)"]))?;
         Ok(match w {
             4 => bytes.chunks_exact(4).map(|c| u32::from_be_bytes(word(c, self.big)) as u64).collect(),
             _ => bytes.chunks_exact(8).map(|c| u64::from_be_bytes(word(c, self.big))).collect(),
