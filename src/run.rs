@@ -350,7 +350,7 @@ fn initial_state(cfg: &Config, opts: &RunOptions, units: &UnitSystem, periodic: 
         }
     };
     if cfg.mhd.enabled && world.any(particles.gas.b.iter().any(|b| *b != [0.0; 3])) {
-        check_initial_field(&particles, units, share)?;
+        check_initial_field(&particles, units)?;
     }
     if cfg.gravity.collisionless_gas && world.any(particles.n_gas() > 0) {
         log::info!("gravity.collisionless_gas: the gas particles become collisionless");
@@ -371,22 +371,17 @@ fn sum_over_world(n: usize) -> usize {
     x[0] as usize
 }
 
-/// [`crate::mhd::check_field`] of the initial field; of all ranks' shares when `share`
-/// (each checks its own gas, the largest |B| is found over all).
-fn check_initial_field(p: &Particles, units: &UnitSystem, share: bool) -> Result<()> {
-    let warnings = if share {
-        let world = crate::parallel::world();
-        if sum_over_world(p.n_gas()) == 0 {
-            Err(crate::mhd::FieldError::NoGas)?;
-        }
-        let (bmax, id) = crate::mhd::field_peak(p)?;
-        let all = world.all_gather(&[bmax, id as f64]);
-        let peak = all.chunks(2).fold([f64::NEG_INFINITY, 0.0], |a, b| if b[0] > a[0] { [b[0], b[1]] } else { a });
-        crate::mhd::field_warnings(peak[0], peak[1] as u64, units.magnetic_gauss())
-    } else {
-        crate::mhd::check_field(p, units.magnetic_gauss())?
-    };
-    for w in warnings {
+/// [`crate::mhd::check_field`] of the initial field of all ranks' particles (each checks its
+/// own gas, the largest |B| is found over all; replicated ranks find their common one). Collective.
+fn check_initial_field(p: &Particles, units: &UnitSystem) -> Result<()> {
+    if sum_over_world(p.n_gas()) == 0 {
+        Err(crate::mhd::FieldError::NoGas)?;
+    }
+    let (bmax, id) = crate::mhd::field_peak(p)?;
+    let all = crate::parallel::world().all_gather(&[bmax, id as f64]);
+    // (the first largest, in rank order, as one rank's check finds it)
+    let peak = all.chunks(2).fold([f64::NEG_INFINITY, 0.0], |a, b| if b[0] > a[0] { [b[0], b[1]] } else { a });
+    for w in crate::mhd::field_warnings(peak[0], peak[1] as u64, units.magnetic_gauss()) {
         log::warn!("{w}");
     }
     Ok(())

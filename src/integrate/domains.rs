@@ -419,10 +419,9 @@ impl Integrator {
         self.recut();
         let d = self.domains.as_ref().expect("cut");
         // the overlap of the smallest one-rank index, so every rank reports the same one
-        let mine = match self.check_overlaps() {
-            Err(IntegrateError::Overlap { a, b, pos }) => {
-                let at = self.p.id.iter().position(|&id| id == a).map_or(0, |i| d.idx[i]);
-                vec![at as f64, a as f64, b as f64, pos[0], pos[1], pos[2]]
+        let mine = match self.first_overlap().map(|(a, b)| (a, self.overlap_error(a, b))) {
+            Some((i, IntegrateError::Overlap { a, b, pos })) => {
+                vec![d.idx[i] as f64, a as f64, b as f64, pos[0], pos[1], pos[2]]
             }
             _ => vec![f64::INFINITY; 6],
         };

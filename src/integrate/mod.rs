@@ -623,19 +623,30 @@ impl Integrator {
     /// An error naming the first gas particle (in this rank's order) that shares its position
     /// with another: SPH cannot separate them (their kernel gradient vanishes).
     fn check_overlaps(&self) -> Result<(), IntegrateError> {
+        match self.first_overlap() {
+            Some((a, b)) => Err(self.overlap_error(a, b)),
+            None => Ok(()),
+        }
+    }
+
+    /// The first gas particle (local index, in this rank's order) that shares its position with
+    /// another, and that other.
+    fn first_overlap(&self) -> Option<(usize, usize)> {
         // a separation this small is a shared position; its square must not underflow to 0,
         // or the walk's node test (distance² < r²) would enter no node at all
         const SAME: f64 = 1e-150;
         let ng = self.p.n_gas();
         let tree = Tree::build(&self.p.pos[..ng], &vec![0.0; ng], None, self.boundary);
         let mut hits = Vec::new();
-        for a in 0..ng {
+        (0..ng).find_map(|a| {
             tree.within(self.p.pos[a], SAME, &mut hits);
-            if let Some(h) = hits.iter().find(|h| h.j != a) {
-                return Err(IntegrateError::Overlap { a: self.p.id[a], b: self.p.id[h.j], pos: self.p.pos[a] });
-            }
-        }
-        Ok(())
+            hits.iter().find(|h| h.j != a).map(|h| (a, h.j))
+        })
+    }
+
+    /// The error for local particles `a` and `b` at one position.
+    fn overlap_error(&self, a: usize, b: usize) -> IntegrateError {
+        IntegrateError::Overlap { a: self.p.id[a], b: self.p.id[b], pos: self.p.pos[a] }
     }
 
     /// Density, hydro forces and gravity for the `active` particles at the current positions.
