@@ -338,15 +338,16 @@ fn initial_state(cfg: &Config, opts: &RunOptions, units: &UnitSystem, periodic: 
             (p, None, share.then_some(range.start as u64))
         }
         _ => {
-            let (mut p, info) = crate::ic::generate_on(cfg, world)?;
+            let (p, info, first) = if share {
+                crate::ic::generate_share(cfg, world)?
+            } else {
+                let (p, info) = crate::ic::generate_on(cfg, world)?;
+                (p, info, 0)
+            };
             for line in info.lines() {
                 log::info!("ic: {line}");
             }
-            let range = keep(p.len());
-            if share {
-                p.keep_range(range.clone());
-            }
-            (p, ic_frame(cfg, &info).map(|f| f.0), share.then_some(range.start as u64))
+            (p, ic_frame(cfg, &info).map(|f| f.0), share.then_some(first as u64))
         }
     };
     if cfg.mhd.enabled && world.any(particles.gas.b.iter().any(|b| *b != [0.0; 3])) {

@@ -289,23 +289,42 @@ fn second_order_lpt_is_a_small_correction() {
 }
 
 /// The zoom's displacement grids shared over 2 and 3 ranks (thread ranks; issue 13) give every
-/// particle bit-identical to one rank's, with 1LPT and 2LPT, and the same summary.
+/// particle bit-identical to one rank's, with 1LPT and 2LPT, a chaotic and a homogeneous seed,
+/// and the same summary: on every rank (`generate_on`), or each rank its share of the one-rank
+/// order (`generate_share`, the particles moved where their slab is and sent to their share).
 #[test]
 fn zoom_ics_on_several_ranks_are_the_one_rank_ics_bit_for_bit() {
     use frozenflux::parallel::local::run_local;
-    for lpt in [1, 2] {
-        let cfg = small(&[&format!("ic.lpt_order={lpt}"), "ic.n_shells=3"]);
+    use frozenflux::particles::Particles;
+    let bits = |p: &Particles| -> Vec<u64> {
+        let g = &p.gas;
+        let vectors = p.pos.iter().chain(&p.vel).chain(&g.b).flatten();
+        let scalars = p.mass.iter().chain(&p.softening).chain(&g.u).chain(&g.rho).chain(&g.h);
+        vectors.chain(scalars).map(|x| x.to_bits()).chain(p.id.iter().cloned()).collect()
+    };
+    for (lpt, b_kind) in [(1, "chaotic"), (2, "chaotic"), (1, "homogeneous")] {
+        let cfg = small(&[&format!("ic.lpt_order={lpt}"), "ic.n_shells=3", &format!("ic.b_kind=\"{b_kind}\"")]);
         let (one, info) = ic::generate(&cfg).unwrap();
-        let bits = |p: &frozenflux::particles::Particles| -> Vec<u64> {
-            p.pos.iter().chain(&p.vel).flatten().chain(&p.mass).map(|x| x.to_bits()).collect()
-        };
+        assert!(info.seed.sph_div_b.is_some(), "the seed's SPH div B is measured");
+        let case = format!("lpt {lpt}, {b_kind} seed");
         for ranks in [2, 3] {
             let got = run_local(ranks, |comm| ic::generate_on(&cfg, comm).unwrap());
             for (r, (p, i)) in got.iter().enumerate() {
-                assert_eq!(p.id, one.id, "lpt {lpt}, {ranks} ranks, rank {r}: ids");
-                assert!(bits(p) == bits(&one), "lpt {lpt}, {ranks} ranks, rank {r}: particles differ");
-                assert_eq!(i.lines(), info.lines(), "lpt {lpt}, {ranks} ranks, rank {r}: summary");
+                assert!(bits(p) == bits(&one), "{case}, {ranks} ranks, rank {r}: particles differ");
+                assert_eq!(i.lines(), info.lines(), "{case}, {ranks} ranks, rank {r}: summary");
             }
+            let shares = run_local(ranks, |comm| ic::generate_share(&cfg, comm).unwrap());
+            let mut next = 0;
+            for (r, (p, i, first)) in shares.iter().enumerate() {
+                let mut want = one.clone();
+                want.keep_range(next..next + p.len());
+                assert_eq!(*first, next, "{case}, {ranks} ranks, rank {r}: first index");
+                assert!(p.len() + 1 >= one.len() / ranks, "{case}: rank {r} holds its share ({})", p.len());
+                assert!(bits(p) == bits(&want), "{case}, {ranks} ranks, rank {r}: the share's particles differ");
+                assert_eq!(i.lines(), info.lines(), "{case}, {ranks} ranks, rank {r}: summary of the shares");
+                next += p.len();
+            }
+            assert_eq!(next, one.len(), "{case}, {ranks} ranks: the shares hold every particle");
         }
     }
 }

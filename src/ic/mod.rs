@@ -19,6 +19,7 @@ pub mod toy;
 pub mod zoom;
 
 use crate::config::{Config, IcKind};
+use crate::parallel::{Comm, Placement};
 use crate::particles::Particles;
 
 /// What `frozenflux info` / the log should say about generated ICs (code units unless named).
@@ -158,16 +159,47 @@ impl IcInfo {
 /// Generate initial conditions for `ic.kind` = "demo", "zoom" or "toy-cluster" on this process
 /// alone.
 pub fn generate(cfg: &Config) -> anyhow::Result<(Particles, IcInfo)> {
-    generate_on(cfg, &crate::parallel::Serial)
+    generate_whole(cfg)
 }
 
 /// [`generate`] with the zoom's displacement grids shared over the ranks of `comm` (collective:
 /// every rank calls it and gets every particle, bit-identical to [`generate`]). Memory per rank
 /// of the grids falls with the rank count; the particles, the parent grid of the site search
 /// and a chaotic seed's grid are whole on every rank.
-pub fn generate_on(cfg: &Config, comm: &dyn crate::parallel::Comm) -> anyhow::Result<(Particles, IcInfo)> {
+pub fn generate_on(cfg: &Config, comm: &dyn Comm) -> anyhow::Result<(Particles, IcInfo)> {
     match cfg.ic.kind {
-        IcKind::Demo | IcKind::Zoom => zoom::generate(cfg, comm),
+        IcKind::Demo | IcKind::Zoom => zoom::generate(cfg, Placement::Whole(comm)),
+        _ => generate_whole(cfg),
+    }
+}
+
+/// [`generate_on`] where each rank keeps only its [`crate::parallel::share_of`] the one-rank
+/// order (collective): the particles, and the one-rank index of its first. The zoom moves each
+/// particle where its grid slab is and sends it to its share's rank, so no rank holds every
+/// particle (the Lagrangian lattices, the site search's parent grid, a 2LPT field and a chaotic
+/// seed's grid are still whole on each; the toy cluster is made whole, then cut). The summary
+/// is that of all ranks' particles, and every particle one rank's bits.
+pub fn generate_share(cfg: &Config, comm: &dyn Comm) -> anyhow::Result<(Particles, IcInfo, usize)> {
+    let place = Placement::Shares(comm);
+    match cfg.ic.kind {
+        IcKind::Demo | IcKind::Zoom => {
+            let (p, info) = zoom::generate(cfg, place)?;
+            let n = place.count(p.len());
+            Ok((p, info, place.range(n).start))
+        }
+        _ => {
+            let (mut p, info) = generate_whole(cfg)?;
+            let range = place.range(p.len());
+            p.keep_range(range.clone());
+            Ok((p, info, range.start))
+        }
+    }
+}
+
+/// The generators that make every particle on each rank alone.
+fn generate_whole(cfg: &Config) -> anyhow::Result<(Particles, IcInfo)> {
+    match cfg.ic.kind {
+        IcKind::Demo | IcKind::Zoom => zoom::generate(cfg, Placement::Whole(&crate::parallel::Serial)),
         IcKind::ToyCluster => toy::generate(cfg),
         IcKind::File => anyhow::bail!("ic.kind = \"file\": read ic.file with the io module, not ic::generate"),
     }

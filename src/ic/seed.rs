@@ -28,6 +28,7 @@ use super::field::{
     band_modes, divergence_free_field, mean_square, sample_vector, spectral_divergence, spectral_stats, Grid,
 };
 use crate::config::{IcConfig, SeedField};
+use crate::parallel::Placement;
 use crate::sph::density::{density_with, initial_h, DensityInput};
 use crate::sph::SphParams;
 use crate::units::UnitSystem;
@@ -274,7 +275,8 @@ impl Chaotic {
 
     /// The field sampled by CIC at `pos` (the grid is centred on `centre`), rescaled to particle
     /// ⟨B²⟩ = rms² when `renormalise` (undoing the CIC smoothing), then scaled per particle by
-    /// `scale[i]`; with its statistics.
+    /// `scale[i]`; with its statistics. `pos` are the particles `place` gives this rank; the
+    /// particle statistics are over those of all ranks (collective), the grid is whole on each.
     pub fn on_particles(
         &self,
         pos: &[[f64; 3]],
@@ -282,6 +284,7 @@ impl Chaotic {
         scale: Option<&[f64]>,
         renormalise: bool,
         units: &UnitSystem,
+        place: Placement,
     ) -> (Vec<[f64; 3]>, SeedInfo) {
         let grid = self.band.grid;
         let field = self.grid_field();
@@ -289,8 +292,8 @@ impl Chaotic {
         let origin = centre.map(|c| c - 0.5 * side);
         let rel: Vec<[f64; 3]> = pos.iter().map(|p| [0, 1, 2].map(|c| p[c] - origin[c])).collect();
         let mut b = sample_vector(&field, &grid, &rel);
-        let part_ms = mean_sq(&b);
-        let region_ms = mean_square_in_sphere(&field, &grid, max_radius(pos, centre));
+        let part_ms = mean_sq(&b, place);
+        let region_ms = mean_square_in_sphere(&field, &grid, place.max(max_radius(pos, centre)));
         if renormalise && part_ms > 0.0 {
             let f = self.rms / part_ms.sqrt();
             b.iter_mut().for_each(|v| *v = v.map(|c| c * f));
@@ -319,9 +322,11 @@ impl Chaotic {
     }
 }
 
-/// ⟨|v|²⟩ over a list of vectors (0 for none).
-fn mean_sq(b: &[[f64; 3]]) -> f64 {
-    b.iter().map(|v| v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sum::<f64>() / b.len().max(1) as f64
+/// ⟨|v|²⟩ over the vectors of all ranks, of which `b` are those `place` gives this one (0 for
+/// none). Collective.
+fn mean_sq(b: &[[f64; 3]], place: Placement) -> f64 {
+    let sq: Vec<f64> = b.iter().map(|v| v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).collect();
+    place.sum(&sq) / place.count(b.len()).max(1) as f64
 }
 
 /// Largest distance of `pos` from `centre`.
@@ -365,7 +370,7 @@ pub fn chaotic_on_particles(
     units: &UnitSystem,
 ) -> (Vec<[f64; 3]>, SeedInfo) {
     let c = Chaotic { band: key_band(ic, side), alpha: ic.b_alpha, seed, rms };
-    c.on_particles(pos, centre, scale, renormalise, units)
+    c.on_particles(pos, centre, scale, renormalise, units, Placement::Whole(&crate::parallel::Serial))
 }
 
 /// The gas of a cosmological IC to seed: positions (physical, code units) about `centre`, masses,
@@ -386,12 +391,15 @@ pub struct GasSample<'a> {
 
 /// Seed field for the gas of a cosmological IC; returns B in code units and the statistics,
 /// with the SPH ∇·B of the particle field (estimator of `sph`) when the field is non-zero.
+/// `gas` is what `place` gives this rank of the one-rank order; the statistics are over all
+/// ranks' gas, bit-identical to one rank's (collective).
 pub fn seed_gas(
     ic: &IcConfig,
     sph: &SphParams,
     seed: u64,
     gas: &GasSample,
     units: &UnitSystem,
+    place: Placement,
 ) -> anyhow::Result<(Vec<[f64; 3]>, SeedInfo)> {
     check_keys(ic)?;
     let pos = gas.pos;
@@ -404,20 +412,44 @@ pub fn seed_gas(
             (vec![v; pos.len()], SeedInfo::default())
         }
         SeedField::Chaotic => {
-            let side = 2.0 * max_radius(pos, gas.centre) * 1.05 + 1e-9;
+            let side = 2.0 * place.max(max_radius(pos, gas.centre)) * 1.05 + 1e-9;
             let band = resolved_band(ic, gas.spacing, side)?;
-            let (b, mut info) =
-                Chaotic { band, alpha: ic.b_alpha, seed, rms }.on_particles(pos, gas.centre, None, true, units);
+            let chaotic = Chaotic { band, alpha: ic.b_alpha, seed, rms };
+            let (b, mut info) = chaotic.on_particles(pos, gas.centre, None, true, units, place);
             info.gas_spacing = Some(gas.spacing);
             (b, info)
         }
     };
-    info.b_rms_physical_gauss = mean_sq(&b).sqrt() * units.magnetic_gauss();
+    info.b_rms_physical_gauss = mean_sq(&b, place).sqrt() * units.magnetic_gauss();
     info.b_rms_comoving_gauss = info.b_rms_physical_gauss * gas.a * gas.a;
-    if b.iter().any(|v| *v != [0.0; 3]) {
-        info.sph_div_b = Some(sph_div_b(gas, &b, sph, info.corr_length));
+    if place.any(b.iter().any(|v| *v != [0.0; 3])) {
+        info.sph_div_b = Some(sph_div_b_of_all(gas, &b, sph, info.corr_length, place));
     }
     Ok((b, info))
+}
+
+/// [`sph_div_b`] of the gas of all ranks (`gas` and `b`: this rank's, as `place` gives them).
+/// With shares the gas is gathered onto rank 0, which measures it and sends the numbers: the
+/// diagnostic's memory is rank 0's alone, and its result one rank's bits. Collective.
+fn sph_div_b_of_all(gas: &GasSample, b: &[[f64; 3]], sph: &SphParams, l: Option<f64>, place: Placement) -> SphDivB {
+    if !place.is_shares() {
+        return sph_div_b(gas, b, sph, l);
+    }
+    let words: Vec<f64> =
+        gas.pos.iter().zip(gas.mass).zip(b).flat_map(|((p, m), b)| [p[0], p[1], p[2], *m, b[0], b[1], b[2]]).collect();
+    let result = place.on_root(words).map(|all| {
+        let (mut pos, mut mass, mut b) = (Vec::new(), Vec::new(), Vec::new());
+        for w in all.chunks_exact(7) {
+            pos.push([w[0], w[1], w[2]]);
+            mass.push(w[3]);
+            b.push([w[4], w[5], w[6]]);
+        }
+        // (rank 0's loops alone: the others are not in them)
+        let d = crate::parallel::on_own_domain(|| sph_div_b(&GasSample { pos: &pos, mass: &mass, ..*gas }, &b, sph, l));
+        vec![d.median, d.mean, d.p90, d.median_interior, d.median_l.unwrap_or(f64::NAN)]
+    });
+    let w = place.from_root(result.unwrap_or_default());
+    SphDivB { median: w[0], mean: w[1], p90: w[2], median_interior: w[3], median_l: l.map(|_| w[4]) }
 }
 
 /// h|∇·B|/|B| of the gas field `b` from the SPH density loop (its h solve and its ∇·B,
@@ -477,10 +509,11 @@ mod tests {
         let sph = SphParams::from_config(&crate::config::SphConfig::default(), 3);
         let mut ic = IcConfig { b_grid: 64, b_lambda_min_spacings: 3.0, ..IcConfig::default() };
         ic.b_kind = SeedField::Homogeneous;
-        let (bh, ih) = seed_gas(&ic, &sph, 3, &gas, &u).unwrap();
+        let whole = Placement::Whole(&crate::parallel::Serial);
+        let (bh, ih) = seed_gas(&ic, &sph, 3, &gas, &u, whole).unwrap();
         ic.b_kind = SeedField::Chaotic;
-        let (bc, ic_info) = seed_gas(&ic, &sph, 3, &gas, &u).unwrap();
-        assert!((mean_sq(&bh) / mean_sq(&bc) - 1.0).abs() < 1e-12);
+        let (bc, ic_info) = seed_gas(&ic, &sph, 3, &gas, &u, whole).unwrap();
+        assert!((mean_sq(&bh, whole) / mean_sq(&bc, whole) - 1.0).abs() < 1e-12);
         assert!((ih.b_rms_physical_gauss / 256e-9 - 1.0).abs() < 1e-12);
         assert!((ic_info.b_rms_comoving_gauss / 1e-9 - 1.0).abs() < 1e-12);
         assert!(ic_info.div_b_relative < 1e-12, "{}", ic_info.div_b_relative);
@@ -489,7 +522,7 @@ mod tests {
         // bad key pair
         ic.b_lambda_min_kpc = 30.0;
         ic.b_lambda_max_kpc = 25.0;
-        let msg = seed_gas(&ic, &sph, 3, &gas, &u).unwrap_err().to_string();
+        let msg = seed_gas(&ic, &sph, 3, &gas, &u, whole).unwrap_err().to_string();
         assert!(msg.contains("ic.b_lambda_min_kpc = 30"), "{msg}");
     }
 }

@@ -21,7 +21,8 @@ use super::{seed, site, slab, IcInfo};
 use crate::config::{Config, IcKind, ResimSelect};
 use crate::cosmology::power::PowerSpectrum;
 use crate::cosmology::Cosmology;
-use crate::parallel::Comm;
+use crate::parallel::placement::share_owner;
+use crate::parallel::{Comm, Placement, Reduce};
 use crate::particles::{Kind, Particles};
 use crate::units::{cgs, UnitSystem};
 use rayon::prelude::*;
@@ -277,8 +278,11 @@ fn resim_site(
 }
 
 /// Generate the zoom (or demo) initial conditions, the displacement grids shared over the ranks
-/// of `comm` (collective; every rank gets every particle, bit-identical for any rank count).
-pub fn generate(cfg: &Config, comm: &dyn Comm) -> anyhow::Result<(Particles, IcInfo)> {
+/// of `place` (collective). Each rank gets the particles `place` gives it of the one-rank order
+/// (gas, dark matter, boundary shells; ids from 1): every particle, or its share. Either way
+/// they, and the summary, are bit-identical to one rank's.
+pub fn generate(cfg: &Config, place: Placement) -> anyhow::Result<(Particles, IcInfo)> {
+    let comm = place.comm();
     let ic = &cfg.ic;
     let units = UnitSystem::cluster();
     if cfg.run.units != crate::config::Units::KpcMsunKms {
@@ -294,12 +298,16 @@ pub fn generate(cfg: &Config, comm: &dyn Comm) -> anyhow::Result<(Particles, IcI
     let field = LinearField::new(cfg, &grid, &power, &cosmo, a, comm);
     let lag = Lagrangian::new(&lay, ic.n_boundary)?;
     let mover = Mover { field: &field, grid: &grid, centre: field_centre, a, h_rate: cosmo.hubble_rate(a, &units) };
-    let (moved, psi_rms) = mover.move_all(&lay, &lag, comm);
+    let (moved, psi_rms) = mover.move_all(&lay, &lag, place);
     let delta_rms = density_check(&field, &grid, &power, cfg.cosmology.z_init, &mut warnings);
-    let (mut parts, box_size, centre, m_bnd) = assemble(&lay, &moved, &lag.shells);
-    crate::gravity::assign_softening_for_run(&mut parts, cfg);
+    let (mut parts, box_size, centre) = assemble(&lay, &lag, &moved, place);
+    let (counts, m_bnd) = (lag.counts(), lag.boundary_masses());
+    drop((lag, moved));
+    let mut minima = crate::gravity::mass_minima(&parts);
+    comm.all_reduce(&mut minima, Reduce::Min);
+    crate::gravity::assign_softening_for_run_with(&mut parts, cfg, minima);
     let (t_gas, d_phys) = set_gas_state(&mut parts, cfg, &lay, a, &units);
-    let seed = seed_field(&mut parts, cfg, centre, d_phys, a, &units)?;
+    let seed = seed_field(&mut parts, cfg, centre, d_phys, a, &units, place)?;
     parts.validate().map_err(|e| anyhow::anyhow!("generated ICs are invalid: {e}"))?;
     for w in &warnings {
         log::warn!("ic: {w}");
@@ -311,6 +319,7 @@ pub fn generate(cfg: &Config, comm: &dyn Comm) -> anyhow::Result<(Particles, IcI
         delta_rms,
         peak_nu,
         site,
+        counts,
         m_bnd,
         d_phys,
         box_size,
@@ -319,7 +328,7 @@ pub fn generate(cfg: &Config, comm: &dyn Comm) -> anyhow::Result<(Particles, IcI
         seed,
         warnings,
     };
-    let info = ic_info(cfg, &lay, &cosmo, &units, &parts, notes);
+    let info = ic_info(cfg, &lay, &cosmo, &units, notes);
     Ok((parts, info))
 }
 
@@ -438,6 +447,35 @@ impl Lagrangian {
         }
         Ok(Lagrangian { dm, gas, shells })
     }
+
+    /// Gas, dark-matter and boundary particles.
+    fn counts(&self) -> [usize; 3] {
+        [self.gas.len(), self.dm.len(), self.shells.iter().map(|s| s.0.len()).sum()]
+    }
+
+    /// (min, max) boundary particle mass [M☉] ((∞, 0) without boundary).
+    fn boundary_masses(&self) -> (f64, f64) {
+        self.shells.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), s| (lo.min(s.2), hi.max(s.2)))
+    }
+
+    /// Kind and mass [M☉] of particle `i` of the one-rank order (gas, DM, then shell by shell).
+    fn particle(&self, i: usize, lay: &ZoomLayout) -> (Kind, f64) {
+        let (ng, nd) = (self.gas.len(), self.dm.len());
+        if i < ng {
+            return (Kind::Gas, lay.m_gas);
+        }
+        if i < ng + nd {
+            return (Kind::DarkMatter, lay.m_dm);
+        }
+        let mut j = i - ng - nd;
+        for (pts, _, m) in &self.shells {
+            if j < pts.len() {
+                return (Kind::Boundary, *m);
+            }
+            j -= pts.len();
+        }
+        panic!("particle {i} is past the zoom's {} particles", ng + nd + self.counts()[2])
+    }
 }
 
 /// Moves Lagrangian points to their physical positions and velocities at z_init.
@@ -457,8 +495,12 @@ const MPC_KPC: f64 = 1000.0;
 /// Physical position and velocity of one particle.
 type PosVel = ([f64; 3], [f64; 3]);
 
-/// (physical position, velocity) of every particle: gas, DM, and per boundary shell.
-type Moved = (Vec<PosVel>, Vec<PosVel>, Vec<Vec<PosVel>>);
+/// (physical position, velocity) of the particles a rank keeps: the one-rank indices `range`
+/// of the order gas, DM, boundary shells.
+struct Moved {
+    range: std::ops::Range<usize>,
+    rv: Vec<PosVel>,
+}
 
 /// A Lagrangian point to move: position about the sphere centre, the side of the cube its
 /// displacement is averaged over and the samples per side of that cube.
@@ -501,37 +543,48 @@ impl Mover<'_> {
         field::cic_cell(self.grid, [self.centre[0] + q[0], 0.0, 0.0]).0[0]
     }
 
-    /// Every point moved (collective): per component, each rank moves the points whose centre
-    /// lies in its x-planes from its window of the field, and all ranks gather them. Returns
-    /// (position, velocity) and the displacement of each point.
-    fn move_points(&self, pts: &[Point], ghost: usize, comm: &dyn Comm) -> (Vec<PosVel>, Vec<[f64; 3]>) {
-        let slabs = &self.field.slabs;
+    /// The points `place` gives this rank moved (collective): per component, each rank moves
+    /// the points whose centre lies in its x-planes from its window of the field, and sends each
+    /// to the ranks that keep it. Returns the range kept, (position, velocity) and the
+    /// displacement of each point kept.
+    fn move_points(&self, pts: &[Point], ghost: usize, place: Placement) -> (Moved, Vec<[f64; 3]>) {
+        let (comm, slabs, n) = (place.comm(), &self.field.slabs, pts.len());
         let mine: Vec<usize> =
-            (0..pts.len()).filter(|&i| slabs.owner_of_plane(self.plane_of(pts[i].0)) == comm.rank()).collect();
-        let mut rv = vec![([0.0; 3], [0.0; 3]); pts.len()];
-        let mut dx = vec![[0.0; 3]; pts.len()];
+            (0..n).filter(|&i| slabs.owner_of_plane(self.plane_of(pts[i].0)) == comm.rank()).collect();
+        let range = place.range(n);
+        let mut rv = vec![([0.0; 3], [0.0; 3]); range.len()];
+        let mut dx = vec![[0.0; 3]; range.len()];
         for c in 0..3 {
             let psi1 = self.field.psi1(c, ghost, comm);
-            let words: Vec<f64> = mine
+            let words: Vec<[f64; 4]> = mine
                 .par_iter()
-                .flat_map_iter(|&i| {
+                .map(|&i| {
                     let [r, v, d] = self.phys(pts[i], c, &psi1);
                     [i as f64, r, v, d]
                 })
                 .collect();
             drop(psi1);
-            for w in comm.all_gather(&words).chunks_exact(4) {
-                let i = w[0] as usize;
+            let got = match place {
+                Placement::Whole(_) => comm.all_gather(words.as_flattened()),
+                Placement::Shares(_) => {
+                    let mut send = vec![Vec::new(); comm.size()];
+                    words.iter().for_each(|w| send[share_owner(n, w[0] as usize, comm.size())].extend(w));
+                    drop(words);
+                    comm.all_to_all_owned(send).concat()
+                }
+            };
+            for w in got.chunks_exact(4) {
+                let i = w[0] as usize - range.start;
                 (rv[i].0[c], rv[i].1[c], dx[i][c]) = (w[1], w[2], w[3]);
             }
         }
-        (rv, dx)
+        (Moved { range, rv }, dx)
     }
 
-    /// Every particle moved (collective); boundary particles get the displacement averaged over
-    /// their lattice cell (up to 6³ samples), so the large-scale tidal field is kept. Also the
-    /// rms displacement of the DM lattice.
-    fn move_all(&self, lay: &ZoomLayout, lag: &Lagrangian, comm: &dyn Comm) -> (Moved, f64) {
+    /// The particles `place` gives this rank moved (collective); boundary particles get the
+    /// displacement averaged over their lattice cell (up to 6³ samples), so the large-scale
+    /// tidal field is kept. Also the rms displacement of the DM lattice (of all ranks).
+    fn move_all(&self, lay: &ZoomLayout, lag: &Lagrangian, place: Placement) -> (Moved, f64) {
         let cell = self.grid.cell();
         let mut pts: Vec<Point> = lag.gas.iter().chain(&lag.dm).map(|q| (*q, lay.spacing, 1)).collect();
         let mut reach = lay.spacing;
@@ -542,18 +595,14 @@ impl Mover<'_> {
         }
         // a point's samples lie within s/2 of it; its CIC nodes one plane further up
         let ghost = (0.5 * reach / cell).ceil() as usize + 2;
-        let (mut rv, dx) = self.move_points(&pts, ghost, comm);
+        let (moved, dx) = self.move_points(&pts, ghost, place);
+        drop(pts);
         let (ng, nd) = (lag.gas.len(), lag.dm.len());
-        let psi_rms =
-            (dx[ng..ng + nd].iter().map(|d| d.iter().map(|c| c * c).sum::<f64>()).sum::<f64>() / nd as f64).sqrt();
-        let mut bnd = Vec::new();
-        let mut rest = rv.split_off(ng + nd);
-        for (shell, _, _) in &lag.shells {
-            let tail = rest.split_off(shell.len());
-            bnd.push(std::mem::replace(&mut rest, tail));
-        }
-        let dm = rv.split_off(ng);
-        ((rv, dm, bnd), psi_rms)
+        let dm: Vec<f64> = (moved.range.start.max(ng)..moved.range.end.min(ng + nd))
+            .map(|i| dx[i - moved.range.start].iter().map(|c| c * c).sum::<f64>())
+            .collect();
+        let psi_rms = (place.sum(&dm) / nd as f64).sqrt();
+        (moved, psi_rms)
     }
 }
 
@@ -571,37 +620,19 @@ fn density_check(field: &LinearField, grid: &Grid, power: &PowerSpectrum, z: f64
     delta_rms
 }
 
-/// The particles (gas, DM, boundary; ids from 1, masses in code units) with the sphere centre
-/// placed at the middle of a box holding every particle. Returns them, the box side, the
-/// centre and the (min, max) boundary particle mass [M☉] ((∞, 0) without boundary).
-fn assemble(
-    lay: &ZoomLayout,
-    moved: &Moved,
-    shells: &[(Vec<[f64; 3]>, f64, f64)],
-) -> (Particles, f64, [f64; 3], (f64, f64)) {
-    let (gas, dm, bnd) = moved;
-    let extent = gas
-        .iter()
-        .chain(dm)
-        .chain(bnd.iter().flatten())
-        .map(|(r, _)| r.iter().fold(0.0f64, |m, c| m.max(c.abs())))
-        .fold(0.0, f64::max);
-    let box_size = (2.0 * extent * 1.02).ceil();
+/// The particles a rank keeps (gas, DM, boundary; ids from 1 in the one-rank order, masses in
+/// code units) with the sphere centre placed at the middle of a box holding every particle of
+/// all ranks. Returns them, the box side and the centre. Collective.
+fn assemble(lay: &ZoomLayout, lag: &Lagrangian, moved: &Moved, place: Placement) -> (Particles, f64, [f64; 3]) {
+    let extent = moved.rv.iter().map(|(r, _)| r.iter().fold(0.0f64, |m, c| m.max(c.abs()))).fold(0.0, f64::max);
+    let box_size = (2.0 * place.max(extent) * 1.02).ceil();
     let c = [0.5 * box_size; 3];
     let mut parts = Particles::new(3);
-    let mut id = 1u64;
-    let mut push = |parts: &mut Particles, kind: Kind, m_msun: f64, (r, v): &([f64; 3], [f64; 3])| {
-        parts.push(kind, id, m_code(m_msun), [r[0] + c[0], r[1] + c[1], r[2] + c[2]], *v);
-        id += 1;
-    };
-    gas.iter().for_each(|x| push(&mut parts, Kind::Gas, lay.m_gas, x));
-    dm.iter().for_each(|x| push(&mut parts, Kind::DarkMatter, lay.m_dm, x));
-    let mut m_bnd = (f64::INFINITY, 0.0f64);
-    for (sh, (_, _, m)) in bnd.iter().zip(shells) {
-        m_bnd = (m_bnd.0.min(*m), m_bnd.1.max(*m));
-        sh.iter().for_each(|x| push(&mut parts, Kind::Boundary, *m, x));
+    for (i, (r, v)) in moved.range.clone().zip(&moved.rv) {
+        let (kind, m_msun) = lag.particle(i, lay);
+        parts.push(kind, i as u64 + 1, m_code(m_msun), [r[0] + c[0], r[1] + c[1], r[2] + c[2]], *v);
     }
-    (parts, box_size, c, m_bnd)
+    (parts, box_size, c)
 }
 
 /// M☉ → code mass (10¹⁰ M☉).
@@ -627,7 +658,9 @@ fn set_gas_state(parts: &mut Particles, cfg: &Config, lay: &ZoomLayout, a: f64, 
     (t_gas, d_phys)
 }
 
-/// The seed magnetic field of the gas (`ic.b_kind`), from its own seed stream.
+/// The seed magnetic field of the gas (`ic.b_kind`), from its own seed stream (collective:
+/// its statistics are over the gas of all ranks).
+#[allow(clippy::too_many_arguments)]
 fn seed_field(
     parts: &mut Particles,
     cfg: &Config,
@@ -635,11 +668,12 @@ fn seed_field(
     spacing: f64,
     a: f64,
     units: &UnitSystem,
+    place: Placement,
 ) -> anyhow::Result<seed::SeedInfo> {
     let ng = parts.n_gas();
     let gas = seed::GasSample { pos: &parts.pos[..ng], mass: &parts.mass[..ng], centre, spacing, a };
     let sph = crate::sph::SphParams::from_config(&cfg.sph, 3);
-    let (b, seed_info) = seed::seed_gas(&cfg.ic, &sph, cfg.run.seed ^ 0xB0B0_B0B0, &gas, units)?;
+    let (b, seed_info) = seed::seed_gas(&cfg.ic, &sph, cfg.run.seed ^ 0xB0B0_B0B0, &gas, units, place)?;
     parts.gas.b = b;
     Ok(seed_info)
 }
@@ -652,6 +686,8 @@ struct Notes<'a> {
     delta_rms: f64,
     peak_nu: Option<f64>,
     site: Option<site::Site>,
+    /// Gas, dark-matter and boundary particles of all ranks.
+    counts: [usize; 3],
     m_bnd: (f64, f64),
     d_phys: f64,
     box_size: f64,
@@ -662,22 +698,15 @@ struct Notes<'a> {
 }
 
 /// The IC summary (`frozenflux info`, the run log) of generated zoom ICs.
-fn ic_info(
-    cfg: &Config,
-    lay: &ZoomLayout,
-    cosmo: &Cosmology,
-    units: &UnitSystem,
-    parts: &Particles,
-    n: Notes,
-) -> IcInfo {
+fn ic_info(cfg: &Config, lay: &ZoomLayout, cosmo: &Cosmology, units: &UnitSystem, n: Notes) -> IcInfo {
     let ic = &cfg.ic;
     let z = cfg.cosmology.z_init;
     let a = 1.0 / (1.0 + z);
     IcInfo {
         kind: if ic.kind == IcKind::Demo { "demo".into() } else { "zoom".into() },
-        n_gas: parts.n_gas(),
-        n_dm: parts.count(Kind::DarkMatter),
-        n_boundary: parts.count(Kind::Boundary),
+        n_gas: n.counts[0],
+        n_dm: n.counts[1],
+        n_boundary: n.counts[2],
         mass_gas: m_code(lay.m_gas),
         mass_dm: m_code(lay.m_dm),
         mass_boundary: if n.m_bnd.1 > 0.0 { Some((m_code(n.m_bnd.0), m_code(n.m_bnd.1))) } else { None },

@@ -35,7 +35,7 @@ use crate::gravity::{assign_softening, solver_from_config};
 use crate::gravity::{DomainGravity, TreeParams};
 use crate::io::checkpoint::Record;
 use crate::parallel::domain::{Cube, Domain};
-use crate::parallel::{Comm, Pack, Reduce};
+use crate::parallel::{chained_sum, share_of, Comm, Pack, Reduce};
 use crate::particles::{Kind, Particles};
 use crate::tree::Boundary;
 use std::borrow::Cow;
@@ -233,14 +233,6 @@ impl Columns for Rebuild<'_> {
     }
 }
 
-/// The one-rank indices of rank `rank`'s share of `n` particles among `ranks`: consecutive
-/// pieces in rank order, their sizes differing by one at most (the first `n % ranks` one larger).
-pub fn share_of(n: usize, rank: usize, ranks: usize) -> std::ops::Range<usize> {
-    let (each, extra) = (n / ranks, n % ranks);
-    let start = rank * each + rank.min(extra);
-    start..start + each + usize::from(rank < extra)
-}
-
 /// The particles and gas particles of all ranks, after checking that the shares (this rank's:
 /// `n` particles, `ng` of them gas, from one-rank index `first`) follow each other in rank order
 /// and that all the gas comes before the rest. Every rank gets the same answer. Collective.
@@ -261,18 +253,6 @@ fn shares_in_order(comm: &dyn Comm, first: u64, n: usize, ng: usize) -> Result<(
         (next, gas) = (next + n as u64, gas + ng);
     }
     Ok((next as usize, gas))
-}
-
-/// The sum of every rank's `values` in one-rank order (rank 0's first, each added in turn as
-/// one rank's `iter().sum()` adds them), so it is one rank's sum bit for bit. Collective: one
-/// all-gather of a word per rank.
-fn chained_sum(comm: &dyn Comm, values: &[f64]) -> f64 {
-    let mut carry = 0.0;
-    for r in 0..comm.size() {
-        let mine = if r == comm.rank() { values.iter().fold(carry, |s, &m| s + m) } else { 0.0 };
-        carry = comm.all_gather(&[mine])[r];
-    }
-    carry
 }
 
 /// Gathers each column read from this rank's particles (a collective per column) and, where
@@ -1242,17 +1222,6 @@ mod tests {
                 Some(IntegrateError::Overlap { a, b, .. }) => assert_eq!((a.min(b), a.max(b)), (3, 200)),
                 other => panic!("expected the overlap of particles 3 and 200, got {other:?}"),
             }
-        }
-    }
-
-    #[test]
-    fn shares_are_consecutive_and_even() {
-        for (n, ranks) in [(0, 2), (5, 3), (216, 3), (7, 7), (3, 5)] {
-            let shares: Vec<_> = (0..ranks).map(|r| share_of(n, r, ranks)).collect();
-            assert_eq!(shares[0].start, 0);
-            assert_eq!(shares[ranks - 1].end, n);
-            assert!(shares.windows(2).all(|w| w[0].end == w[1].start), "{shares:?}");
-            assert!(shares.iter().all(|s| s.len() == n / ranks || s.len() == n / ranks + 1), "{shares:?}");
         }
     }
 }

@@ -61,8 +61,8 @@ use frame::SphView;
 pub use frame::{Comoving, HubbleFlow};
 
 mod domains;
+pub use crate::parallel::share_of;
 pub use domains::selfcheck as selfcheck_domains;
-pub use domains::share_of;
 mod frame;
 mod loops;
 use loops::Loops;

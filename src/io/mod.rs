@@ -250,19 +250,17 @@ fn read_any_kind(path: &Path) -> Result<FileKind, IoError> {
 }
 
 /// [`read_any`] of the particles `share(n)` of a file of `n` particles (in the order of a whole
-/// read), and the range: a GADGET binary is read by ranges ([`gadget1::read_share`]), an HDF5
-/// file is read whole and then cut.
+/// read), and the range. Both formats are read by ranges: a GADGET binary by its records'
+/// byte ranges ([`gadget1::read_share`]), an HDF5 file by the rows of each dataset
+/// ([`snapshot::read_snapshot_share`]).
 pub fn read_any_share(
     path: &Path,
     share: impl FnOnce(usize) -> std::ops::Range<usize>,
 ) -> Result<(Particles, SnapshotMeta, std::ops::Range<usize>), IoError> {
-    if read_any_kind(path)? == FileKind::Gadget {
-        return gadget1::read_share(path, share);
+    match read_any_kind(path)? {
+        FileKind::Gadget => gadget1::read_share(path, share),
+        FileKind::Hdf5 => snapshot::read_snapshot_share(path, share),
     }
-    let (mut p, meta) = read_any(path)?;
-    let range = share(p.len());
-    p.keep_range(range.clone());
-    Ok((p, meta, range))
 }
 
 #[cfg(test)]

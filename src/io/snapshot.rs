@@ -13,6 +13,7 @@ use crate::particles::{Kind, Particles};
 use crate::units::{cgs, UnitSystem};
 use hdf5_pure::{AttrValue, File, FileBuilder};
 use std::collections::HashMap;
+use std::ops::Range;
 use std::path::Path;
 
 /// How one stored quantity relates to the internal (physical) value.
@@ -306,7 +307,41 @@ pub fn decode_bytes(bytes: Vec<u8>) -> Result<(Particles, SnapshotMeta), String>
     decode(&file)
 }
 
+/// [`read_snapshot`] of the particles `share` picks of the one-rank order (gas, dark matter,
+/// boundary; `share(n)` of the file's `n`): only their rows of each dataset are read, from a
+/// file opened for streaming (not buffered whole), so a rank's memory is that of its share.
+/// Every dataset's size is checked, on every rank alike. Returns the range too.
+pub fn read_snapshot_share(
+    path: &Path,
+    share: impl FnOnce(usize) -> Range<usize>,
+) -> Result<(Particles, SnapshotMeta, Range<usize>), IoError> {
+    let corrupt = |detail: String| IoError::Corrupt { file: path.to_path_buf(), detail };
+    let file = File::open_streaming(path).map_err(|e| corrupt(format!("cannot open as HDF5: {e}")))?;
+    let mut out = decode_share(&file, share).map_err(corrupt)?;
+    out.1.source = format!("HDF5 {}", path.display());
+    Ok(out)
+}
+
 fn decode(file: &File) -> Result<(Particles, SnapshotMeta), String> {
+    decode_share(file, |n| 0..n).map(|(p, meta, _)| (p, meta))
+}
+
+/// The rows of a dataset of `n` particles × `width` values to read for particles `lo..hi`:
+/// (first row, rows). Checks the dataset's size; a flat (n·width) dataset is read in flat rows.
+fn rows_of(ds: &hdf5_pure::Dataset, n: usize, width: usize, (lo, hi): (usize, usize)) -> Result<(u64, u64), String> {
+    let shape = ds.shape().map_err(|e| e.to_string())?;
+    let total: u64 = shape.iter().product();
+    if total != (n * width) as u64 {
+        return Err(format!("has {total} values, expected {} for {n} particles", n * width));
+    }
+    let per_row = if shape.first() == Some(&(n as u64)) { 1 } else { width };
+    Ok(((lo * per_row) as u64, ((hi - lo) * per_row) as u64))
+}
+
+fn decode_share(
+    file: &File,
+    share: impl FnOnce(usize) -> Range<usize>,
+) -> Result<(Particles, SnapshotMeta, Range<usize>), String> {
     let hdr = file.group("Header").map_err(|e| format!("no /Header group ({e}): not a GADGET-layout snapshot"))?;
     let ha = hdr.attrs().map_err(|e| format!("/Header attributes unreadable: {e}"))?;
     let get = |k: &str| ha.get(k).and_then(attr_f64);
@@ -358,11 +393,19 @@ fn decode(file: &File) -> Result<(Particles, SnapshotMeta), String> {
 
     let mut p = Particles::new(dim);
     let mut dm_extra = false;
-    for t in 0..npart.len().min(6) {
+    let types = npart.len().min(6);
+    let range = share(npart[..types].iter().map(|&n| n as usize).sum());
+    let mut offset = 0;
+    for t in 0..types {
         let n = npart[t] as usize;
+        // this type's particles of the share: lo..hi of its n
+        let (o, lo, hi) =
+            (offset, range.start.clamp(offset, offset + n) - offset, range.end.clamp(offset, offset + n) - offset);
+        offset += n;
         if n == 0 {
             continue;
         }
+        let count = hi - lo;
         let kind = match t {
             0 => Kind::Gas,
             1 => Kind::DarkMatter,
@@ -375,13 +418,10 @@ fn decode(file: &File) -> Result<(Particles, SnapshotMeta), String> {
         let g = file.group(&gname).map_err(|e| format!("NumPart_ThisFile[{t}] = {n} but /{gname} is missing ({e})"))?;
         let read = |name: &str, width: usize| -> Result<Option<Vec<f64>>, String> {
             let Ok(ds) = g.dataset(name) else { return Ok(None) };
-            let v = ds.read_f64().map_err(|e| format!("/{gname}/{name}: {e}"))?;
-            if v.len() != n * width {
-                return Err(format!(
-                    "/{gname}/{name} has {} values, expected {} for {n} particles",
-                    v.len(),
-                    n * width
-                ));
+            let (first, rows) = rows_of(&ds, n, width, (lo, hi)).map_err(|e| format!("/{gname}/{name} {e}"))?;
+            let v = ds.read_f64_rows(first, rows).map_err(|e| format!("/{gname}/{name}: {e}"))?;
+            if v.len() != count * width {
+                return Err(format!("/{gname}/{name}: read {} values for {count} particles of {width}", v.len()));
             }
             // Convert stored → internal physical with the dataset's own scaling attributes when present.
             let attrs = ds.attrs().unwrap_or_default();
@@ -397,26 +437,29 @@ fn decode(file: &File) -> Result<(Particles, SnapshotMeta), String> {
             Ok(Some(if f == 1.0 { v } else { v.into_iter().map(|x| x * f).collect() }))
         };
         let pos = read("Coordinates", 3)?.ok_or(format!("/{gname}/Coordinates missing"))?;
-        let vel = read("Velocities", 3)?.unwrap_or_else(|| vec![0.0; 3 * n]);
+        let vel = read("Velocities", 3)?.unwrap_or_else(|| vec![0.0; 3 * count]);
         let ids: Vec<u64> = match g.dataset("ParticleIDs") {
-            Ok(ds) => ds.read_u64().map_err(|e| format!("/{gname}/ParticleIDs: {e}"))?,
-            Err(_) => (0..n as u64).map(|i| i + p.len() as u64 + 1).collect(),
+            Ok(ds) => {
+                let (first, rows) = rows_of(&ds, n, 1, (lo, hi)).map_err(|e| format!("/{gname}/ParticleIDs {e}"))?;
+                ds.read_u64_rows(first, rows).map_err(|e| format!("/{gname}/ParticleIDs: {e}"))?
+            }
+            Err(_) => (lo..hi).map(|i| (o + i) as u64 + 1).collect(),
         };
-        if ids.len() != n {
-            return Err(format!("/{gname}/ParticleIDs has {} values, expected {n}", ids.len()));
+        if ids.len() != count {
+            return Err(format!("/{gname}/ParticleIDs: read {} values for {count} particles", ids.len()));
         }
         let masses = match read("Masses", 1)? {
             Some(m) => m,
             None => {
-                let m = mass_table.get(t).copied().unwrap_or(0.0) / hub;
-                if m <= 0.0 {
-                    return Err(format!("/{gname} has no Masses dataset and MassTable[{t}] is {m}"));
+                let mass = mass_table.get(t).copied().unwrap_or(0.0) / hub;
+                if mass <= 0.0 {
+                    return Err(format!("/{gname} has no Masses dataset and MassTable[{t}] is {mass}"));
                 }
-                vec![m; n]
+                vec![mass; count]
             }
         };
         let start = p.len();
-        for i in 0..n {
+        for i in 0..count {
             p.push(
                 kind,
                 ids[i],
@@ -428,25 +471,25 @@ fn decode(file: &File) -> Result<(Particles, SnapshotMeta), String> {
         if kind == Kind::Gas {
             let gas = &mut p.gas;
             if let Some(u) = read("InternalEnergy", 1)? {
-                gas.u[start..start + n].copy_from_slice(&u);
+                gas.u[start..start + count].copy_from_slice(&u);
             }
             if let Some(r) = read("Density", 1)? {
-                gas.rho[start..start + n].copy_from_slice(&r);
+                gas.rho[start..start + count].copy_from_slice(&r);
             }
             if let Some(h) = read("SmoothingLength", 1)? {
-                for i in 0..n {
+                for i in 0..count {
                     gas.h[start + i] = 0.5 * h[i];
                 }
             }
             if let Some(b) = read("MagneticField", 3)? {
                 let bg = units.magnetic_gauss();
-                for i in 0..n {
+                for i in 0..count {
                     gas.b[start + i] = [b[3 * i] / bg, b[3 * i + 1] / bg, b[3 * i + 2] / bg];
                 }
             }
             if let Some(d) = read("DivergenceOfMagneticField", 1)? {
                 let f = units.length_cm / units.magnetic_gauss();
-                for i in 0..n {
+                for i in 0..count {
                     gas.div_b[start + i] = d[i] * f;
                 }
             }
@@ -468,12 +511,12 @@ fn decode(file: &File) -> Result<(Particles, SnapshotMeta), String> {
         params,
         source: "HDF5".into(),
     };
-    Ok((p, meta))
+    Ok((p, meta, range))
 }
 
 /// Whether a snapshot file contains a magnetic field for its gas.
 pub fn has_magnetic_field(path: &Path) -> bool {
-    File::open(path).ok().and_then(|f| f.dataset("PartType0/MagneticField").ok()).is_some()
+    File::open_streaming(path).ok().and_then(|f| f.dataset("PartType0/MagneticField").ok()).is_some()
 }
 
 #[cfg(test)]
@@ -512,6 +555,49 @@ pub(crate) mod tests {
             SnapshotMeta { time: 0.2, units: UnitSystem::dimensionless(), ..SnapshotMeta::default() }
         };
         (p, meta)
+    }
+
+    /// A share of a snapshot on disk, read by rows of each dataset from a streamed file, is the
+    /// whole read's particles of that range bit for bit, for cuts inside and across the types,
+    /// empty ones included; and a dataset of the wrong size is an error for any share.
+    #[test]
+    fn shares_read_from_disk_are_the_whole_read_in_pieces() {
+        let dir = tempfile::tempdir().unwrap();
+        for cosmo in [false, true] {
+            let (p, meta) = sample(cosmo);
+            let path = dir.path().join(format!("s{cosmo}.hdf5"));
+            write_snapshot(&path, &p, &meta).unwrap();
+            let (whole, wmeta) = read_snapshot(&path).unwrap();
+            let n = whole.len();
+            for cut in [vec![0, n], vec![0, 3, n], vec![0, 5, 5, 8, n], vec![0, 2, 7, n], vec![0, 0, n]] {
+                for w in cut.windows(2) {
+                    let (q, m, r) = read_snapshot_share(&path, |total| {
+                        assert_eq!(total, n);
+                        w[0]..w[1]
+                    })
+                    .unwrap();
+                    let mut want = whole.clone();
+                    want.keep_range(w[0]..w[1]);
+                    assert_eq!((r, &m), (w[0]..w[1], &wmeta));
+                    assert_eq!(q, want, "cosmo {cosmo}: particles {w:?}");
+                }
+            }
+        }
+        // a file whose PartType0 holds 3 positions for 2 particles: refused for every share
+        let mut fb = FileBuilder::new();
+        let mut header = fb.create_group("Header");
+        header.set_attr("NumPart_ThisFile", AttrValue::U32Array(vec![2, 0, 0, 0, 0, 0]));
+        header.set_attr("MassTable", AttrValue::F64Array(vec![1.0; 6]));
+        fb.add_group(header.finish());
+        let mut g = fb.create_group("PartType0");
+        g.create_dataset("Coordinates").with_f64_data(&[0.0; 9]).with_shape(&[3, 3]);
+        fb.add_group(g.finish());
+        let path = dir.path().join("bad.hdf5");
+        std::fs::write(&path, fb.finish().unwrap()).unwrap();
+        for share in [0..0, 0..1, 1..2, 0..2] {
+            let err = read_snapshot_share(&path, |_| share.clone()).unwrap_err().to_string();
+            assert!(err.contains("/PartType0/Coordinates has 9 values, expected 6 for 2 particles"), "{err}");
+        }
     }
 
     #[test]

@@ -21,6 +21,9 @@ pub mod mpi;
 
 pub mod domain;
 pub mod local;
+pub mod placement;
+
+pub use placement::{chained_sum, share_of, Placement};
 
 use rayon::prelude::*;
 use std::sync::OnceLock;
