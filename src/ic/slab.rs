@@ -164,8 +164,10 @@ impl Slabs {
     }
 
     /// This rank's x-planes `own` (from [`Slabs::to_real`]) with `ghost` planes each side
-    /// fetched from their owners (collective; only the ghost planes travel).
-    pub fn window(&self, comm: &dyn Comm, own: Vec<f64>, ghost: usize) -> Window {
+    /// fetched from their owners (collective; only the ghost planes travel). The window is made
+    /// in `own`'s buffer (grown, its planes moved up past the lower ghosts), so the slab is not
+    /// held twice.
+    pub fn window(&self, comm: &dyn Comm, mut own: Vec<f64>, ghost: usize) -> Window {
         let (n, plane) = (self.n, self.n * self.n);
         let mine = self.x_range();
         let (first, count) = self.window_planes(self.rank, ghost);
@@ -186,19 +188,19 @@ impl Slabs {
             })
             .collect();
         let got = comm.all_to_all_owned(send);
+        // the own planes are consecutive in the window (window_planes), from plane `below`
+        let below = (mine.start + n - first) % n;
+        let own_len = own.len();
+        own.reserve_exact(count * plane - own_len);
+        own.resize(count * plane, 0.0);
+        own.copy_within(0..own_len, below * plane);
         let mut cursor = vec![0usize; got.len()];
-        let mut data = Vec::with_capacity(count * plane);
-        for g in (0..count).map(|l| (first + l) % n) {
-            if mine.contains(&g) {
-                let l = g - mine.start;
-                data.extend_from_slice(&own[l * plane..(l + 1) * plane]);
-                continue;
-            }
-            let p = self.owner_of_plane(g);
-            data.extend_from_slice(&got[p][cursor[p]..cursor[p] + plane]);
+        for l in (0..count).filter(|l| !mine.contains(&((first + l) % n))) {
+            let p = self.owner_of_plane((first + l) % n);
+            own[l * plane..(l + 1) * plane].copy_from_slice(&got[p][cursor[p]..cursor[p] + plane]);
             cursor[p] += plane;
         }
-        Window { n, first, planes: count, data }
+        Window { n, first, planes: count, data: own }
     }
 }
 
