@@ -307,8 +307,8 @@ struct Initial {
 
 /// Initial particles, cosmological frame and periodic box side of a fresh (not restarted) run.
 /// With `share` (a run cut among the ranks) each rank keeps only its share of the one-rank
-/// order ([`crate::integrate::share_of`]): an IC file is read by ranges (GADGET binaries; an
-/// HDF5 file is read whole, then cut), and what depends on every particle (the softenings'
+/// order ([`crate::integrate::share_of`]): an IC file is read by ranges, generated ICs are
+/// made by shares ([`crate::ic::generate_share`]), and what depends on every particle (the softenings'
 /// mass scale, the field check) is reduced over the ranks.
 fn initial_state(cfg: &Config, opts: &RunOptions, units: &UnitSystem, periodic: bool, share: bool) -> Result<Initial> {
     let world = crate::parallel::world();
