@@ -24,6 +24,7 @@ use crate::ic::IcInfo;
 use crate::integrate::EnergyRow;
 use crate::integrate::{Boundary, Comoving, HubbleFlow, IntegrateError, Integrator};
 use crate::io::{self, SnapshotMeta};
+use crate::parallel::Placement;
 use crate::particles::Particles;
 use crate::progress::Progress;
 use crate::units::UnitSystem;
@@ -312,7 +313,7 @@ struct Initial {
 /// mass scale, the field check) is reduced over the ranks.
 fn initial_state(cfg: &Config, opts: &RunOptions, units: &UnitSystem, periodic: bool, share: bool) -> Result<Initial> {
     let world = crate::parallel::world();
-    let keep = |n: usize| if share { crate::integrate::share_of(n, world.rank(), world.size()) } else { 0..n };
+    let place = if share { Placement::Shares(world) } else { Placement::Whole(world) };
     let mut box_size = cfg.gravity.box_size;
     let (mut particles, frame, first) = match cfg.ic.kind {
         IcKind::File => {
@@ -323,8 +324,8 @@ fn initial_state(cfg: &Config, opts: &RunOptions, units: &UnitSystem, periodic: 
                 );
             }
             let path = opts.base_dir.join(&cfg.ic.file);
-            let (mut p, mut meta, range) = io::read_any_share(&path, keep)?;
-            let total = sum_over_world(p.len());
+            let (mut p, mut meta, range) = io::read_any_share(&path, |n| place.range(n))?;
+            let total = place.count(p.len());
             log::info!("read {total} particles from {} ({})", path.display(), meta.source);
             if periodic {
                 // The file's h-units (GADGET kpc/h, 1e10 Msun/h) with the run's h.
@@ -333,7 +334,7 @@ fn initial_state(cfg: &Config, opts: &RunOptions, units: &UnitSystem, periodic: 
                 if box_size <= 0.0 {
                     box_size = file_box;
                 }
-                set_initial_gas_energy(&mut p, cfg, units);
+                set_initial_gas_energy(&mut p, cfg, units, place);
             }
             (p, None, share.then_some(range.start as u64))
         }
@@ -365,17 +366,10 @@ fn initial_state(cfg: &Config, opts: &RunOptions, units: &UnitSystem, periodic: 
     Ok(Initial { particles, frame, box_size, first })
 }
 
-/// The particles of all ranks when each holds a share (collective).
-fn sum_over_world(n: usize) -> usize {
-    let mut x = [n as f64];
-    crate::parallel::world().all_reduce(&mut x, crate::parallel::Reduce::Sum);
-    x[0] as usize
-}
-
 /// [`crate::mhd::check_field`] of the initial field of all ranks' particles (each checks its
 /// own gas, the largest |B| is found over all; replicated ranks find their common one). Collective.
 fn check_initial_field(p: &Particles, units: &UnitSystem) -> Result<()> {
-    if sum_over_world(p.n_gas()) == 0 {
+    if !crate::parallel::world().any(p.n_gas() > 0) {
         Err(crate::mhd::FieldError::NoGas)?;
     }
     let (bmax, id) = crate::mhd::field_peak(p)?;
@@ -854,8 +848,8 @@ fn analyse_run(cfg: &Config, out: &Path, n_outputs: usize) -> Result<()> {
 /// Gas with u = 0 in a periodic-box IC file (GADGET-2's convention) gets the temperature
 /// `ic.t_init_k` (GADGET-2's InitGasTemp; 0 = the CMB-coupled/adiabatic temperature at z_init),
 /// with the neutral mean molecular weight 4/(1 + 3 X), X = 0.76, below 10⁴ K (ionised above).
-/// Collective (the count logged is of all ranks).
-fn set_initial_gas_energy(p: &mut Particles, cfg: &Config, units: &UnitSystem) {
+/// Collective (the count logged is of all ranks' particles, which `p` holds as `place` says).
+fn set_initial_gas_energy(p: &mut Particles, cfg: &Config, units: &UnitSystem, place: Placement) {
     let t = if cfg.ic.t_init_k > 0.0 {
         cfg.ic.t_init_k
     } else {
@@ -871,7 +865,7 @@ fn set_initial_gas_energy(p: &mut Particles, cfg: &Config, units: &UnitSystem) {
             set += 1;
         }
     }
-    let set = sum_over_world(set); // (of all ranks' shares; collective)
+    let set = place.count(set); // (of all ranks' particles; collective)
     if set > 0 {
         log::info!("{set} gas particles without u get T = {t} K (u = {u:.4e} code units)");
     }

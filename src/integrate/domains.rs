@@ -35,7 +35,7 @@ use crate::gravity::{assign_softening, solver_from_config};
 use crate::gravity::{DomainGravity, TreeParams};
 use crate::io::checkpoint::Record;
 use crate::parallel::domain::{Cube, Domain};
-use crate::parallel::{chained_sum, share_of, Comm, Pack, Reduce};
+use crate::parallel::{share_of, Comm, Pack, Placement, Reduce};
 use crate::particles::{Kind, Particles};
 use crate::tree::Boundary;
 use std::borrow::Cow;
@@ -366,8 +366,8 @@ impl Integrator {
                 // the one-rank TreePM sums the masses in this order at every call
                 let long = match spec {
                     DomainGravity::TreePm(prm) => {
-                        let m_tot =
-                            if share.is_some() { chained_sum(comm, &self.p.mass) } else { self.p.mass.iter().sum() };
+                        let place = if share.is_some() { Placement::Shares(comm) } else { Placement::Whole(comm) };
+                        let m_tot = place.sum(&self.p.mass);
                         Some(CutLongRange::new(prm, comm, m_tot))
                     }
                     DomainGravity::Tree(_) => None,
