@@ -261,7 +261,23 @@ struct AnalyseFlags {
     as_z0: bool,
 }
 
+/// Fix glibc malloc's mmap threshold at 1 MiB (unless `MALLOC_MMAP_THRESHOLD_` is set). By
+/// default glibc raises the threshold to the size of each large block freed, so the next large
+/// arrays of a run (trees, per-step buffers) come from the heap, whose freed fragments stay
+/// resident: `lcdm_gas` peaked at 59.6 MB RSS for a 47.1 MB heap, 56.9 MB with the threshold fixed,
+/// at ~1% more system time (pages of large blocks are faulted in again after each free).
+fn fix_malloc_mmap_threshold() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    if std::env::var_os("MALLOC_MMAP_THRESHOLD_").is_none() {
+        // SAFETY: mallopt only sets an allocator parameter; called before any thread starts.
+        unsafe {
+            libc::mallopt(libc::M_MMAP_THRESHOLD, 1 << 20);
+        }
+    }
+}
+
 fn main() {
+    fix_malloc_mmap_threshold();
     let cli = Cli::parse();
     // MPI first (when started by mpirun): every rank but 0 logs errors only (rank 0 speaks for all)
     let session = frozenflux::parallel::start().unwrap_or_else(|e| {
@@ -382,11 +398,8 @@ fn dispatch(cmd: Cmd, quiet: bool) -> Result<()> {
             }
             let meta = frozenflux::run::ic_snapshot_meta(&cfg, &info);
             let frame = frozenflux::run::ic_frame(&cfg, &info);
-            let moved = frame.map(|(f, hr)| frozenflux::run::snapshot_frame(&p, &f, f.a_init, hr));
-            let stored = match &moved {
-                Some((pos, vel)) => frozenflux::io::Stored { p: &p, pos, vel },
-                None => (&p).into(),
-            };
+            let moved = frame.map(|(f, hr)| frozenflux::run::snapshot_frame(&f, f.a_init, hr));
+            let stored = frozenflux::io::Stored { p: &p, frame: moved.as_ref().map(|f| f as frozenflux::io::FrameMap) };
             frozenflux::io::write_stored(&out, stored, &meta)?;
             println!("wrote {}", out.display());
             Ok(())

@@ -29,6 +29,29 @@ impl Kind {
     }
 }
 
+/// A particle's position and velocity (e.g. mapped into another frame).
+pub type PosVel = ([f64; 3], [f64; 3]);
+
+/// One column of a particle set, whatever its element type (see `Particles::each_column`).
+trait Column {
+    /// Keep only the elements `r` and give back the memory of the others.
+    fn keep(&mut self, r: &std::ops::Range<usize>);
+    /// Give back the spare capacity.
+    fn shrink(&mut self);
+}
+
+impl<T> Column for Vec<T> {
+    fn keep(&mut self, r: &std::ops::Range<usize>) {
+        self.truncate(r.end);
+        self.drain(..r.start);
+        self.shrink_to_fit();
+    }
+
+    fn shrink(&mut self) {
+        self.shrink_to_fit();
+    }
+}
+
 /// Fields carried only by gas particles; each vector has length `n_gas`.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct GasFields {
@@ -180,28 +203,34 @@ impl Particles {
     /// first) and give back the memory of the others: a rank's share of a set every rank
     /// holds. Panics if `range` reaches past the end.
     pub fn keep_range(&mut self, range: std::ops::Range<usize>) {
-        fn keep<T>(v: &mut Vec<T>, r: &std::ops::Range<usize>) {
-            v.truncate(r.end);
-            v.drain(..r.start);
-            v.shrink_to_fit();
-        }
         assert!(range.start <= range.end && range.end <= self.len(), "range {range:?} of {} particles", self.len());
         let ng = self.n_gas();
         let gas = range.start.min(ng)..range.end.min(ng);
-        keep(&mut self.kind, &range);
-        keep(&mut self.id, &range);
-        keep(&mut self.mass, &range);
-        keep(&mut self.pos, &range);
-        keep(&mut self.vel, &range);
-        keep(&mut self.acc, &range);
-        keep(&mut self.pot, &range);
-        keep(&mut self.softening, &range);
+        self.each_column(&mut |c| c.keep(&range), &mut |c| c.keep(&gas));
+    }
+
+    /// Give back every column's spare capacity (pushing grows a column to the next power of two:
+    /// up to twice its length, e.g. for generated ICs).
+    pub fn shrink_to_fit(&mut self) {
+        self.each_column(&mut |c| c.shrink(), &mut |c| c.shrink());
+    }
+
+    /// `all` on every column that every kind has, `gas` on every gas column.
+    fn each_column(&mut self, all: &mut dyn FnMut(&mut dyn Column), gas: &mut dyn FnMut(&mut dyn Column)) {
+        all(&mut self.kind);
+        all(&mut self.id);
+        for v in [&mut self.mass, &mut self.pot, &mut self.softening] {
+            all(v);
+        }
+        for v in [&mut self.pos, &mut self.vel, &mut self.acc] {
+            all(v);
+        }
         let g = &mut self.gas;
         for v in [&mut g.u, &mut g.du_dt, &mut g.rho, &mut g.h, &mut g.div_b, &mut g.div_v, &mut g.curl_v, &mut g.psi] {
-            keep(v, &gas);
+            gas(v);
         }
-        keep(&mut g.b, &gas);
-        keep(&mut g.db_dt, &gas);
+        gas(&mut g.b);
+        gas(&mut g.db_dt);
     }
 
     /// Append one particle; gas must be pushed before any other kind (order is checked).

@@ -86,16 +86,19 @@ pub fn unit_system(cfg: &Config) -> UnitSystem {
     }
 }
 
-/// Positions and velocities as a snapshot stores them about the expansion centre: a point fixed
-/// in comoving coordinates at the box centre, peculiar velocities v − H(r − c).
-pub fn snapshot_frame(p: &Particles, frame: &Frame, a: f64, hubble_rate: f64) -> (Vec<[f64; 3]>, Vec<[f64; 3]>) {
-    let stretch = a / frame.a_init;
-    let moved = |r: &[f64; 3], v: &[f64; 3]| {
-        let d = [r[0] - frame.centre[0], r[1] - frame.centre[1], r[2] - frame.centre[2]];
-        let x = std::array::from_fn(|c| frame.centre[c] * stretch + d[c]);
+/// Position and velocity as a snapshot stores them about the expansion centre: a point fixed in
+/// comoving coordinates at the box centre, peculiar velocities v − H(r − c).
+pub fn snapshot_frame(
+    frame: &Frame,
+    a: f64,
+    hubble_rate: f64,
+) -> impl Fn(&[f64; 3], &[f64; 3]) -> crate::particles::PosVel + Sync {
+    let (stretch, centre) = (a / frame.a_init, frame.centre);
+    move |r: &[f64; 3], v: &[f64; 3]| {
+        let d = [r[0] - centre[0], r[1] - centre[1], r[2] - centre[2]];
+        let x = std::array::from_fn(|c| centre[c] * stretch + d[c]);
         (x, std::array::from_fn(|c| v[c] - hubble_rate * d[c]))
-    };
-    p.pos.iter().zip(&p.vel).map(|(r, v)| moved(r, v)).unzip()
+    }
 }
 
 fn snapshot_name(out: &Path, k: usize) -> PathBuf {
@@ -363,6 +366,7 @@ fn initial_state(cfg: &Config, opts: &RunOptions, units: &UnitSystem, periodic: 
         }
         particles = q;
     }
+    particles.shrink_to_fit();
     Ok(Initial { particles, frame, box_size, first })
 }
 
@@ -588,10 +592,14 @@ impl RunCtx<'_> {
         let Some(mut g) = solver else { return };
         let a = self.potential_divisor(t_start);
         if self.periodic {
-            let mut q = particles.clone();
+            // the comoving positions stand in for the physical ones during the call (a copy of
+            // the positions, not of the whole set)
             let b = Boundary::periodic([self.box_size; 3]);
-            q.pos.iter_mut().for_each(|x| *x = b.wrap([x[0] / a, x[1] / a, x[2] / a]));
-            particles.pot = crate::gravity::compute_all(g.as_mut(), &q).1.iter().map(|f| f / a).collect();
+            let comoving = particles.pos.iter().map(|x| b.wrap([x[0] / a, x[1] / a, x[2] / a])).collect();
+            let physical = std::mem::replace(&mut particles.pos, comoving);
+            let pot = crate::gravity::compute_all(g.as_mut(), particles).1;
+            particles.pos = physical;
+            particles.pot = pot.iter().map(|f| f / a).collect();
         } else {
             particles.pot = crate::gravity::compute_all(g.as_mut(), particles).1;
         }
@@ -669,15 +677,20 @@ impl RunCtx<'_> {
         report.snapshots.push(path.clone());
         let Some(whole) = whole.filter(|_| crate::parallel::is_root()) else { return Ok(()) };
         let p = &*whole;
-        let (pos, vel) = match (&self.cosmo, &self.frame) {
-            (Some(c), Some(f)) => {
-                let a = self.scale_factor(t);
-                snapshot_frame(p, f, a, c.hubble_rate(a, &self.units))
-            }
-            _ => integ.physical_pos_vel_of(p),
+        let a = self.scale_factor(t);
+        let sphere = self
+            .cosmo
+            .as_ref()
+            .zip(self.frame.as_ref())
+            .map(|(c, f)| snapshot_frame(f, a, c.hubble_rate(a, &self.units)));
+        let comoving = integ.physical_frame();
+        let frame: Option<io::FrameMap> = match (&sphere, &comoving) {
+            (Some(f), _) => Some(f),
+            (None, Some(f)) => Some(f),
+            (None, None) => None,
         };
         let meta = self.meta_at(t);
-        let stored = io::Stored { p, pos: &pos, vel: &vel };
+        let stored = io::Stored { p, frame };
         io::write_stored(&path, stored, &meta)?;
         if self.cosmo.is_some() {
             self.snapshot_halos(stored, &meta, k, t)?;

@@ -232,7 +232,8 @@ pub fn snapshot_halos(p: &Particles, meta: &SnapshotMeta, b: f64) -> Vec<Halo> {
 pub fn stored_halos(s: crate::io::Stored, meta: &SnapshotMeta, b: f64) -> Vec<Halo> {
     let p = s.p;
     let hi_res = p.count(Kind::Gas) + p.count(Kind::DarkMatter);
-    let pos = &s.pos[..hi_res];
+    let all = s.positions();
+    let pos = &all[..hi_res];
     if pos.is_empty() {
         return Vec::new();
     }
@@ -251,7 +252,7 @@ pub fn stored_halos(s: crate::io::Stored, meta: &SnapshotMeta, b: f64) -> Vec<Ha
         (0..3).map(|c| (hi[c] - lo[c]).max(1e-30)).product()
     };
     let link = b * (vol / pos.len() as f64).cbrt();
-    halos::find_halos(s.pos, &p.mass, hi_res, link, if l > 0.0 { Some(l) } else { None }, rho_crit(meta), 11)
+    halos::find_halos(&all, &p.mass, hi_res, link, if l > 0.0 { Some(l) } else { None }, rho_crit(meta), 11)
 }
 
 /// Read a snapshot; also whether it carries a magnetic field. Gas without density or smoothing

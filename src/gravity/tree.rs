@@ -530,6 +530,9 @@ pub struct TreeGravity {
     tree: Octree,
     built_ids: Vec<u64>,
     evals_since_build: usize,
+    /// The active particles of a call in tree order (kept between calls, as are `slots`).
+    targets: Vec<WalkTarget>,
+    /// The targets of one batch of walk groups.
     slots: Vec<Slot>,
     /// End ranks (exclusive, ascending) of the walk groups' tree nodes.
     group_ends: Vec<u32>,
@@ -567,6 +570,20 @@ impl Slot {
     }
 }
 
+/// An active particle of a call: its tree rank, walk group and index in the call's arrays.
+#[derive(Debug, Clone, Copy)]
+struct WalkTarget {
+    rank: u32,
+    group: u32,
+    k: u32,
+}
+
+/// Targets walked per batch (whole walk groups; a larger group is a batch of its own). Only one
+/// batch's [`Slot`]s (96 B each) exist at a time, so that the walk holds ~12 B per active
+/// particle between calls instead of a slot each (6 MB for `lcdm_gas`'s 65,536 particles),
+/// and 256 groups of 32 per batch keep the threads' tails short.
+const WALK_BATCH: usize = 8192;
+
 impl TreeGravity {
     /// A tree solver with parameters `params`.
     pub fn new(params: TreeParams) -> Self {
@@ -578,13 +595,15 @@ impl TreeGravity {
             tree: Octree::default(),
             built_ids: Vec::new(),
             evals_since_build: 0,
+            targets: Vec::new(),
             slots: Vec::new(),
             group_ends: Vec::new(),
             walk_cost: Vec::new(),
         }
     }
 
-    /// The tree of the last call.
+    /// The tree of the last call (empty once given back: after a call that makes the next one
+    /// rebuild it).
     pub fn tree(&self) -> &Octree {
         &self.tree
     }
@@ -624,6 +643,105 @@ impl TreeGravity {
         self.old_acc = p.id.iter().map(|id| map.get(id).cloned().unwrap_or(0.0)).collect();
         self.old_ids = p.id.clone();
     }
+
+    /// The forces on `active` (times G into `acc` and `pot`) from the current tree, and the
+    /// number of interactions. Targets are walked in tree (Morton) order, so that each walk group
+    /// is a run of adjacent targets, in batches of whole groups. Each group is one task with a
+    /// fixed list order: results do not depend on the threads or the batches. With several MPI
+    /// ranks each walks a contiguous run of whole groups, then all trade.
+    fn walk_targets(&mut self, p: &Particles, active: &[usize], acc: &mut [[f64; 3]], pot: &mut [f64]) -> u64 {
+        let prm = self.params;
+        let relative = prm.opening == Opening::Relative;
+        let (tree, ends) = (&self.tree, &self.group_ends);
+        self.targets.clear();
+        // exact: Vec's doubling would keep up to twice the largest active set
+        self.targets.reserve_exact(active.len());
+        self.targets.extend(active.iter().enumerate().map(|(k, &i)| {
+            let rank = tree.rank[i];
+            let group = if prm.group_size <= 1 { rank } else { ends.partition_point(|&e| e <= rank) as u32 };
+            WalkTarget { rank, group, k: k as u32 }
+        }));
+        self.targets.sort_unstable_by_key(|t| t.rank);
+        let targets = &self.targets;
+        self.walk_cost.resize(p.len(), 0);
+        let cost = &mut self.walk_cost;
+        let world = crate::parallel::world();
+        let bounds = crate::parallel::shares_by_cost(
+            targets.len(),
+            world.size(),
+            |j| cost[active[targets[j].k as usize]] as f64,
+            |j| targets[j].group != targets[j - 1].group,
+        );
+        let (mine, mut inter) = (bounds[world.rank()]..bounds[world.rank() + 1], 0);
+        let mut from = mine.start;
+        while from < mine.end {
+            let to = batch_end(targets, from, mine.end);
+            self.slots.clear();
+            self.slots.reserve_exact(WALK_BATCH.max(to - from));
+            self.slots.extend(targets[from..to].iter().map(|t| {
+                let i = active[t.k as usize];
+                let a_old = if relative { self.old_acc[i] } else { 0.0 };
+                let (k, rank, group) = (t.k as usize, t.rank, t.group);
+                Slot { k, rank, group, target_eps: p.softening[i], x: p.pos[i], a_old, ..Slot::default() }
+            }));
+            self.slots.par_chunk_by_mut(|a, b| a.group == b.group).for_each(|g| group_forces(tree, g, &prm));
+            for s in &self.slots {
+                acc[s.k] = [prm.g * s.a[0], prm.g * s.a[1], prm.g * s.a[2]];
+                pot[s.k] = prm.g * s.f;
+                cost[active[s.k]] = s.n.min(u32::MAX as u64) as u32;
+                inter += s.n;
+            }
+            from = to;
+        }
+        if world.size() > 1 {
+            inter = trade_results(targets, &bounds, active, acc, pot, cost);
+        }
+        inter
+    }
+}
+
+/// The end of the batch of walk groups that starts at target `from` (at most `end`): whole
+/// groups up to [`WALK_BATCH`] targets, at least one group.
+fn batch_end(targets: &[WalkTarget], from: usize, end: usize) -> usize {
+    let mut to = (from + WALK_BATCH).min(end);
+    if to < end {
+        let g = targets[to].group;
+        // back to the start of the group cut at `to`, unless that group began the batch
+        let start = from + targets[from..to].partition_point(|t| t.group != g);
+        to = if start > from { start } else { to + targets[to..end].partition_point(|t| t.group == g) };
+    }
+    to
+}
+
+/// Every rank's share of the walk's results (`acc`, `pot`, interactions in `cost`) on every
+/// rank, in the targets' tree order; returns the interactions of all targets.
+fn trade_results(
+    targets: &[WalkTarget],
+    bounds: &[usize],
+    active: &[usize],
+    acc: &mut [[f64; 3]],
+    pot: &mut [f64],
+    cost: &mut [u32],
+) -> u64 {
+    use crate::parallel::Pack;
+    let mut res: Vec<([f64; 3], f64, u64)> =
+        targets.iter().map(|t| (acc[t.k as usize], pot[t.k as usize], cost[active[t.k as usize]] as u64)).collect();
+    crate::parallel::exchange(
+        &mut res,
+        bounds,
+        |(a, f, n), w| {
+            a.pack(w);
+            f.pack(w);
+            n.pack(w);
+        },
+        |r, w| *r = (<[f64; 3]>::unpack(w), f64::unpack(w), u64::unpack(w)),
+    );
+    let mut inter = 0;
+    for (t, &(a, f, n)) in targets.iter().zip(&res) {
+        (acc[t.k as usize], pot[t.k as usize], cost[active[t.k as usize]]) = (a, f, n as u32);
+        inter += n;
+    }
+    inter
 }
 
 impl GravitySolver for TreeGravity {
@@ -658,60 +776,19 @@ impl GravitySolver for TreeGravity {
         if relative {
             self.align_old(p);
         }
-        let (tree, old) = (&self.tree, &self.old_acc);
-        // Targets in tree (Morton) order, so that each walk group is a run of adjacent slots.
-        // The slots are kept between calls (no allocation once they have grown).
-        let ends = &self.group_ends;
-        self.slots.clear();
-        self.slots.extend(active.iter().enumerate().map(|(k, &i)| {
-            let rank = tree.rank[i];
-            let group = if prm.group_size <= 1 { rank } else { ends.partition_point(|&e| e <= rank) as u32 };
-            let a_old = if relative { old[i] } else { 0.0 };
-            Slot { k, rank, group, target_eps: p.softening[i], x: p.pos[i], a_old, ..Slot::default() }
-        }));
-        self.slots.sort_unstable_by_key(|s| s.rank);
-        // Each group is one task with a fixed list order: results do not depend on the threads.
-        // With several MPI ranks each walks a contiguous run of whole groups, then all trade.
-        let slots = &mut self.slots;
-        self.walk_cost.resize(n, 0);
-        let cost = &self.walk_cost;
-        let bounds = crate::parallel::shares_by_cost(
-            slots.len(),
-            crate::parallel::world().size(),
-            |j| cost[active[slots[j].k]] as f64,
-            |j| slots[j].group != slots[j - 1].group,
-        );
-        let me = crate::parallel::world().rank();
-        slots[bounds[me]..bounds[me + 1]]
-            .par_chunk_by_mut(|a, b| a.group == b.group)
-            .for_each(|g| group_forces(tree, g, &prm));
-        crate::parallel::exchange(
-            slots,
-            &bounds,
-            |s, w| {
-                use crate::parallel::Pack;
-                s.a.pack(w);
-                s.f.pack(w);
-                s.n.pack(w);
-            },
-            |s, w| {
-                use crate::parallel::Pack;
-                (s.a, s.f, s.n) = (<[f64; 3]>::unpack(w), f64::unpack(w), u64::unpack(w));
-            },
-        );
-        let mut inter = 0;
-        for s in &self.slots {
-            acc[s.k] = [prm.g * s.a[0], prm.g * s.a[1], prm.g * s.a[2]];
-            pot[s.k] = prm.g * s.f;
-            inter += s.n;
-            self.walk_cost[active[s.k]] = s.n.min(u32::MAX as u64) as u32;
-        }
+        self.interactions = self.walk_targets(p, active, acc, pot);
         if relative {
             for (k, &i) in active.iter().enumerate() {
                 self.old_acc[i] = (acc[k][0] * acc[k][0] + acc[k][1] * acc[k][1] + acc[k][2] * acc[k][2]).sqrt();
             }
         }
-        self.interactions = inter;
+        if self.evals_since_build as f64 >= self.params.rebuild_fraction * n as f64 {
+            // The next call rebuilds the tree anyway (e.g. after every step at which all particles
+            // were active, where snapshots are written), so it is given back now rather than held
+            // through the outputs: ~170 B per particle, the largest array between steps.
+            self.set_tree(Octree::default());
+            self.built_ids = Vec::new();
+        }
     }
 
     fn interactions(&self) -> u64 {
@@ -924,10 +1001,12 @@ mod tests {
         for k in 0..200 {
             p.push(Kind::DarkMatter, 1000 + k, 0.01, [0.25, 0.25, 0.25], [0.0; 3]);
         }
-        let mut tree = TreeGravity::new(TreeParams::new(1.0));
-        let (at, pt) = compute_all(&mut tree, &p);
-        assert!(tree.tree().depth() <= MAX_DEPTH);
-        assert!(tree.tree().max_leaf_count() >= 200, "the coincident group ends in one leaf");
+        let prm = TreeParams::new(1.0);
+        let (at, pt) = compute_all(&mut TreeGravity::new(prm), &p);
+        // the solver gives its tree back after a call for all particles: the same build, looked at
+        let t = Octree::build(&p, prm.leaf_size);
+        assert!(t.depth() <= MAX_DEPTH);
+        assert!(t.max_leaf_count() >= 200, "the coincident group ends in one leaf");
         let (ad, _) = compute_all(&mut DirectSum::new(1.0, SofteningKernel::Plummer), &p);
         assert!(at.iter().chain(&ad).all(|a| a.iter().all(|c| c.is_finite())) && pt.iter().all(|f| f.is_finite()));
         let e = rel_errors(&at, &ad);
@@ -955,9 +1034,10 @@ mod tests {
         p.push(Kind::DarkMatter, 5000, 0.001, [1e12, 0.0, 0.0], [0.0; 3]);
         p.push(Kind::DarkMatter, 5001, 0.001, [-3e15, 2e15, 1e14], [0.0; 3]);
         p.softening.iter_mut().for_each(|e| *e = 0.01);
-        let mut tree = TreeGravity::new(TreeParams::new(1.0));
-        let (at, _) = compute_all(&mut tree, &p);
-        assert!(tree.tree().depth() > 40 && tree.tree().depth() <= MAX_DEPTH, "depth {}", tree.tree().depth());
+        let prm = TreeParams::new(1.0);
+        let (at, _) = compute_all(&mut TreeGravity::new(prm), &p);
+        let t = Octree::build(&p, prm.leaf_size);
+        assert!(t.depth() > 40 && t.depth() <= MAX_DEPTH, "depth {}", t.depth());
         let (ad, _) = compute_all(&mut DirectSum::new(1.0, SofteningKernel::Plummer), &p);
         let e = rel_errors(&at, &ad);
         assert!(

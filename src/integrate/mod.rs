@@ -482,29 +482,18 @@ impl Integrator {
         q
     }
 
-    /// Physical positions and peculiar velocities of all particles (copies; in non-comoving runs
-    /// the stored ones).
-    pub fn physical_pos_vel(&self) -> (Vec<[f64; 3]>, Vec<[f64; 3]>) {
-        self.physical_pos_vel_of(&self.p)
+    /// Comoving x and w = a v to physical a·x and v, particle by particle (none outside comoving
+    /// mode): e.g. the snapshot frame of a comoving run's state, or of [`Integrator::whole`]'s.
+    pub fn physical_frame(&self) -> Option<impl Fn(&[f64; 3], &[f64; 3]) -> crate::particles::PosVel + Sync + Copy> {
+        let a = self.comoving.as_ref().map(|_| self.scale_factor())?;
+        Some(move |x: &[f64; 3], v: &[f64; 3]| (x.map(|c| c * a), v.map(|c| c / a)))
     }
 
-    /// [`Integrator::physical_pos_vel`] of the particles `p` in the integrator's frame (e.g.
-    /// every rank's, [`Integrator::whole`]).
-    pub fn physical_pos_vel_of(&self, p: &Particles) -> (Vec<[f64; 3]>, Vec<[f64; 3]>) {
-        let (mut pos, mut vel) = (p.pos.clone(), p.vel.clone());
-        self.to_physical(&mut pos, &mut vel);
-        (pos, vel)
-    }
-
-    /// Comoving x and w = a v to physical a·x and v in place (nothing outside comoving mode).
+    /// [`Integrator::physical_frame`] applied in place.
     fn to_physical(&self, pos: &mut [[f64; 3]], vel: &mut [[f64; 3]]) {
-        if self.comoving.is_some() {
-            let a = self.scale_factor();
+        if let Some(f) = self.physical_frame() {
             for (x, v) in pos.iter_mut().zip(vel) {
-                for c in 0..3 {
-                    x[c] *= a;
-                    v[c] /= a;
-                }
+                (*x, *v) = f(x, v);
             }
         }
     }

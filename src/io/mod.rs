@@ -17,7 +17,7 @@ use crate::particles::Particles;
 use crate::units::UnitSystem;
 use std::path::{Path, PathBuf};
 
-pub use snapshot::{read_snapshot, write_snapshot, write_stored, Stored};
+pub use snapshot::{read_snapshot, write_snapshot, write_stored, FrameMap, Stored};
 
 /// What a snapshot says about itself besides the particles.
 #[derive(Debug, Clone, PartialEq)]

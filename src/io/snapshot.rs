@@ -96,35 +96,48 @@ fn scalings(u: &UnitSystem) -> HashMap<&'static str, Scaling> {
     ])
 }
 
-/// What a snapshot stores: a particle set, with the positions and velocities in the snapshot's
-/// frame given apart. Writing the snapshot of a state whose frame differs (comoving runs, the
-/// expanding sphere) then copies those two arrays instead of the whole particle set.
-#[derive(Debug, Clone, Copy)]
+/// A particle's position and velocity in a snapshot's frame from those in the state's frame.
+pub type FrameMap<'a> = &'a (dyn Fn(&[f64; 3], &[f64; 3]) -> crate::particles::PosVel + Sync);
+
+/// What a snapshot stores: a particle set, and how its positions and velocities map into the
+/// snapshot's frame when the state's frame differs (comoving runs, the expanding sphere). The map
+/// is applied as each dataset is laid out, so a snapshot copies no position or velocity array.
+#[derive(Clone, Copy)]
 pub struct Stored<'a> {
-    /// Every field but the positions and velocities.
+    /// The particles, positions and velocities in the state's frame.
     pub p: &'a Particles,
-    /// Positions in the snapshot's frame, one per particle.
-    pub pos: &'a [[f64; 3]],
-    /// Velocities in the snapshot's frame, one per particle.
-    pub vel: &'a [[f64; 3]],
+    /// The snapshot's frame (none: the state's).
+    pub frame: Option<FrameMap<'a>>,
 }
 
 impl<'a> From<&'a Particles> for Stored<'a> {
     fn from(p: &'a Particles) -> Self {
-        Self { p, pos: &p.pos, vel: &p.vel }
+        Self { p, frame: None }
     }
 }
 
-impl Stored<'_> {
-    /// The set's own checks, and the given positions and velocities: one per particle, finite.
+impl<'a> Stored<'a> {
+    /// Position and velocity of particle `i` in the snapshot's frame.
+    pub fn pos_vel(&self, i: usize) -> crate::particles::PosVel {
+        match self.frame {
+            Some(f) => f(&self.p.pos[i], &self.p.vel[i]),
+            None => (self.p.pos[i], self.p.vel[i]),
+        }
+    }
+
+    /// Every position in the snapshot's frame (borrowed when the frames agree).
+    pub fn positions(&self) -> std::borrow::Cow<'a, [[f64; 3]]> {
+        match self.frame {
+            Some(_) => (0..self.p.len()).map(|i| self.pos_vel(i).0).collect(),
+            None => std::borrow::Cow::Borrowed(&self.p.pos),
+        }
+    }
+
+    /// The set's own checks, and finite positions and velocities in the snapshot's frame.
     fn validate(&self) -> Result<(), String> {
         self.p.validate().map_err(|e| e.to_string())?;
-        let n = self.p.len();
-        if self.pos.len() != n || self.vel.len() != n {
-            return Err(format!("{} positions and {} velocities for {n} particles", self.pos.len(), self.vel.len()));
-        }
-        let bad = (0..n).find(|&i| self.pos[i].iter().chain(&self.vel[i]).any(|x| !x.is_finite()));
-        match bad {
+        let finite = |(x, v): crate::particles::PosVel| x.iter().chain(&v).all(|c| c.is_finite());
+        match (0..self.p.len()).find(|&i| !finite(self.pos_vel(i))) {
             Some(i) => Err(format!("particle id {}: position or velocity is not finite", self.p.id[i])),
             None => Ok(()),
         }
@@ -154,6 +167,11 @@ pub fn write_stored(path: &Path, s: Stored, meta: &SnapshotMeta) -> Result<(), I
         (Err(_), Some(detail)) => Err(corrupt(detail)),
         (Err(source), None) => Err(IoError::Os { file: path.to_path_buf(), source }),
     }
+}
+
+/// Vectors as one flat column, each component times `f`.
+fn flat3(v: impl Iterator<Item = [f64; 3]>, f: f64) -> Vec<f64> {
+    v.flat_map(|x| [x[0] * f, x[1] * f, x[2] * f]).collect()
 }
 
 /// Encode a snapshot into HDF5 bytes.
@@ -230,8 +248,6 @@ fn build(s: Stored, meta: &SnapshotMeta) -> Result<FileBuilder, String> {
         }
         let mut g = fb.create_group(&format!("PartType{}", kind.gadget_type()));
         let n = r.len() as u64;
-        let vec3 =
-            |v: &[[f64; 3]], f: f64| -> Vec<f64> { v.iter().flat_map(|x| [x[0] * f, x[1] * f, x[2] * f]).collect() };
         let put = |g: &mut hdf5_pure::GroupBuilder, name: &'static str, data: Vec<f64>, three: bool| {
             let s = sc[name];
             let ds = g.create_dataset(name);
@@ -242,8 +258,8 @@ fn build(s: Stored, meta: &SnapshotMeta) -> Result<FileBuilder, String> {
             set_unit_attrs(ds, name, &s);
         };
         let f = |name: &str| sc[name].store_factor(a, hub);
-        put(&mut g, "Coordinates", vec3(&s.pos[r.clone()], f("Coordinates")), true);
-        put(&mut g, "Velocities", vec3(&s.vel[r.clone()], f("Velocities")), true);
+        put(&mut g, "Coordinates", flat3(r.clone().map(|i| s.pos_vel(i).0), f("Coordinates")), true);
+        put(&mut g, "Velocities", flat3(r.clone().map(|i| s.pos_vel(i).1), f("Velocities")), true);
         put(&mut g, "Masses", p.mass[r.clone()].iter().map(|m| m * f("Masses")).collect(), false);
         {
             let ds = g.create_dataset("ParticleIDs");
@@ -255,7 +271,7 @@ fn build(s: Stored, meta: &SnapshotMeta) -> Result<FileBuilder, String> {
             put(&mut g, "InternalEnergy", gas.u.clone(), false);
             put(&mut g, "Density", gas.rho.iter().map(|x| x * f("Density")).collect(), false);
             put(&mut g, "SmoothingLength", gas.h.iter().map(|x| 2.0 * x * f("SmoothingLength")).collect(), false);
-            put(&mut g, "MagneticField", vec3(&gas.b, bgauss), true);
+            put(&mut g, "MagneticField", flat3(gas.b.iter().copied(), bgauss), true);
             let divb_f = bgauss / u.length_cm;
             put(&mut g, "DivergenceOfMagneticField", gas.div_b.iter().map(|x| x * divb_f).collect(), false);
         }
