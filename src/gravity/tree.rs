@@ -127,36 +127,41 @@ impl TreeParams {
     }
 }
 
-/// One tree node (see module docs for the meaning of the moments).
+/// One tree node (see module docs for the meaning of the moments). The fields that the opening
+/// test of a walk reads ([`Node::accept_consts`]) come first, in one 64-byte cache line
+/// (`repr(C)` keeps the order); the moments used once a node is accepted follow.
 #[derive(Debug, Clone, Default)]
+#[repr(C)]
 struct Node {
     center: [f64; 3],
-    half: f64,
     /// Side used by the opening criteria: the cube's, or the particles' bounding box once they
     /// have drifted out of it (refresh).
     len: f64,
-    com: [f64; 3],
-    mass: f64,
-    iq: [f64; 6],
     rmax: f64,
     eps_max: f64,
+    mass: f64,
+    count: u32,
+    next: u32,
+    com: [f64; 3],
+    iq: [f64; 6],
     eps_mean: f64,
     eps2_mean: f64,
+    half: f64,
     /// Bounding box of the node's particles (low, high corner).
     lo: [f64; 3],
     hi: [f64; 3],
-    /// Opening quantities precomputed from the moments (see [`Node::finish`]).
-    open: NodeOpening,
-    next: u32,
     first: u32,
-    count: u32,
     leaf: bool,
 }
 
-/// Per-node constants of the opening tests, so that a walk spends no square root, division or
-/// repeated product on them: the target-independent part of the softening radius, the 20%-enlarged
-/// half side of GADGET-2's safeguard, l² (geometric) and M l² (relative criterion).
-#[derive(Debug, Clone, Copy, Default)]
+// The opening test's fields fill the first cache line exactly.
+const _: () = assert!(std::mem::offset_of!(Node, com) == 64);
+
+/// Per-node constants of the opening tests: the target-independent part of the softening
+/// radius, the 20%-enlarged half side of GADGET-2's safeguard, l² (geometric) and M l²
+/// (relative criterion). Computed from the node at each test (a few products: storing them cost
+/// 32 bytes per node, 1 MB of `lcdm_gas`'s peak, for no measurable speed).
+#[derive(Debug, Clone, Copy)]
 struct NodeOpening {
     /// rmax + 2.8 · ½ ε_max (the node's share of `rmax + 2.8 ε_pair,max`).
     rlim: f64,
@@ -169,15 +174,16 @@ struct NodeOpening {
 }
 
 impl Node {
-    /// Derived opening constants from the moments and the side `len`.
-    fn finish(&mut self) {
+    /// The opening constants from the moments and the side `len`.
+    #[inline(always)]
+    fn accept_consts(&self) -> NodeOpening {
         let l = self.len;
-        self.open = NodeOpening {
+        NodeOpening {
             rlim: self.rmax + SPLINE_H_OVER_EPS * 0.5 * self.eps_max,
             half_box: 0.6 * l,
             l2: l * l,
             ml2: self.mass * l * l,
-        };
+        }
     }
 }
 
@@ -320,7 +326,6 @@ impl Octree {
             }
             let nd = &mut self.nodes[n];
             nd.len = box_side(&(nd.lo, nd.hi)).max(2.0 * nd.half);
-            nd.finish();
         }
     }
 

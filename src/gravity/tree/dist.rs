@@ -128,7 +128,6 @@ impl Pack for Node {
             (f64::unpack(w), f64::unpack(w), f64::unpack(w), f64::unpack(w));
         (nd.lo, nd.hi) = (<[f64; 3]>::unpack(w), <[f64; 3]>::unpack(w));
         (nd.count, nd.leaf) = (u32::unpack(w), bool::unpack(w));
-        nd.finish();
         nd
     }
 }
@@ -558,7 +557,6 @@ impl Hybrid {
             t.internal_moments(n, in_cubes);
             let nd = &mut t.nodes[n];
             nd.len = super::box_side(&(nd.lo, nd.hi)).max(2.0 * nd.half);
-            nd.finish();
         }
         t.rank = vec![0; local.len()];
         t.order = vec![usize::MAX; t.pos.len()];

@@ -133,7 +133,7 @@ fn accept(nd: &Node, b: &GroupBox, r2: f64, crit: Crit, sr: Option<ShortRange>) 
     if nd.count <= 1 {
         return false;
     }
-    let o = &nd.open;
+    let o = nd.accept_consts();
     let rlim = o.rlim + b.rsoft;
     if r2 <= rlim * rlim || b.touches_cube(&nd.center, o.half_box, sr) {
         return false;
