@@ -52,8 +52,10 @@ impl<T> Column for Vec<T> {
     }
 }
 
-/// Fields carried only by gas particles; each vector has length `n_gas`.
-#[derive(Debug, Clone, Default, PartialEq)]
+/// Fields carried only by gas particles; each vector has length `n_gas`, except that the
+/// magnetic-field columns (`b`, `db_dt`, `div_b`, `psi`) are empty while `field_stored` is false
+/// (gas whose field is zero throughout: [`GasFields::drop_field`]).
+#[derive(Debug, Clone, PartialEq)]
 pub struct GasFields {
     /// Specific internal energy u.
     pub u: Vec<f64>,
@@ -75,6 +77,15 @@ pub struct GasFields {
     pub curl_v: Vec<f64>,
     /// Divergence-cleaning scalar ψ (0 unless cleaning is on).
     pub psi: Vec<f64>,
+    /// Whether the field columns are stored; without them the field reads as zero
+    /// ([`GasFields::b_at`]) and pushed gas gets none (64 bytes per gas particle saved).
+    pub field_stored: bool,
+}
+
+impl Default for GasFields {
+    fn default() -> Self {
+        Self::zeros(0)
+    }
 }
 
 impl GasFields {
@@ -91,6 +102,35 @@ impl GasFields {
             div_v: vec![0.0; n],
             curl_v: vec![0.0; n],
             psi: vec![0.0; n],
+            field_stored: true,
+        }
+    }
+
+    /// Drop the magnetic-field columns and give back their memory: for gas whose field is zero
+    /// and stays zero (no field, so no induction). Afterwards the field reads as zero.
+    pub fn drop_field(&mut self) {
+        self.b = Vec::new();
+        self.db_dt = Vec::new();
+        self.div_b = Vec::new();
+        self.psi = Vec::new();
+        self.field_stored = false;
+    }
+
+    /// B of gas particle `i` (zero when the field columns are not stored).
+    pub fn b_at(&self, i: usize) -> [f64; 3] {
+        if self.field_stored {
+            self.b[i]
+        } else {
+            [0.0; 3]
+        }
+    }
+
+    /// ∇·B of gas particle `i` (zero when the field columns are not stored).
+    pub fn div_b_at(&self, i: usize) -> f64 {
+        if self.field_stored {
+            self.div_b[i]
+        } else {
+            0.0
         }
     }
 
@@ -226,11 +266,16 @@ impl Particles {
             all(v);
         }
         let g = &mut self.gas;
-        for v in [&mut g.u, &mut g.du_dt, &mut g.rho, &mut g.h, &mut g.div_b, &mut g.div_v, &mut g.curl_v, &mut g.psi] {
+        for v in [&mut g.u, &mut g.du_dt, &mut g.rho, &mut g.h, &mut g.div_v, &mut g.curl_v] {
             gas(v);
         }
-        gas(&mut g.b);
-        gas(&mut g.db_dt);
+        if g.field_stored {
+            for v in [&mut g.div_b, &mut g.psi] {
+                gas(v);
+            }
+            gas(&mut g.b);
+            gas(&mut g.db_dt);
+        }
     }
 
     /// Append one particle; gas must be pushed before any other kind (order is checked).
@@ -250,12 +295,14 @@ impl Particles {
             g.du_dt.push(0.0);
             g.rho.push(0.0);
             g.h.push(0.0);
-            g.b.push([0.0; 3]);
-            g.db_dt.push([0.0; 3]);
-            g.div_b.push(0.0);
             g.div_v.push(0.0);
             g.curl_v.push(0.0);
-            g.psi.push(0.0);
+            if g.field_stored {
+                g.b.push([0.0; 3]);
+                g.db_dt.push([0.0; 3]);
+                g.div_b.push(0.0);
+                g.psi.push(0.0);
+            }
         }
     }
 
@@ -280,20 +327,21 @@ impl Particles {
         }
         let ng = self.count(Kind::Gas);
         let g = &self.gas;
-        for (name, len) in [
-            ("u", g.u.len()),
-            ("du_dt", g.du_dt.len()),
-            ("rho", g.rho.len()),
-            ("h", g.h.len()),
-            ("b", g.b.len()),
-            ("db_dt", g.db_dt.len()),
-            ("div_b", g.div_b.len()),
-            ("div_v", g.div_v.len()),
-            ("curl_v", g.curl_v.len()),
-            ("psi", g.psi.len()),
+        let ng_field = if g.field_stored { ng } else { 0 };
+        for (name, len, want) in [
+            ("u", g.u.len(), ng),
+            ("du_dt", g.du_dt.len(), ng),
+            ("rho", g.rho.len(), ng),
+            ("h", g.h.len(), ng),
+            ("b", g.b.len(), ng_field),
+            ("db_dt", g.db_dt.len(), ng_field),
+            ("div_b", g.div_b.len(), ng_field),
+            ("div_v", g.div_v.len(), ng),
+            ("curl_v", g.curl_v.len(), ng),
+            ("psi", g.psi.len(), ng_field),
         ] {
-            if len != ng {
-                return Err(ParticleError::Length(format!("gas field {name} has {len}, gas count is {ng}")));
+            if len != want {
+                return Err(ParticleError::Length(format!("gas field {name} has {len}, not {want} (gas count {ng})")));
             }
         }
         for i in 0..n {
@@ -313,10 +361,8 @@ impl Particles {
                 if !(self.gas.u[i] >= 0.0 && self.gas.u[i].is_finite()) {
                     return Err(bad("internal energy", self.gas.u[i], "finite and >= 0"));
                 }
-                for c in 0..3 {
-                    if !self.gas.b[i][c].is_finite() {
-                        return Err(bad("magnetic field", self.gas.b[i][c], "finite"));
-                    }
+                if let Some(&b) = self.gas.b_at(i).iter().find(|c| !c.is_finite()) {
+                    return Err(bad("magnetic field", b, "finite"));
                 }
             }
         }
@@ -368,6 +414,27 @@ mod tests {
                 assert_eq!((p.gas.u.clone(), p.pos[1], p.mass.clone()), (vec![20.0], [7.0; 3], vec![1.0, 20.0]));
             }
         }
+    }
+
+    /// Without the field columns a set still keeps ranges, pushes gas and validates, and its
+    /// field reads as zero; a stray field column is refused.
+    #[test]
+    fn dropped_field_columns_stay_dropped() {
+        let mut p = sample();
+        p.gas.b[1] = [1.0, 2.0, 3.0];
+        assert_eq!(p.gas.b_at(1), [1.0, 2.0, 3.0]);
+        p.gas.drop_field();
+        assert_eq!((p.gas.b.capacity(), p.gas.psi.capacity(), p.gas.b_at(1), p.gas.div_b_at(1)), (0, 0, [0.0; 3], 0.0));
+        p.validate().unwrap();
+        p.keep_range(1..4);
+        p.validate().unwrap();
+        let mut q = Particles::new(3);
+        q.gas.drop_field();
+        q.push(Kind::Gas, 7, 1.0, [0.0; 3], [0.0; 3]);
+        assert_eq!((q.gas.u.len(), q.gas.b.len(), q.gas.db_dt.len()), (1, 0, 0));
+        q.validate().unwrap();
+        q.gas.div_b.push(0.0);
+        assert!(matches!(q.validate(), Err(ParticleError::Length(_))));
     }
 
     #[test]

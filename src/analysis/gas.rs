@@ -43,7 +43,7 @@ pub fn gas_physics(p: &Particles, units: &UnitSystem, x: f64, gamma: f64) -> Gas
         g.rho_cgs.push(rho_cgs);
         g.n_e.push(units::electron_density_cgs(rho_cgs, x));
         g.temp.push(units::temperature_k(p.gas.u[i] * units.specific_energy_cgs(), gamma, mu));
-        let b = p.gas.b[i];
+        let b = p.gas.b_at(i);
         g.b_ug.push([b[0] * bg, b[1] * bg, b[2] * bg]);
     }
     g

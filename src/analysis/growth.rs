@@ -29,7 +29,7 @@ pub fn field_growth(init: &Particles, a0: f64, later: &Particles, a1: f64, gamma
     let mut g = Growth::default();
     for j in 0..later.n_gas() {
         let Some(&i) = by_id.get(&later.id[j]) else { continue };
-        let (b0, b1) = (bnorm(init.gas.b[i]) * a0 * a0, bnorm(later.gas.b[j]) * a1 * a1);
+        let (b0, b1) = (bnorm(init.gas.b_at(i)) * a0 * a0, bnorm(later.gas.b_at(j)) * a1 * a1);
         let (r0, r1) = (init.gas.rho[i] * a0.powi(3), later.gas.rho[j] * a1.powi(3));
         if b0 <= 0.0 || r0 <= 0.0 || r1 <= 0.0 {
             continue;
@@ -37,7 +37,7 @@ pub fn field_growth(init: &Particles, a0: f64, later: &Particles, a1: f64, gamma
         g.density_ratio.push(r1 / r0);
         g.field_ratio.push(b1 / b0);
         let cs2 = gamma * (gamma - 1.0) * later.gas.u[j];
-        let va2 = bnorm(later.gas.b[j]).powi(2) / (4.0 * std::f64::consts::PI * later.gas.rho[j]);
+        let va2 = bnorm(later.gas.b_at(j)).powi(2) / (4.0 * std::f64::consts::PI * later.gas.rho[j]);
         g.alfven_over_sound.push(if cs2 > 0.0 { (va2 / cs2).sqrt() } else { f64::INFINITY });
     }
     g

@@ -1420,9 +1420,9 @@ fn beam_statistics(
 fn divb_percentiles(p: &Particles) -> Value {
     let mut div: Vec<f64> = (0..p.n_gas())
         .filter_map(|j| {
-            let b = p.gas.b[j];
+            let b = p.gas.b_at(j);
             let bn = (b[0] * b[0] + b[1] * b[1] + b[2] * b[2]).sqrt();
-            (bn > 0.0).then(|| p.gas.div_b[j].abs() * p.gas.h[j] / bn)
+            (bn > 0.0).then(|| p.gas.div_b_at(j).abs() * p.gas.h[j] / bn)
         })
         .collect();
     div.sort_by(f64::total_cmp);

@@ -114,13 +114,16 @@ macro_rules! particle_columns {
         $c.$method(&$($m)? $p.pot, false);
         $c.$method(&$($m)? $p.softening, false);
         let g = &$($m)? $p.gas;
-        for v in [&$($m)? g.u, &$($m)? g.du_dt, &$($m)? g.rho, &$($m)? g.h, &$($m)? g.div_b, &$($m)? g.div_v,
-            &$($m)? g.curl_v, &$($m)? g.psi]
-        {
+        for v in [&$($m)? g.u, &$($m)? g.du_dt, &$($m)? g.rho, &$($m)? g.h, &$($m)? g.div_v, &$($m)? g.curl_v] {
             $c.$method(v, true);
         }
-        $c.$method(&$($m)? g.b, true);
-        $c.$method(&$($m)? g.db_dt, true);
+        // the field columns exist on every rank or on none (`GasFields::drop_field`)
+        if g.field_stored {
+            $c.$method(&$($m)? g.div_b, true);
+            $c.$method(&$($m)? g.psi, true);
+            $c.$method(&$($m)? g.b, true);
+            $c.$method(&$($m)? g.db_dt, true);
+        }
     }};
 }
 
@@ -726,6 +729,7 @@ impl Integrator {
             return None;
         }
         let mut p = Particles::new(self.p.dim);
+        p.gas.field_stored = self.p.gas.field_stored; // the same columns as were read
         visit_particles(&mut p, &mut Fill(g.cols.into_iter()));
         Some(Cow::Owned(p))
     }

@@ -296,6 +296,10 @@ impl Integrator {
         let levels = cfg.timestep.max_levels as u32;
         // MHD runs when enabled and some gas particle carries a field (hydro problems skip it)
         let has_field = comm.any(particles.gas.b.iter().any(|b| b.iter().any(|c| *c != 0.0)));
+        if !has_field {
+            // zero stays zero: no field columns to carry (every rank agrees: `comm.any`)
+            particles.gas.drop_field();
+        }
         // GADGET-2's MinGasHsml = MinGasHsmlFractional · 2.8 ε_gas bounds the kernel support 2h
         let mut eps_gas = [particles.softening[..ng].iter().copied().fold(f64::INFINITY, f64::min)];
         comm.all_reduce(&mut eps_gas, crate::parallel::Reduce::Min);
@@ -566,7 +570,7 @@ impl Integrator {
             let (mut thermal, mut magnetic) = (0.0, 0.0);
             if i < ng {
                 thermal = m * g.u[i];
-                let b = g.b[i];
+                let b = g.b_at(i);
                 if g.rho[i] > 0.0 {
                     magnetic = m / g.rho[i] * (b[0] * b[0] + b[1] * b[1] + b[2] * b[2]) / (8.0 * std::f64::consts::PI);
                 }
@@ -762,7 +766,9 @@ impl Integrator {
             g.rho[a] = r.rho;
             g.div_v[a] = r.div_v;
             g.curl_v[a] = r.curl_v;
-            g.div_b[a] = div_b(&r.extra);
+            if g.field_stored {
+                g.div_b[a] = div_b(&r.extra);
+            }
             self.omega[a] = if self.par.grad_h { r.omega } else { 1.0 };
             if !r.converged {
                 log::debug!("h iteration of particle id {} did not converge (N = {:.2})", self.p.id[a], r.n_ngb);
@@ -804,7 +810,9 @@ impl Integrator {
                 None => {
                     let sums = loops.force(&self.par, &inp, &NoHook, chunk);
                     for (&a, s) in chunk.iter().zip(sums) {
-                        self.p.gas.db_dt[a] = [0.0; 3];
+                        if self.p.gas.field_stored {
+                            self.p.gas.db_dt[a] = [0.0; 3];
+                        }
                         self.store_force(a, s);
                     }
                 }
@@ -847,8 +855,10 @@ impl Integrator {
             for &i in gas_active {
                 let g = &mut self.p.gas;
                 g.du_dt[i] -= 3.0 * gm1 * hubble * g.u[i];
-                for c in 0..3 {
-                    g.db_dt[i][c] -= 2.0 * hubble * g.b[i][c];
+                if g.field_stored {
+                    for c in 0..3 {
+                        g.db_dt[i][c] -= 2.0 * hubble * g.b[i][c];
+                    }
                 }
             }
         }
@@ -919,10 +929,9 @@ impl Integrator {
                 if g.rho[i] <= 0.0 {
                     return Err(bad("density", g.rho[i]));
                 }
-                for c in 0..3 {
-                    if !g.db_dt[i][c].is_finite() {
-                        return Err(bad("dB/dt", g.db_dt[i][c]));
-                    }
+                let db_dt = if g.field_stored { g.db_dt[i] } else { [0.0; 3] };
+                if let Some(&v) = db_dt.iter().find(|c| !c.is_finite()) {
+                    return Err(bad("dB/dt", v));
                 }
                 if let Some(k) = self.mhd_kick.as_ref().filter(|k| !k.dpsi_dt[i].is_finite()) {
                     return Err(bad("dψ/dt", k.dpsi_dt[i]));

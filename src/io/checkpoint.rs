@@ -457,15 +457,18 @@ pub fn particles_record(p: &Particles) -> Record<'_> {
         ("gas.du_dt", &g.du_dt),
         ("gas.rho", &g.rho),
         ("gas.h", &g.h),
-        ("gas.div_b", &g.div_b),
         ("gas.div_v", &g.div_v),
         ("gas.curl_v", &g.curl_v),
-        ("gas.psi", &g.psi),
     ] {
         r.put_f64s(name, v);
     }
-    r.put_vec3s("gas.b", &g.b);
-    r.put_vec3s("gas.db_dt", &g.db_dt);
+    // without the field columns (a field-free run) the record has none: see the restore
+    if g.field_stored {
+        r.put_f64s("gas.div_b", &g.div_b);
+        r.put_f64s("gas.psi", &g.psi);
+        r.put_vec3s("gas.b", &g.b);
+        r.put_vec3s("gas.db_dt", &g.db_dt);
+    }
     r
 }
 
@@ -479,17 +482,21 @@ pub fn particles_from_record(r: &Record) -> Result<Particles, String> {
     let n = kind.len();
     let ng = kind.iter().filter(|k| **k == Kind::Gas).count();
     let g = |name: &str| r.f64s(name, Some(ng)).map(<[f64]>::to_vec);
+    let field_stored = r.has("gas.b");
+    let f = |name: &str| if field_stored { g(name) } else { Ok(Vec::new()) };
+    let v3 = |name: &str| if field_stored { r.vec3s(name, ng) } else { Ok(Vec::new()) };
     let gas = GasFields {
         u: g("gas.u")?,
         du_dt: g("gas.du_dt")?,
         rho: g("gas.rho")?,
         h: g("gas.h")?,
-        b: r.vec3s("gas.b", ng)?,
-        db_dt: r.vec3s("gas.db_dt", ng)?,
-        div_b: g("gas.div_b")?,
+        b: v3("gas.b")?,
+        db_dt: v3("gas.db_dt")?,
+        div_b: f("gas.div_b")?,
         div_v: g("gas.div_v")?,
         curl_v: g("gas.curl_v")?,
-        psi: g("gas.psi")?,
+        psi: f("gas.psi")?,
+        field_stored,
     };
     let p = Particles {
         dim: usize::try_from(r.u64("dim")?).map_err(|_| "dim out of range".to_string())?,
@@ -558,5 +565,10 @@ mod tests {
         let (p, _) = crate::io::snapshot::tests::sample(false);
         let q = particles_from_record(&Record::decode(&particles_record(&p).encode()).unwrap()).unwrap();
         assert_eq!(p, q);
+        // a field-free set stores no field columns and comes back without them
+        let mut p = p;
+        p.gas.drop_field();
+        let q = particles_from_record(&Record::decode(&particles_record(&p).encode()).unwrap()).unwrap();
+        assert_eq!((&p, q.gas.field_stored), (&q, false));
     }
 }

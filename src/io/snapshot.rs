@@ -271,9 +271,11 @@ fn build(s: Stored, meta: &SnapshotMeta) -> Result<FileBuilder, String> {
             put(&mut g, "InternalEnergy", gas.u.clone(), false);
             put(&mut g, "Density", gas.rho.iter().map(|x| x * f("Density")).collect(), false);
             put(&mut g, "SmoothingLength", gas.h.iter().map(|x| 2.0 * x * f("SmoothingLength")).collect(), false);
-            put(&mut g, "MagneticField", flat3(gas.b.iter().copied(), bgauss), true);
+            // a field-free run stores no field columns: its zeros are written all the same
+            put(&mut g, "MagneticField", flat3((0..gas.len()).map(|i| gas.b_at(i)), bgauss), true);
             let divb_f = bgauss / u.length_cm;
-            put(&mut g, "DivergenceOfMagneticField", gas.div_b.iter().map(|x| x * divb_f).collect(), false);
+            let div_b = (0..gas.len()).map(|i| gas.div_b_at(i) * divb_f).collect();
+            put(&mut g, "DivergenceOfMagneticField", div_b, false);
         }
         fb.add_group(g.finish());
     }

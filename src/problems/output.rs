@@ -37,7 +37,7 @@ pub fn write_final_csv(dir: &Path, p: &Particles, pressure: &[f64], b_scale: f64
             let [vx, vy, vz] = p.vel[i];
             let (rho, pr, u, h, b, db) = if i < ng {
                 let g = &p.gas;
-                (g.rho[i], pressure[i], g.u[i], g.h[i], g.b[i], g.div_b[i])
+                (g.rho[i], pressure[i], g.u[i], g.h[i], g.b_at(i), g.div_b_at(i))
             } else {
                 (0.0, 0.0, 0.0, 0.0, [0.0; 3], 0.0)
             };
