@@ -199,7 +199,8 @@ struct Geometry {
 #[derive(Debug, Clone, Default)]
 pub struct Octree {
     nodes: Vec<Node>,
-    order: Vec<usize>,
+    /// Particle index of each tree rank (u32: the ranks are u32 too).
+    order: Vec<u32>,
     rank: Vec<u32>,
     pos: Vec<[f64; 3]>,
     mass: Vec<f64>,
@@ -239,7 +240,7 @@ impl Octree {
         for (r, &i) in order.iter().enumerate() {
             t.rank[i] = r as u32;
         }
-        t.order = order;
+        t.order = order.iter().map(|&i| i as u32).collect();
         t.compute_moments(true);
         t
     }
@@ -249,7 +250,7 @@ impl Octree {
     /// by the particles themselves, not by the cube. `p` must hold the particles it was built on.
     pub fn refresh(&mut self, p: &Particles) {
         for (k, &i) in self.order.iter().enumerate() {
-            self.pos[k] = p.pos[i];
+            self.pos[k] = p.pos[i as usize];
         }
         self.compute_moments(false);
     }
@@ -445,7 +446,7 @@ impl Octree {
     }
 
     /// Particle indices in tree (Morton) order.
-    pub fn order(&self) -> &[usize] {
+    pub fn order(&self) -> &[u32] {
         &self.order
     }
 
@@ -994,7 +995,7 @@ mod tests {
             let digit = |level: u64| ((q[0] >> level) & 1) | ((q[1] >> level) & 1) << 1 | ((q[2] >> level) & 1) << 2;
             digit(1) << 3 | digit(0)
         };
-        let keys: Vec<u64> = t.order().iter().map(|&i| morton(&p.pos[i])).collect();
+        let keys: Vec<u64> = t.order().iter().map(|&i| morton(&p.pos[i as usize])).collect();
         assert!(keys.windows(2).all(|w| w[0] <= w[1]), "tree order is not Z-order");
         assert!(keys[0] < keys[keys.len() - 1]);
     }

@@ -165,9 +165,11 @@ struct Block {
 pub type BlockCap = Box<dyn Fn(f64) -> f64 + Send + Sync>;
 
 /// The density and force loops run over chunks of this many particles, each chunk's results
-/// stored before the next one starts: their transient memory stays bounded (a few MB) however
-/// many particles are active. Each particle's sums are independent of the chunking.
-const LOOP_CHUNK: usize = 1 << 16;
+/// stored before the next one starts: their transient memory stays bounded (< 1 MB: 8,192
+/// results of ~70–100 B, below glibc's mmap threshold, so the heap reuses the same block)
+/// however many particles are active. Each particle's sums are independent of the chunking. At
+/// 2¹⁶ the density results of `lcdm_gas`'s 32,768 gas were 2.4 MB of its peak.
+const LOOP_CHUNK: usize = 1 << 13;
 
 /// The leapfrog's MHD variables of the gas: B and ψ as kicked, and dψ/dt (the cleaning rate).
 #[derive(Debug, Clone, Default)]

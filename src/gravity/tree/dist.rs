@@ -559,11 +559,11 @@ impl Hybrid {
             nd.len = super::box_side(&(nd.lo, nd.hi)).max(2.0 * nd.half);
         }
         t.rank = vec![0; local.len()];
-        t.order = vec![usize::MAX; t.pos.len()];
+        t.order = vec![u32::MAX; t.pos.len()];
         for &(f, base, c) in &self.own_ranges {
             for k in 0..c {
                 let i = local.order[(f + k) as usize];
-                t.rank[i] = base + k;
+                t.rank[i as usize] = base + k;
                 t.order[(base + k) as usize] = i;
             }
         }

@@ -64,7 +64,7 @@ impl Octree {
             pos: order.iter().map(|&i| p.pos[i]).collect(),
             mass: order.iter().map(|&i| p.mass[i]).collect(),
             eps: order.iter().map(|&i| p.softening[i]).collect(),
-            order,
+            order: order.iter().map(|&i| i as u32).collect(),
             rank,
             depth: r.u64("depth")? as usize,
         };
