@@ -159,8 +159,8 @@ const _: () = assert!(std::mem::offset_of!(Node, com) == 64);
 
 /// Per-node constants of the opening tests: the target-independent part of the softening
 /// radius, the 20%-enlarged half side of GADGET-2's safeguard, l² (geometric) and M l²
-/// (relative criterion). Computed from the node at each test (a few products: storing them cost
-/// 32 bytes per node, 1 MB of `lcdm_gas`'s peak, for no measurable speed).
+/// (relative criterion). Computed from the node at each test, a few products per tested node
+/// (storing them cost 32 bytes per node, 1 MB of `lcdm_gas`'s peak; not timed on its own).
 #[derive(Debug, Clone, Copy)]
 struct NodeOpening {
     /// rmax + 2.8 · ½ ε_max (the node's share of `rmax + 2.8 ε_pair,max`).
@@ -174,6 +174,11 @@ struct NodeOpening {
 }
 
 impl Node {
+    /// The opening side `len` from the particles' bounding box, at least the node's cube.
+    fn set_len(&mut self) {
+        self.len = box_side(&(self.lo, self.hi)).max(2.0 * self.half);
+    }
+
     /// The opening constants from the moments and the side `len`.
     #[inline(always)]
     fn accept_consts(&self) -> NodeOpening {
@@ -325,8 +330,7 @@ impl Octree {
             } else {
                 self.internal_moments(n, in_cubes);
             }
-            let nd = &mut self.nodes[n];
-            nd.len = box_side(&(nd.lo, nd.hi)).max(2.0 * nd.half);
+            self.nodes[n].set_len();
         }
     }
 

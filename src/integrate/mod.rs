@@ -931,8 +931,7 @@ impl Integrator {
                 if g.rho[i] <= 0.0 {
                     return Err(bad("density", g.rho[i]));
                 }
-                let db_dt = if g.field_stored { g.db_dt[i] } else { [0.0; 3] };
-                if let Some(&v) = db_dt.iter().find(|c| !c.is_finite()) {
+                if let Some(&v) = g.db_dt.get(i).and_then(|d| d.iter().find(|c| !c.is_finite())) {
                     return Err(bad("dB/dt", v));
                 }
                 if let Some(k) = self.mhd_kick.as_ref().filter(|k| !k.dpsi_dt[i].is_finite()) {

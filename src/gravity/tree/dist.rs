@@ -555,8 +555,7 @@ impl Hybrid {
             let (children, nc) = t.children(n);
             t.nodes[n].count = children[..nc].iter().map(|&c| t.nodes[c as usize].count).sum();
             t.internal_moments(n, in_cubes);
-            let nd = &mut t.nodes[n];
-            nd.len = super::box_side(&(nd.lo, nd.hi)).max(2.0 * nd.half);
+            t.nodes[n].set_len();
         }
         t.rank = vec![0; local.len()];
         t.order = vec![u32::MAX; t.pos.len()];
